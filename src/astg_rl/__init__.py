@@ -1,0 +1,6 @@
+"""astg-rl: crowd navigation with attention-based spatial-temporal graphs, on TorchRL."""
+
+from astg_rl.envs import CrowdNavEnv, EnvConfig
+
+__version__ = "0.1.0"
+__all__ = ["CrowdNavEnv", "EnvConfig", "__version__"]

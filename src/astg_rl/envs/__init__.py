@@ -1,0 +1,24 @@
+"""The crowd simulator: config, scenarios, dynamics, ORCA humans and the batched TorchRL env."""
+
+from astg_rl.envs.config import ConfigError, EnvConfig
+from astg_rl.envs.crowd_nav import CrowdNavEnv, make_env_config
+from astg_rl.envs.dynamics import (
+    EVENT_COLLISION,
+    EVENT_NAMES,
+    EVENT_NONE,
+    EVENT_SUCCESS,
+    EVENT_TIMEOUT,
+    StepParams,
+    action_velocities,
+    lookahead,
+    step_outcome,
+)
+from astg_rl.envs.frames import robot_centric, robot_centric_humans, robot_centric_robot
+from astg_rl.envs.scenarios import SCENARIOS, PlacementError, Scenario, register_scenario, sample_world
+
+__all__ = [
+    "ConfigError", "CrowdNavEnv", "EnvConfig", "EVENT_COLLISION", "EVENT_NAMES", "EVENT_NONE",
+    "EVENT_SUCCESS", "EVENT_TIMEOUT", "PlacementError", "SCENARIOS", "Scenario", "StepParams",
+    "action_velocities", "lookahead", "make_env_config", "register_scenario", "robot_centric",
+    "robot_centric_humans", "robot_centric_robot", "sample_world", "step_outcome",
+]

@@ -1,0 +1,228 @@
+"""Configuration of the crowd simulator (SPEC §1), as dataclasses with validation.
+
+Every number of SPEC §1 is a default here; nothing in the simulator hard-codes them. A config is
+built from keyword arguments, a nested dict or a YAML file (``configs/env/*.yaml``); a wrong key or
+value raises :class:`ConfigError` with a one-line message that names the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+
+class ConfigError(ValueError):
+    """A config key or value is invalid; the message names the key."""
+
+
+@dataclass
+class AgentConfig:
+    """Body and speed of one kind of agent."""
+
+    radius: float = 0.3  # body radius (m)
+    v_pref: float = 1.0  # preferred (and maximum) speed (m/s)
+
+
+@dataclass
+class RobotConfig(AgentConfig):
+    """The robot: start and goal on the crossing circle's y-axis, holonomic."""
+
+    start: tuple[float, float] | None = None  # start position; None means (0, -circle_radius)
+    goal: tuple[float, float] | None = None  # goal position; None means (0, circle_radius)
+
+
+@dataclass
+class ORCAConfig:
+    """RVO2 parameters of the human simulator (SPEC §1.2)."""
+
+    neighbor_dist: float = 10.0  # how far an agent looks for neighbours (m)
+    max_neighbors: int = 10  # how many neighbours an agent considers
+    time_horizon: float = 5.0  # horizon for agent-agent avoidance (s)
+    time_horizon_obst: float = 5.0  # horizon for obstacle avoidance (s)
+    radius_margin: float = 0.01  # added to each body radius inside RVO2 (m)
+
+
+@dataclass
+class RewardConfig:
+    """Reward values of SPEC §1.4."""
+
+    success: float = 1.0  # reaching the goal
+    collision: float = -0.25  # touching a human
+    discomfort_scale: float = 0.5  # discomfort reward = (d_min - discomfort_dist) * scale * dt
+    timeout: float = 0.0  # running out of time
+
+
+@dataclass
+class PlacementConfig:
+    """Sampling of starts, goals and static formations (SPEC §1.2-1.3)."""
+
+    start_noise: float = 0.5  # each start component gets U(-noise, noise) * v_pref
+    clearance: float = 0.2  # extra gap between bodies when placing (m): 0.3 + 0.3 + 0.2 = 0.8
+    static_disk_radius: float = 3.0  # `distributed` statics lie uniform in this disk (m)
+    group_disk_radius: float = 1.5  # formation centres lie uniform in this disk (m)
+    jitter: float = 0.05  # each formation member is jittered by U(-jitter, jitter) per axis (m)
+    row_spacing: float = 0.7  # centre spacing inside a row of `row3and2` (m)
+    row_gap: float = 1.5  # distance between the two rows of `row3and2` (m)
+    concave_radius: float = 1.2  # half-circle radius of `concave5` (m)
+    max_tries: int = 1000  # redraws per human (or per formation) before giving up
+
+
+@dataclass
+class EnvConfig:
+    """Everything that defines a crowd world and its dynamics.
+
+    ``scenario`` names an entry of :data:`astg_rl.envs.scenarios.SCENARIOS`; ``n_dynamic`` and
+    ``n_static`` override that scenario's human counts (``None`` keeps the scenario's own).
+    """
+
+    scenario: str = "circle_crossing"  # scenario registry name
+    n_dynamic: int | None = None  # dynamic circle-crossing humans; None: the scenario default
+    n_static: int | None = None  # static humans; None: the scenario default
+    time_step: float = 0.25  # Δt (s)
+    time_limit: float = 25.0  # episode truncates once t >= time_limit (s)
+    circle_radius: float = 4.0  # crossing circle radius (m)
+    discomfort_dist: float = 0.2  # body gap below which a step is uncomfortable (m)
+    history: int = 4  # frames of human history in the observation (H)
+    action_mode: str = "discrete"  # "discrete" (81 actions) or "continuous" (vx, vy)
+    n_speeds: int = 5  # discrete speeds (SPEC §1.5)
+    n_headings: int = 16  # discrete headings (SPEC §1.5)
+    seed: int = 0  # base seed; episode i of a phase is a function of (seed, phase, i)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    human: AgentConfig = field(default_factory=AgentConfig)
+    orca: ORCAConfig = field(default_factory=ORCAConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    placement: PlacementConfig = field(default_factory=PlacementConfig)
+
+    # ---------------------------------------------------------------- derived values
+    @property
+    def max_steps(self) -> int:
+        """Steps after which the episode times out (t >= time_limit)."""
+        return int(math.ceil(self.time_limit / self.time_step - 1e-9))
+
+    @property
+    def robot_start(self) -> tuple[float, float]:
+        return tuple(self.robot.start) if self.robot.start is not None else (0.0, -self.circle_radius)
+
+    @property
+    def robot_goal(self) -> tuple[float, float]:
+        return tuple(self.robot.goal) if self.robot.goal is not None else (0.0, self.circle_radius)
+
+    # ---------------------------------------------------------------- building
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any] | None = None, **overrides: Any) -> "EnvConfig":
+        """Builds a validated config from a nested mapping (e.g. parsed YAML) plus overrides."""
+        merged = dict(data or {})
+        merged.update(overrides)
+        cfg = _build(cls, merged, prefix="env")
+        cfg.validate()
+        return cfg
+
+    @classmethod
+    def from_yaml(cls, path: str, **overrides: Any) -> "EnvConfig":
+        import yaml
+
+        with open(path) as f:
+            data = yaml.safe_load(f) or {}
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{path}: expected a mapping of env keys, got {type(data).__name__}")
+        return cls.from_dict(data, **overrides)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def validate(self) -> None:
+        """Raises :class:`ConfigError` naming the first invalid key."""
+        from astg_rl.envs.scenarios import SCENARIOS
+
+        if self.scenario not in SCENARIOS:
+            raise ConfigError(
+                f"env.scenario: unknown scenario {self.scenario!r}; known: {sorted(SCENARIOS)}"
+            )
+        _positive("env.time_step", self.time_step)
+        _positive("env.time_limit", self.time_limit)
+        _positive("env.circle_radius", self.circle_radius)
+        _non_negative("env.discomfort_dist", self.discomfort_dist)
+        _int_at_least("env.history", self.history, 1)
+        _int_at_least("env.n_speeds", self.n_speeds, 1)
+        _int_at_least("env.n_headings", self.n_headings, 1)
+        if self.n_dynamic is not None:
+            _int_at_least("env.n_dynamic", self.n_dynamic, 0)
+        if self.n_static is not None:
+            _int_at_least("env.n_static", self.n_static, 0)
+        if self.action_mode not in ("discrete", "continuous"):
+            raise ConfigError(
+                f"env.action_mode: must be 'discrete' or 'continuous', got {self.action_mode!r}"
+            )
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+            raise ConfigError(f"env.seed: must be a non-negative integer, got {self.seed!r}")
+        for name, agent in (("robot", self.robot), ("human", self.human)):
+            _positive(f"env.{name}.radius", agent.radius)
+            _positive(f"env.{name}.v_pref", agent.v_pref)
+        for key in ("start", "goal"):
+            value = getattr(self.robot, key)
+            if value is not None and (len(value) != 2 or not all(_is_number(v) for v in value)):
+                raise ConfigError(f"env.robot.{key}: must be a pair of numbers, got {value!r}")
+        _positive("env.orca.neighbor_dist", self.orca.neighbor_dist)
+        _int_at_least("env.orca.max_neighbors", self.orca.max_neighbors, 1)
+        _positive("env.orca.time_horizon", self.orca.time_horizon)
+        _positive("env.orca.time_horizon_obst", self.orca.time_horizon_obst)
+        _non_negative("env.orca.radius_margin", self.orca.radius_margin)
+        for key in ("success", "collision", "discomfort_scale", "timeout"):
+            if not _is_number(getattr(self.reward, key)):
+                raise ConfigError(f"env.reward.{key}: must be a number")
+        p = self.placement
+        _non_negative("env.placement.start_noise", p.start_noise)
+        _non_negative("env.placement.clearance", p.clearance)
+        _positive("env.placement.static_disk_radius", p.static_disk_radius)
+        _non_negative("env.placement.group_disk_radius", p.group_disk_radius)
+        _non_negative("env.placement.jitter", p.jitter)
+        _positive("env.placement.row_spacing", p.row_spacing)
+        _positive("env.placement.row_gap", p.row_gap)
+        _positive("env.placement.concave_radius", p.concave_radius)
+        _int_at_least("env.placement.max_tries", p.max_tries, 1)
+        SCENARIOS[self.scenario].check_counts(self)
+
+
+# -------------------------------------------------------------------- helpers
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _positive(key: str, value: Any) -> None:
+    if not _is_number(value) or value <= 0:
+        raise ConfigError(f"{key}: must be a positive number, got {value!r}")
+
+
+def _non_negative(key: str, value: Any) -> None:
+    if not _is_number(value) or value < 0:
+        raise ConfigError(f"{key}: must be a non-negative number, got {value!r}")
+
+
+def _int_at_least(key: str, value: Any, low: int) -> None:
+    if not isinstance(value, int) or isinstance(value, bool) or value < low:
+        raise ConfigError(f"{key}: must be an integer >= {low}, got {value!r}")
+
+
+def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
+    """Instantiates dataclass ``cls`` from ``data``, recursing into nested dataclass fields."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{prefix}: expected a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = [k for k in data if k not in fields]
+    if unknown:
+        raise ConfigError(f"{prefix}.{unknown[0]}: unknown key; known keys: {sorted(fields)}")
+    kwargs = {}
+    for name, value in data.items():
+        default = fields[name].default_factory  # type: ignore[misc]
+        if default is not dataclasses.MISSING and dataclasses.is_dataclass(default):
+            if isinstance(value, default):
+                kwargs[name] = value
+            else:
+                kwargs[name] = _build(default, value, f"{prefix}.{name}")
+        else:
+            if isinstance(value, list):
+                value = tuple(value)
+            kwargs[name] = value
+    return cls(**kwargs)

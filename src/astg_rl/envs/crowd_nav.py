@@ -1,0 +1,267 @@
+"""CrowdNavEnv: B independent crowd worlds stepped as one batch (SPEC §1).
+
+All simulation state lives in the tensordict (keys below, batch-first); the only thing the env keeps
+besides its config is one pyrvo simulator per world, which is a function of that state (see
+:mod:`astg_rl.envs.orca`) and an episode counter per phase.
+
+| key | shape | meaning |
+|---|---|---|
+| ("robot", "state") | [B, 9] | px, py, vx, vy, r, gx, gy, v_pref, θ (world frame) |
+| ("humans", "state") | [B, N, 5] | px, py, vx, vy, r (world frame) |
+| ("humans", "history") | [B, N, H, 5] | last H human states, oldest first |
+| ("humans", "goal") | [B, N, 2] | ORCA goals (simulator state; policies do not read it) |
+| ("humans", "mask"), ("humans", "static") | [B, N] | real human, static human |
+| "step_count", "time" | [B, 1] | steps and seconds since reset |
+| ("info", "event") | [B] | 0 none, 1 success, 2 collision, 3 timeout |
+| ("info", "d_min"), ("info", "discomfort") | [B, 1] | closest body gap of the step, discomfort step |
+| ("info", "phase"), ("info", "episode") | [B] | which fixed world the env is running |
+| "action" | [B] or [B, 2] | index into the 81 actions, or (vx, vy) in continuous mode |
+
+Episode i of a phase ("train", "val", "test") is a fixed world whatever B is and in whatever order
+worlds reset: each reset world takes the next index of the current phase's counter
+(:meth:`set_phase`), or the indices given as ``env.reset(td, episodes=...)``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from astg_rl.envs.config import ConfigError, EnvConfig
+from astg_rl.envs.dynamics import (
+    StepParams,
+    action_velocities,
+    clip_speed,
+    robot_next_state,
+    shift_history,
+    step_outcome,
+)
+from astg_rl.envs.orca import HumanCrowd
+from astg_rl.envs.scenarios import PHASES, SCENARIOS, sample_world
+
+STATE_KEYS = (
+    ("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "goal"),
+    ("humans", "mask"), ("humans", "static"), "step_count", "time",
+    ("info", "event"), ("info", "d_min"), ("info", "discomfort"), ("info", "phase"), ("info", "episode"),
+)
+
+
+def make_env_config(cfg: EnvConfig | Mapping[str, Any] | None = None, **overrides: Any) -> EnvConfig:
+    """An :class:`EnvConfig` from a config, a mapping or nothing, with keyword overrides."""
+    if isinstance(cfg, EnvConfig):
+        cfg = cfg.to_dict()
+    return EnvConfig.from_dict(cfg, **overrides)
+
+
+class CrowdNavEnv(EnvBase):
+    """Batched CrowdNav simulator as a TorchRL environment.
+
+    Args:
+        cfg: an :class:`EnvConfig`, a mapping of its keys, or None for the defaults.
+        batch_size: number of worlds B (an int or ``[B]``).
+        phase: which seed range resets draw from: "train", "val" or "test".
+        **overrides: config keys, e.g. ``scenario="row3and2", n_dynamic=10``.
+    """
+
+    batch_locked = True
+
+    def __init__(self, cfg: EnvConfig | Mapping[str, Any] | None = None, batch_size: int | Sequence[int] = 1,
+                 phase: str = "train", device: str | torch.device = "cpu", **overrides: Any):
+        cfg = make_env_config(cfg, **overrides)
+        batch = [batch_size] if isinstance(batch_size, int) else list(batch_size)
+        if len(batch) != 1 or not isinstance(batch[0], int) or batch[0] < 1:
+            raise ConfigError(f"batch_size: must be one integer >= 1, got {batch_size!r}")
+        super().__init__(device=device, batch_size=torch.Size(batch))
+        self.cfg = cfg
+        self.params = StepParams.from_config(cfg)
+        self.n_dynamic, self.n_static = SCENARIOS[cfg.scenario].counts(cfg)
+        self.n_humans = self.n_dynamic + self.n_static
+        self.num_worlds = batch[0]
+        self.actions = action_velocities(cfg.n_speeds, cfg.n_headings, cfg.robot.v_pref)
+        self._crowd = HumanCrowd(self.num_worlds, self.n_humans, cfg)
+        self._counters = {name: 0 for name in PHASES}
+        self.set_phase(phase)
+        self._make_specs()
+        sample_world(cfg, "train", 0)  # an impossible placement fails here, not mid-training
+
+    # ------------------------------------------------------------------ phases and seeds
+    def set_phase(self, phase: str, first_episode: int | None = None) -> None:
+        """Draws the next resets from ``phase``, starting at ``first_episode`` when given."""
+        if phase not in PHASES:
+            raise ConfigError(f"phase: unknown phase {phase!r}; known: {sorted(PHASES)}")
+        if first_episode is not None:
+            if first_episode < 0:
+                raise ConfigError(f"first_episode: must be >= 0, got {first_episode}")
+            self._counters[phase] = int(first_episode)
+        self.phase = phase
+
+    @property
+    def episode_counters(self) -> dict[str, int]:
+        """The next episode index of every phase (save it to resume a run)."""
+        return dict(self._counters)
+
+    def load_episode_counters(self, counters: Mapping[str, int]) -> None:
+        for name, value in counters.items():
+            if name not in PHASES:
+                raise ConfigError(f"episode_counters: unknown phase {name!r}")
+            self._counters[name] = int(value)
+
+    def _set_seed(self, seed: int | None) -> None:
+        if seed is not None:
+            self.cfg.seed = int(seed)
+            self._counters = {name: 0 for name in PHASES}
+
+    # ------------------------------------------------------------------ specs
+    def _make_specs(self) -> None:
+        b, n, h = self.num_worlds, self.n_humans, self.cfg.history
+        shape = (b,)
+        flag = lambda *s: Categorical(2, shape=(b, *s), dtype=torch.bool)  # noqa: E731
+        self.observation_spec = Composite(
+            robot=Composite(state=Unbounded((b, 9)), shape=shape),
+            humans=Composite(
+                state=Unbounded((b, n, 5)), history=Unbounded((b, n, h, 5)), goal=Unbounded((b, n, 2)),
+                mask=flag(n), static=flag(n), shape=shape,
+            ),
+            info=Composite(
+                event=Categorical(4, shape=shape, dtype=torch.int64), d_min=Unbounded((b, 1)),
+                discomfort=flag(1), phase=Categorical(len(PHASES), shape=shape, dtype=torch.int64),
+                episode=Unbounded(shape, dtype=torch.int64), shape=shape,
+            ),
+            step_count=Unbounded((b, 1), dtype=torch.int64),
+            time=Unbounded((b, 1)),
+            shape=shape,
+        )
+        if self.cfg.action_mode == "discrete":
+            self.action_spec = Categorical(self.actions.shape[0], shape=shape, dtype=torch.int64)
+        else:
+            v = self.cfg.robot.v_pref
+            self.action_spec = Bounded(-v, v, shape=(b, 2))
+        self.reward_spec = Unbounded((b, 1))
+        self.done_spec = Composite(done=flag(1), terminated=flag(1), truncated=flag(1), shape=shape)
+
+    # ------------------------------------------------------------------ reset
+    def _reset(self, tensordict: TensorDictBase | None, episodes: torch.Tensor | Sequence[int] | None = None,
+               **kwargs: Any) -> TensorDictBase:
+        b, n, h, cfg = self.num_worlds, self.n_humans, self.cfg.history, self.cfg
+        if tensordict is not None and "_reset" in tensordict.keys():
+            reset = tensordict.get("_reset").reshape(b)
+        else:
+            reset = torch.ones(b, dtype=torch.bool)
+        worlds = reset.nonzero().squeeze(-1).tolist()
+        if episodes is None:
+            start = self._counters[self.phase]
+            episodes = list(range(start, start + len(worlds)))
+            self._counters[self.phase] = start + len(worlds)
+        else:
+            episodes = [int(e) for e in torch.as_tensor(episodes).reshape(-1).tolist()]
+            if len(episodes) != len(worlds):
+                raise ConfigError(f"episodes: {len(episodes)} indices given for {len(worlds)} worlds to reset")
+
+        out = self._current_or_zeros(tensordict)
+        for key in ("done", "terminated", "truncated"):
+            out.set(key, torch.zeros(b, 1, dtype=torch.bool))
+        if not worlds:
+            return out
+        # sampling is per world (rejection sampling from the episode's own generator); the writes
+        # below are batched over the reset worlds
+        layouts = [sample_world(cfg, self.phase, episode) for episode in episodes]
+        positions = np.stack([np.concatenate([w.dynamic_start, w.static_position]) for w in layouts])
+        goals = np.stack([np.concatenate([w.dynamic_goal, w.static_position]) for w in layouts])
+        k, idx = len(worlds), torch.tensor(worlds, dtype=torch.long)
+        gx, gy = cfg.robot_goal
+        sx, sy = cfg.robot_start
+        robot_row = torch.tensor([sx, sy, 0.0, 0.0, cfg.robot.radius, gx, gy, cfg.robot.v_pref,
+                                  math.atan2(gy - sy, gx - sx)])
+        new_humans = torch.zeros(k, n, 5)
+        new_humans[..., 0:2] = torch.from_numpy(positions).float()
+        new_humans[..., 4] = cfg.human.radius
+        new_mask = torch.ones(k, n, dtype=torch.bool)
+        robot, humans, mask = out.get(("robot", "state")), out.get(("humans", "state")), out.get(("humans", "mask"))
+        robot[idx] = robot_row
+        humans[idx] = new_humans
+        mask[idx] = new_mask
+        out.get(("humans", "goal"))[idx] = torch.from_numpy(goals).float()
+        out.get(("humans", "static"))[idx] = (torch.arange(n) >= self.n_dynamic).expand(k, n)
+        out.get(("humans", "history"))[idx] = new_humans.unsqueeze(-2).expand(k, n, h, 5)
+        out.get("step_count")[idx] = 0
+        out.get("time")[idx] = 0.0
+        info = out.get("info")
+        info.get("event")[idx] = 0
+        info.get("discomfort")[idx] = False
+        info.get("phase")[idx] = PHASES[self.phase]
+        info.get("episode")[idx] = torch.tensor(episodes, dtype=torch.int64)
+        # the body gap at the start, so that d_min is defined before the first step
+        rpos, hpos = robot_row[0:2].expand(k, 2), new_humans[..., 0:2]
+        start = step_outcome(self.params, rpos, rpos, robot_row[5:7].expand(k, 2), hpos, hpos,
+                             new_humans[..., 4], new_mask, torch.zeros(k, 1, dtype=torch.int64))
+        info.get("d_min")[idx] = start["d_min"]
+        keys = self._world_keys(info)
+        humans_np, static_np, mask_np = humans.numpy(), out.get(("humans", "static")).numpy(), mask.numpy()
+        for world in worlds:
+            self._crowd.build(world, int(keys[world]), humans_np[world], static_np[world], mask_np[world])
+        return out
+
+    def _current_or_zeros(self, tensordict: TensorDictBase | None) -> TensorDict:
+        """A copy of the state entries of ``tensordict`` (zeros where absent) to write resets into."""
+        zeros = self.observation_spec.zero()
+        if tensordict is not None:
+            for key in STATE_KEYS:
+                value = tensordict.get(key, None)
+                if value is not None:
+                    zeros.set(key, value.clone())
+        return zeros
+
+    @staticmethod
+    def _world_keys(info: TensorDictBase) -> np.ndarray:
+        """One integer per world naming its (phase, episode), for the ORCA simulators."""
+        return (info.get("episode") * len(PHASES) + info.get("phase")).numpy()
+
+    # ------------------------------------------------------------------ step
+    def robot_velocity(self, action: torch.Tensor) -> torch.Tensor:
+        """Robot velocity [B, 2] for an action: a discrete index [B] or a velocity [B, 2]."""
+        if self.cfg.action_mode == "discrete":
+            return self.actions[action.long()]
+        return clip_speed(action.to(torch.float32), self.cfg.robot.v_pref)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        robot = tensordict.get(("robot", "state"))
+        humans = tensordict.get(("humans", "state"))
+        goal = tensordict.get(("humans", "goal"))
+        static = tensordict.get(("humans", "static"))
+        mask = tensordict.get(("humans", "mask"))
+        info = tensordict.get("info")
+        step = tensordict.get("step_count") + 1
+
+        robot_next = robot_next_state(robot, self.robot_velocity(tensordict.get("action")), self.cfg.time_step)
+        pos, vel = self._crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy(), self._world_keys(info))
+        humans_next = torch.cat([torch.from_numpy(pos), torch.from_numpy(vel), humans[..., 4:]], dim=-1)
+        out = step_outcome(self.params, robot[:, 0:2], robot_next[:, 0:2], robot[:, 5:7], humans[..., 0:2],
+                           humans_next[..., 0:2], humans[..., 4], mask, step)
+        return TensorDict(
+            {
+                ("robot", "state"): robot_next,
+                ("humans", "state"): humans_next,
+                ("humans", "history"): shift_history(tensordict.get(("humans", "history")), humans_next),
+                ("humans", "goal"): goal,
+                ("humans", "mask"): mask,
+                ("humans", "static"): static,
+                "step_count": step,
+                "time": step.to(torch.float32) * self.cfg.time_step,
+                ("info", "event"): out["event"],
+                ("info", "d_min"): out["d_min"],
+                ("info", "discomfort"): out["discomfort"],
+                ("info", "phase"): info.get("phase"),
+                ("info", "episode"): info.get("episode"),
+                "reward": out["reward"],
+                "terminated": out["terminated"],
+                "truncated": out["truncated"],
+                "done": out["terminated"] | out["truncated"],
+            },
+            batch_size=self.batch_size,
+        )

@@ -1,0 +1,222 @@
+"""Robot kinematics, separation, reward and the one-step lookahead (SPEC §1.4-1.5, §2).
+
+One outcome function, :func:`step_outcome`, decides collision, goal, discomfort, timeout and the
+reward. The simulator calls it with ORCA-moved humans; :func:`lookahead` calls it with
+constant-velocity humans for K candidate robot velocities. All functions work over any leading
+batch dims (``()``, ``[B]``, ``[B, K]``, ...).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+
+from astg_rl.envs.config import EnvConfig
+
+# Event codes of ("info", "event").
+EVENT_NONE = 0
+EVENT_SUCCESS = 1
+EVENT_COLLISION = 2
+EVENT_TIMEOUT = 3
+EVENT_NAMES = {EVENT_NONE: "none", EVENT_SUCCESS: "success", EVENT_COLLISION: "collision",
+               EVENT_TIMEOUT: "timeout"}
+
+# Columns of ("robot", "state") and ("humans", "state").
+ROBOT_FIELDS = ("px", "py", "vx", "vy", "radius", "gx", "gy", "v_pref", "theta")
+HUMAN_FIELDS = ("px", "py", "vx", "vy", "radius")
+
+
+@dataclass(frozen=True)
+class StepParams:
+    """The numbers the outcome of a step depends on (taken from an :class:`EnvConfig`)."""
+
+    time_step: float
+    max_steps: int
+    robot_radius: float
+    discomfort_dist: float
+    reward_success: float
+    reward_collision: float
+    discomfort_scale: float
+    reward_timeout: float
+
+    @classmethod
+    def from_config(cls, cfg: EnvConfig) -> "StepParams":
+        return cls(
+            time_step=cfg.time_step,
+            max_steps=cfg.max_steps,
+            robot_radius=cfg.robot.radius,
+            discomfort_dist=cfg.discomfort_dist,
+            reward_success=cfg.reward.success,
+            reward_collision=cfg.reward.collision,
+            discomfort_scale=cfg.reward.discomfort_scale,
+            reward_timeout=cfg.reward.timeout,
+        )
+
+
+def action_velocities(n_speeds: int = 5, n_headings: int = 16, v_pref: float = 1.0) -> torch.Tensor:
+    """The discrete holonomic action set [1 + n_speeds * n_headings, 2] (vx, vy), world frame.
+
+    Index 0 is stop; index ``1 + h * n_speeds + k`` is speed k (exponentially spaced,
+    ``(e^{(k+1)/S} - 1) / (e - 1) * v_pref``) along heading h of ``linspace(0, 2π, H)``.
+    """
+    k = torch.arange(n_speeds, dtype=torch.float64)
+    speeds = (torch.exp((k + 1) / n_speeds) - 1) / (math.e - 1) * v_pref
+    headings = torch.arange(n_headings, dtype=torch.float64) * (2 * math.pi / n_headings)
+    vx = torch.cos(headings)[:, None] * speeds[None, :]
+    vy = torch.sin(headings)[:, None] * speeds[None, :]
+    moves = torch.stack([vx.reshape(-1), vy.reshape(-1)], dim=-1)
+    return torch.cat([torch.zeros(1, 2, dtype=torch.float64), moves]).to(torch.float32)
+
+
+def preferred_velocity(position: torch.Tensor, goal: torch.Tensor, v_pref: torch.Tensor | float) -> torch.Tensor:
+    """goal − position, scaled down to length v_pref when longer (SPEC §1.2). [..., 2]."""
+    delta = goal - position
+    dist = delta.norm(dim=-1, keepdim=True)
+    v_pref = torch.as_tensor(v_pref, dtype=delta.dtype)
+    scale = torch.where(dist > v_pref, v_pref / dist.clamp_min(1e-12), torch.ones_like(dist))
+    return delta * scale
+
+
+def clip_speed(velocity: torch.Tensor, v_max: float) -> torch.Tensor:
+    """Scales velocities [..., 2] whose norm exceeds ``v_max`` down to ``v_max``."""
+    speed = velocity.norm(dim=-1, keepdim=True)
+    return velocity * torch.where(speed > v_max, v_max / speed.clamp_min(1e-12), torch.ones_like(speed))
+
+
+def closest_approach(rel_start: torch.Tensor, rel_end: torch.Tensor) -> torch.Tensor:
+    """Distance from the origin to the segment rel_start → rel_end. [..., 2] -> [...]."""
+    seg = rel_end - rel_start
+    seg_sq = (seg * seg).sum(-1)
+    t = -(rel_start * seg).sum(-1) / seg_sq.clamp_min(1e-12)
+    t = torch.where(seg_sq > 0, t.clamp(0.0, 1.0), torch.zeros_like(t))
+    return (rel_start + t.unsqueeze(-1) * seg).norm(dim=-1)
+
+
+def step_outcome(
+    params: StepParams,
+    robot_pos: torch.Tensor,
+    robot_pos_next: torch.Tensor,
+    goal: torch.Tensor,
+    human_pos: torch.Tensor,
+    human_pos_next: torch.Tensor,
+    human_radius: torch.Tensor,
+    human_mask: torch.Tensor,
+    step_next: torch.Tensor,
+) -> dict[str, torch.Tensor]:
+    """The outcome of one step (SPEC §1.4), over any leading dims ``*L``.
+
+    Shapes in: robot_pos, robot_pos_next, goal [*L, 2]; human_pos, human_pos_next [*L, N, 2];
+    human_radius, human_mask [*L, N]; step_next [*L, 1] (step count after the step).
+    Out: reward [*L, 1] float, event [*L] int64 (EVENT_*), d_min [*L, 1] (+inf without humans),
+    discomfort [*L, 1] bool (the step is a discomfort step: no other event and d_min below the
+    discomfort distance), terminated, truncated [*L, 1] bool.
+    Order: timeout → collision → goal → discomfort → nothing.
+    """
+    p = params
+    gap = closest_approach(human_pos - robot_pos.unsqueeze(-2), human_pos_next - robot_pos_next.unsqueeze(-2))
+    gap = gap - human_radius - p.robot_radius
+    gap = torch.where(human_mask, gap, torch.full_like(gap, math.inf))
+    if gap.shape[-1] > 0:
+        d_min = gap.min(dim=-1, keepdim=True).values
+    else:
+        d_min = torch.full((*gap.shape[:-1], 1), math.inf, dtype=gap.dtype)
+    timeout, d_min = torch.broadcast_tensors(step_next >= p.max_steps, d_min)
+    collision = ~timeout & (d_min < 0)
+    reached = (robot_pos_next - goal).norm(dim=-1, keepdim=True) < p.robot_radius
+    success = ~timeout & ~collision & reached
+    discomfort = ~timeout & ~collision & ~success & (d_min < p.discomfort_dist)
+    reward = torch.where(discomfort, (d_min - p.discomfort_dist) * p.discomfort_scale * p.time_step,
+                         torch.zeros_like(d_min))
+    reward = torch.where(success, torch.full_like(reward, p.reward_success), reward)
+    reward = torch.where(collision, torch.full_like(reward, p.reward_collision), reward)
+    reward = torch.where(timeout, torch.full_like(reward, p.reward_timeout), reward)
+    event = torch.full(d_min.shape, EVENT_NONE, dtype=torch.int64)
+    event = torch.where(success, EVENT_SUCCESS, event)
+    event = torch.where(collision, EVENT_COLLISION, event)
+    event = torch.where(timeout, EVENT_TIMEOUT, event)
+    return {
+        "reward": reward,
+        "event": event.squeeze(-1),
+        "d_min": d_min,
+        "discomfort": discomfort,
+        "terminated": collision | success,
+        "truncated": timeout,
+    }
+
+
+def robot_next_state(robot_state: torch.Tensor, velocity: torch.Tensor, time_step: float) -> torch.Tensor:
+    """Holonomic robot moved by ``velocity`` for one step: [..., 9], [..., 2] -> [..., 9].
+
+    Position += velocity·Δt, velocity := velocity; radius, goal, v_pref and θ are kept.
+    """
+    lead = torch.broadcast_shapes(robot_state.shape[:-1], velocity.shape[:-1])
+    robot_state = robot_state.expand(*lead, robot_state.shape[-1])
+    velocity = velocity.expand(*lead, 2)
+    pos = robot_state[..., 0:2] + velocity * time_step
+    return torch.cat([pos, velocity, robot_state[..., 4:]], dim=-1)
+
+
+def constant_velocity_humans(human_state: torch.Tensor, time_step: float) -> torch.Tensor:
+    """Humans moved at their current velocity for one step: [..., N, 5] -> [..., N, 5].
+
+    Static humans have velocity 0 in the state, so they stay where they are.
+    """
+    pos = human_state[..., 0:2] + human_state[..., 2:4] * time_step
+    return torch.cat([pos, human_state[..., 2:]], dim=-1)
+
+
+def shift_history(history: torch.Tensor, frame: torch.Tensor) -> torch.Tensor:
+    """Drops the oldest frame and appends ``frame``: [..., N, H, 5], [..., N, 5] -> [..., N, H, 5]."""
+    return torch.cat([history[..., 1:, :], frame.unsqueeze(-2)], dim=-2)
+
+
+def lookahead(td: TensorDictBase, velocities: torch.Tensor, params: StepParams) -> TensorDict:
+    """Propagates observation ``td`` [*B] under K candidate robot velocities (SPEC §2).
+
+    velocities: [K, 2] or [*B, K, 2]. Humans move at constant velocity (static ones stay), the
+    reward comes from :func:`step_outcome`, the history window shifts in the propagated frame.
+    Returns a TensorDict [*B, K] with ("robot", "state"), ("humans", "state" | "history" | "mask" |
+    "static"), "reward", "terminated" and ("info", "event" | "d_min" | "discomfort"); the human
+    entries are expanded views (humans do not depend on the robot's action).
+    """
+    batch = td.batch_size
+    k = velocities.shape[-2]
+    robot = td.get(("robot", "state")).unsqueeze(-2)  # [*B, 1, 9]
+    humans = td.get(("humans", "state"))
+    mask = td.get(("humans", "mask"))
+    step = td.get("step_count").unsqueeze(-2)  # [*B, 1, 1]
+    robot_next = robot_next_state(robot, velocities.expand(*batch, k, 2), params.time_step)
+    humans_next = constant_velocity_humans(humans, params.time_step)
+    history_next = shift_history(td.get(("humans", "history")), humans_next)
+    out = step_outcome(
+        params,
+        robot[..., 0:2],
+        robot_next[..., 0:2],
+        robot_next[..., 5:7],
+        humans[..., 0:2].unsqueeze(-3),
+        humans_next[..., 0:2].unsqueeze(-3),
+        humans[..., 4].unsqueeze(-2),
+        mask.unsqueeze(-2),
+        step + 1,
+    )
+    n = humans.shape[-2]
+    shape = (*batch, k)
+    return TensorDict(
+        {
+            ("robot", "state"): robot_next,
+            ("humans", "state"): humans_next.unsqueeze(-3).expand(*shape, n, humans.shape[-1]),
+            ("humans", "history"): history_next.unsqueeze(-4).expand(*shape, *history_next.shape[-3:]),
+            ("humans", "mask"): mask.unsqueeze(-2).expand(*shape, n),
+            ("humans", "static"): td.get(("humans", "static")).unsqueeze(-2).expand(*shape, n),
+            "step_count": (step + 1).expand(*shape, 1),
+            "reward": out["reward"],
+            "terminated": out["terminated"],
+            ("info", "event"): out["event"],
+            ("info", "d_min"): out["d_min"],
+            ("info", "discomfort"): out["discomfort"],
+        },
+        batch_size=shape,
+    )

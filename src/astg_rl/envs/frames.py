@@ -1,0 +1,52 @@
+"""The robot-centric transform of SPEC §1.6 (paper eq. 1), over any leading dims.
+
+The frame has its origin at the robot and its x-axis pointing to the goal,
+``rot = atan2(gy − py, gx − px)``. Past frames of the human window are expressed in the same
+(current) robot frame.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def goal_frame(robot_state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """cos(rot), sin(rot) of the goal-aligned frame: [..., 9] -> ([..., 1], [..., 1])."""
+    rot = torch.atan2(robot_state[..., 6:7] - robot_state[..., 1:2], robot_state[..., 5:6] - robot_state[..., 0:1])
+    return torch.cos(rot), torch.sin(rot)
+
+
+def rotate(xy: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch.Tensor:
+    """World vectors [..., 2] into the frame rotated by rot (cos, sin broadcast to [..., 1])."""
+    x, y = xy[..., 0:1], xy[..., 1:2]
+    return torch.cat([x * cos + y * sin, -x * sin + y * cos], dim=-1)
+
+
+def robot_centric_robot(robot_state: torch.Tensor) -> torch.Tensor:
+    """s^r = [d_g, vx', vy', v_pref, r]: [..., 9] -> [..., 5]."""
+    cos, sin = goal_frame(robot_state)
+    d_goal = (robot_state[..., 5:7] - robot_state[..., 0:2]).norm(dim=-1, keepdim=True)
+    vel = rotate(robot_state[..., 2:4], cos, sin)
+    return torch.cat([d_goal, vel, robot_state[..., 7:8], robot_state[..., 4:5]], dim=-1)
+
+
+def robot_centric_humans(robot_state: torch.Tensor, human_state: torch.Tensor) -> torch.Tensor:
+    """s^i = [px', py', vx', vy', r^i, d^i, r^i + r] for every human.
+
+    robot_state [..., 9]; human_state [..., N, 5] or a window [..., N, H, 5] (every frame in the
+    current robot frame). Returns [..., N, 7] or [..., N, H, 7].
+    """
+    extra = human_state.dim() - robot_state.dim()  # 1 for [N, 5], 2 for [N, H, 5]
+    robot = robot_state.reshape(*robot_state.shape[:-1], *([1] * extra), robot_state.shape[-1])
+    cos, sin = goal_frame(robot)
+    rel = human_state[..., 0:2] - robot[..., 0:2]
+    pos = rotate(rel, cos, sin)
+    vel = rotate(human_state[..., 2:4], cos, sin)
+    radius = human_state[..., 4:5]
+    dist = rel.norm(dim=-1, keepdim=True)
+    return torch.cat([pos, vel, radius, dist, radius + robot[..., 4:5].expand_as(radius)], dim=-1)
+
+
+def robot_centric(robot_state: torch.Tensor, human_state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(s^r [..., 5], s^i [..., N, 7]) of SPEC §1.6."""
+    return robot_centric_robot(robot_state), robot_centric_humans(robot_state, human_state)

@@ -1,0 +1,155 @@
+"""ORCA through pyrvo (RVO2 2.0): the humans of every world, and the ORCA robot's planner.
+
+:class:`HumanCrowd` keeps one RVO2 simulator per world holding every real human (dynamic and
+static, the robot excluded: it is invisible). A simulator is built at reset and stepped. It is a
+function of the tensordict: before a step, a world whose tensordict state differs from what its
+simulator holds (a replayed or restored state) gets its positions and velocities written back, and
+a world whose episode differs from the one its simulator was built for is rebuilt. RVO2 works in
+float32, as the tensordict does, so the round trip is exact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyrvo
+import torch
+
+from astg_rl.envs.config import ConfigError, EnvConfig, ORCAConfig
+from astg_rl.envs.dynamics import preferred_velocity
+
+
+def make_simulator(orca: ORCAConfig, time_step: float) -> "pyrvo.RVOSimulator":
+    """An empty RVO2 simulator with the ORCA parameters of SPEC §1.2."""
+    return pyrvo.RVOSimulator(
+        time_step, orca.neighbor_dist, orca.max_neighbors, orca.time_horizon,
+        orca.time_horizon_obst, 0.3, 1.0,
+    )
+
+
+def add_agent(sim, orca: ORCAConfig, position, velocity, radius: float, max_speed: float) -> int:
+    """Adds an agent with the ORCA parameters; ``radius`` is the body radius inside RVO2."""
+    return sim.add_agent(
+        position, orca.neighbor_dist, orca.max_neighbors, orca.time_horizon,
+        orca.time_horizon_obst, radius, max_speed, velocity,
+    )
+
+
+class HumanCrowd:
+    """The ORCA humans of B worlds, one RVO2 simulator each.
+
+    Arrays in and out are NumPy float32, batch-first: state [B, N, 5] (px, py, vx, vy, r),
+    goal [B, N, 2], static and mask [B, N] bool, key [B] int64 (the episode each world runs).
+    """
+
+    def __init__(self, batch: int, n_humans: int, cfg: EnvConfig):
+        self.cfg = cfg
+        self.sims: list = [None] * batch
+        self.keys = np.full(batch, -1, dtype=np.int64)
+        self.dynamic: list[np.ndarray] = [np.zeros(0, dtype=np.int64)] * batch  # slots of dynamic humans
+        self.agent_of: list[dict[int, int]] = [{} for _ in range(batch)]  # slot -> RVO2 agent id
+        self.held = np.full((batch, n_humans, 4), np.nan, dtype=np.float32)  # pos/vel each sim holds
+
+    def build(self, b: int, key: int, state: np.ndarray, static: np.ndarray, mask: np.ndarray) -> None:
+        """(Re)builds world b's simulator from its human state [N, 5]."""
+        cfg = self.cfg
+        sim = make_simulator(cfg.orca, cfg.time_step)
+        agent_of = {}
+        for slot in np.flatnonzero(mask):
+            px, py, vx, vy, r = state[slot].tolist()
+            max_speed = 0.0 if static[slot] else cfg.human.v_pref
+            agent_of[int(slot)] = add_agent(sim, cfg.orca, (px, py), (vx, vy), r + cfg.orca.radius_margin, max_speed)
+        self.sims[b] = sim
+        self.agent_of[b] = agent_of
+        self.dynamic[b] = np.flatnonzero(mask & ~static)
+        self.keys[b] = key
+        self.held[b] = state[:, :4]
+
+    def _write_back(self, b: int, state: np.ndarray) -> None:
+        sim = self.sims[b]
+        for slot, agent in self.agent_of[b].items():
+            px, py, vx, vy = state[slot, :4].tolist()
+            sim.set_agent_position(agent, (px, py))
+            sim.set_agent_velocity(agent, (vx, vy))
+        self.held[b] = state[:, :4]
+
+    def step(self, state: np.ndarray, goal: np.ndarray, static: np.ndarray, mask: np.ndarray,
+             key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One ORCA step of every world; returns new positions and velocities [B, N, 2]."""
+        rebuild = key != self.keys
+        stale = (state[..., :4] != self.held).any(axis=(1, 2))
+        for b in np.flatnonzero(rebuild):
+            self.build(b, int(key[b]), state[b], static[b], mask[b])
+        for b in np.flatnonzero(stale & ~rebuild):
+            self._write_back(b, state[b])
+        pref = preferred_velocity(torch.from_numpy(state[..., 0:2]), torch.from_numpy(goal),
+                                  self.cfg.human.v_pref).tolist()
+        pos, vel = state[..., 0:2].copy(), state[..., 2:4].copy()
+        for b, sim in enumerate(self.sims):
+            slots = self.dynamic[b]
+            agents = [self.agent_of[b][int(s)] for s in slots]
+            pref_b = pref[b]
+            for slot, agent in zip(slots.tolist(), agents):
+                sim.set_agent_pref_velocity(agent, pref_b[slot])
+            sim.do_step()
+            if len(agents):
+                pos[b, slots] = [sim.get_agent_position(a).to_tuple() for a in agents]
+                vel[b, slots] = [sim.get_agent_velocity(a).to_tuple() for a in agents]
+        self.held[..., 0:2] = pos
+        self.held[..., 2:4] = vel
+        return pos, vel
+
+
+class ORCARobotPlanner:
+    """The ORCA robot: per world, an RVO2 simulator with the robot as agent 0 and every human.
+
+    The robot sees the humans; their preferred velocity is unknown to it and set to zero (static
+    humans get max speed 0, so the robot alone avoids them). ``safety_space`` is added to every
+    radius (0.15 for the imitation demonstrations, since the humans do not see the robot).
+    """
+
+    def __init__(self, cfg: EnvConfig, safety_space: float = 0.0):
+        if safety_space < 0:
+            raise ConfigError(f"safety_space: must be non-negative, got {safety_space!r}")
+        self.cfg = cfg
+        self.safety_space = safety_space
+        self._sims: dict[int, tuple[tuple, object, list[int]]] = {}
+
+    def _simulator(self, b: int, robot: list[float], humans: np.ndarray, static: np.ndarray,
+                   mask: np.ndarray):
+        signature = (tuple(mask.tolist()), tuple(static.tolist()), tuple(humans[:, 4].tolist()), robot[4])
+        cached = self._sims.get(b)
+        if cached is not None and cached[0] == signature:
+            return cached[1], cached[2]
+        cfg, margin = self.cfg, self.cfg.orca.radius_margin + self.safety_space
+        sim = make_simulator(cfg.orca, cfg.time_step)
+        add_agent(sim, cfg.orca, (robot[0], robot[1]), (robot[2], robot[3]), robot[4] + margin, robot[7])
+        agents = []
+        for slot in np.flatnonzero(mask):
+            max_speed = 0.0 if static[slot] else cfg.human.v_pref
+            agents.append(int(slot))
+            add_agent(sim, cfg.orca, tuple(humans[slot, 0:2].tolist()), tuple(humans[slot, 2:4].tolist()),
+                      float(humans[slot, 4]) + margin, max_speed)
+        self._sims[b] = (signature, sim, agents)
+        return sim, agents
+
+    def velocity(self, robot_state: torch.Tensor, human_state: torch.Tensor, static: torch.Tensor,
+                 mask: torch.Tensor) -> torch.Tensor:
+        """Robot velocities [B, 2] for robot_state [B, 9], human_state [B, N, 5], masks [B, N]."""
+        robots = robot_state.detach().cpu().numpy()
+        humans = human_state.detach().cpu().numpy()
+        static_np, mask_np = static.cpu().numpy(), mask.cpu().numpy()
+        pref = preferred_velocity(robot_state[..., 0:2], robot_state[..., 5:7], robot_state[..., 7:8]).tolist()
+        out = np.zeros((robots.shape[0], 2), dtype=np.float32)
+        for b in range(robots.shape[0]):
+            robot = robots[b].tolist()
+            sim, agents = self._simulator(b, robot, humans[b], static_np[b], mask_np[b])
+            sim.set_agent_position(0, (robot[0], robot[1]))
+            sim.set_agent_velocity(0, (robot[2], robot[3]))
+            sim.set_agent_pref_velocity(0, pref[b])
+            for agent, slot in enumerate(agents, start=1):
+                sim.set_agent_position(agent, tuple(humans[b, slot, 0:2].tolist()))
+                sim.set_agent_velocity(agent, tuple(humans[b, slot, 2:4].tolist()))
+                sim.set_agent_pref_velocity(agent, (0.0, 0.0))
+            sim.do_step()
+            out[b] = sim.get_agent_velocity(0).to_tuple()
+        return torch.from_numpy(out).to(robot_state.device)

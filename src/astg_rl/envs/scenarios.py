@@ -1,0 +1,255 @@
+"""Scenario registry: how the humans of one episode are placed (SPEC §1.2-1.3).
+
+A scenario turns a NumPy generator into a :class:`World` (dynamic starts and goals, static
+positions). Every scenario has ``n`` circle-crossing dynamic humans; its static humans are placed
+after them with the same clearance test against every start and goal already placed (the robot's
+included). Placement that keeps failing raises :class:`PlacementError` after ``max_tries`` redraws.
+
+Add a scenario with a subclass of :class:`Scenario` and :func:`register_scenario`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+import numpy as np
+
+from astg_rl.envs.config import ConfigError, EnvConfig
+
+
+class PlacementError(RuntimeError):
+    """The scenario could not place its humans within the allowed number of tries."""
+
+
+@dataclass(frozen=True)
+class World:
+    """One episode's initial layout, in metres, world frame.
+
+    dynamic_start, dynamic_goal: [n, 2]; static_position: [m, 2].
+    """
+
+    dynamic_start: np.ndarray
+    dynamic_goal: np.ndarray
+    static_position: np.ndarray
+
+
+class _Occupied:
+    """Points already placed (starts and goals) with the radius of the body standing there."""
+
+    def __init__(self) -> None:
+        self.points: list[tuple[float, float]] = []
+        self.radii: list[float] = []
+
+    def add(self, point: np.ndarray, radius: float) -> None:
+        self.points.append((float(point[0]), float(point[1])))
+        self.radii.append(radius)
+
+    def free(self, candidates: np.ndarray, radius: float, clearance: float) -> bool:
+        """True if every candidate [k, 2] keeps ``radius + r_other + clearance`` from all points."""
+        if not self.points:
+            return True
+        pts = np.asarray(self.points)
+        gaps = np.linalg.norm(candidates[:, None, :] - pts[None], axis=-1)
+        return bool((gaps >= radius + np.asarray(self.radii) + clearance).all())
+
+
+class Scenario:
+    """Base scenario: circle-crossing dynamic humans and no static ones."""
+
+    name = "circle_crossing"
+    default_dynamic = 5
+    default_static = 0
+    fixed_static: int | None = None  # formations have a fixed size
+
+    def counts(self, cfg: EnvConfig) -> tuple[int, int]:
+        """(n_dynamic, n_static) for this config."""
+        n = self.default_dynamic if cfg.n_dynamic is None else cfg.n_dynamic
+        m = self.default_static if cfg.n_static is None else cfg.n_static
+        return n, m
+
+    def check_counts(self, cfg: EnvConfig) -> None:
+        if self.fixed_static is not None and cfg.n_static not in (None, self.fixed_static):
+            raise ConfigError(
+                f"env.n_static: scenario {self.name!r} has exactly {self.fixed_static} static "
+                f"humans, got {cfg.n_static}"
+            )
+        if self.fixed_static is None and self.default_static == 0 and cfg.n_static:
+            raise ConfigError(
+                f"env.n_static: scenario {self.name!r} has no static humans; use 'distributed' "
+                f"for {cfg.n_static} static humans"
+            )
+
+    def sample(self, rng: np.random.Generator, cfg: EnvConfig) -> World:
+        n, m = self.counts(cfg)
+        occupied = _Occupied()
+        occupied.add(np.asarray(cfg.robot_start), cfg.robot.radius)
+        occupied.add(np.asarray(cfg.robot_goal), cfg.robot.radius)
+        start, goal = _circle_crossing(rng, cfg, n, occupied, self.name)
+        static = self.place_static(rng, cfg, m, occupied)
+        return World(start, goal, static)
+
+    def place_static(
+        self, rng: np.random.Generator, cfg: EnvConfig, m: int, occupied: _Occupied
+    ) -> np.ndarray:
+        return np.zeros((0, 2))
+
+
+def _circle_crossing(
+    rng: np.random.Generator, cfg: EnvConfig, n: int, occupied: _Occupied, name: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """SPEC §1.2: start on the circle plus noise, goal the mirror point; rejection on clearance."""
+    r, v_pref = cfg.human.radius, cfg.human.v_pref
+    noise = cfg.placement.start_noise * v_pref
+    starts, goals = np.zeros((n, 2)), np.zeros((n, 2))
+    for i in range(n):
+        for _ in range(cfg.placement.max_tries):
+            angle = rng.uniform(0.0, 2.0 * math.pi)
+            jitter = rng.uniform(-noise, noise, size=2)
+            start = cfg.circle_radius * np.array([math.cos(angle), math.sin(angle)]) + jitter
+            if occupied.free(start[None], r, cfg.placement.clearance):
+                break
+        else:
+            raise PlacementError(
+                f"scenario {name!r}: could not place dynamic human {i + 1} of {n} after "
+                f"{cfg.placement.max_tries} tries on a {cfg.circle_radius} m circle; "
+                f"lower env.n_dynamic"
+            )
+        starts[i], goals[i] = start, -start
+        occupied.add(start, r)
+        occupied.add(-start, r)
+    return starts, goals
+
+
+def _uniform_in_disk(rng: np.random.Generator, radius: float) -> np.ndarray:
+    rho = radius * math.sqrt(rng.uniform())
+    phi = rng.uniform(0.0, 2.0 * math.pi)
+    return np.array([rho * math.cos(phi), rho * math.sin(phi)])
+
+
+def _robot_axes(cfg: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vector along the robot's start→goal axis, and its left perpendicular."""
+    along = np.asarray(cfg.robot_goal, dtype=float) - np.asarray(cfg.robot_start, dtype=float)
+    along = along / max(np.linalg.norm(along), 1e-9)
+    across = np.array([along[1], -along[0]])  # (0, 1) -> (1, 0): rows lie along x
+    return along, across
+
+
+class Distributed(Scenario):
+    """`distributed` (DS): m static humans, each uniform in a disk around the origin."""
+
+    name = "distributed"
+    default_static = 2
+
+    def place_static(self, rng, cfg, m, occupied):
+        r = cfg.human.radius
+        out = np.zeros((m, 2))
+        for j in range(m):
+            for _ in range(cfg.placement.max_tries):
+                pos = _uniform_in_disk(rng, cfg.placement.static_disk_radius)
+                if occupied.free(pos[None], r, cfg.placement.clearance):
+                    break
+            else:
+                raise PlacementError(
+                    f"scenario {self.name!r}: could not place static human {j + 1} of {m} after "
+                    f"{cfg.placement.max_tries} tries in a {cfg.placement.static_disk_radius} m "
+                    f"disk; lower env.n_static"
+                )
+            out[j] = pos
+            occupied.add(pos, r)
+        return out
+
+
+class Formation(Scenario):
+    """A rigid group of static humans: offsets around a centre drawn in a disk, then jittered."""
+
+    fixed_static = 5
+    default_static = 5
+
+    def offsets(self, cfg: EnvConfig) -> np.ndarray:
+        """Member offsets [m, 2] from the group centre, world frame."""
+        raise NotImplementedError
+
+    def place_static(self, rng, cfg, m, occupied):
+        r, p = cfg.human.radius, cfg.placement
+        offsets = self.offsets(cfg)
+        for _ in range(p.max_tries):
+            centre = _uniform_in_disk(rng, p.group_disk_radius)
+            members = centre + offsets + rng.uniform(-p.jitter, p.jitter, size=offsets.shape)
+            if occupied.free(members, r, p.clearance):
+                break
+        else:
+            raise PlacementError(
+                f"scenario {self.name!r}: could not place the formation after {p.max_tries} "
+                f"tries; lower env.n_dynamic or env.placement.clearance"
+            )
+        for pos in members:
+            occupied.add(pos, r)
+        return members
+
+
+class Row3And2(Formation):
+    """`row3and2` (RO): a row of 3 nearer the robot's start and a row of 2 behind it.
+
+    Rows run perpendicular to the start–goal axis; members ``row_spacing`` apart; rows
+    ``row_gap`` apart along the axis, symmetric about the group centre.
+    """
+
+    name = "row3and2"
+
+    def offsets(self, cfg):
+        along, across = _robot_axes(cfg)
+        p = cfg.placement
+        rows = []
+        for count, side in ((3, -0.5), (2, 0.5)):
+            for k in range(count):
+                lateral = (k - (count - 1) / 2.0) * p.row_spacing
+                rows.append(lateral * across + side * p.row_gap * along)
+        return np.asarray(rows)
+
+
+class Concave5(Formation):
+    """`concave5` (CO): 5 humans on a half circle opening towards the robot's start (a cup)."""
+
+    name = "concave5"
+
+    def offsets(self, cfg):
+        along, across = _robot_axes(cfg)
+        phi = np.linspace(0.0, math.pi, 5)
+        radius = cfg.placement.concave_radius
+        return radius * (np.cos(phi)[:, None] * across + np.sin(phi)[:, None] * along)
+
+
+class TrainMix(Distributed):
+    """The paper's training scenario: 5 dynamic humans + 2 `distributed` static ones."""
+
+    name = "train_mix"
+    default_dynamic = 5
+    default_static = 2
+
+
+SCENARIOS: dict[str, Scenario] = {}
+
+
+def register_scenario(cls: type[Scenario]) -> type[Scenario]:
+    """Class decorator (or plain call) adding a scenario to :data:`SCENARIOS` under ``cls.name``."""
+    SCENARIOS[cls.name] = cls()
+    return cls
+
+
+for _cls in (Scenario, Distributed, Row3And2, Concave5, TrainMix):
+    register_scenario(_cls)
+
+PHASES: dict[str, int] = {"train": 0, "val": 1, "test": 2}
+
+
+def episode_rng(seed: int, phase: str, episode: int) -> np.random.Generator:
+    """The generator of episode ``episode`` of ``phase``: disjoint streams per phase and episode."""
+    if phase not in PHASES:
+        raise ConfigError(f"phase: unknown phase {phase!r}; known: {sorted(PHASES)}")
+    return np.random.default_rng([seed, PHASES[phase], episode])
+
+
+def sample_world(cfg: EnvConfig, phase: str, episode: int) -> World:
+    """The fixed world of episode ``episode`` of ``phase`` under ``cfg``."""
+    return SCENARIOS[cfg.scenario].sample(episode_rng(cfg.seed, phase, episode), cfg)
+
