@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Mapping
 
 
@@ -119,16 +120,6 @@ class EnvConfig:
         cfg.validate()
         return cfg
 
-    @classmethod
-    def from_yaml(cls, path: str, **overrides: Any) -> "EnvConfig":
-        import yaml
-
-        with open(path) as f:
-            data = yaml.safe_load(f) or {}
-        if not isinstance(data, Mapping):
-            raise ConfigError(f"{path}: expected a mapping of env keys, got {type(data).__name__}")
-        return cls.from_dict(data, **overrides)
-
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
@@ -226,3 +217,63 @@ def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
                 value = tuple(value)
             kwargs[name] = value
     return cls(**kwargs)
+
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    """Reads one env YAML, merging the files of its ``defaults`` list (same folder) under it."""
+    import yaml
+
+    if not path.is_file():
+        raise ConfigError(f"env config: no such file {str(path)!r}")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as err:
+        raise ConfigError(f"env config {path.name}: not valid YAML ({str(err).splitlines()[0]})") from None
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"env config {path.name}: expected a mapping of env keys")
+    merged: dict[str, Any] = {}
+    for base in data.pop("defaults", []) or []:
+        if base == "_self_":
+            continue
+        _deep_update(merged, _read_yaml(path.parent / f"{base}.yaml"))
+    _deep_update(merged, data)
+    return merged
+
+
+def _deep_update(target: dict[str, Any], source: Mapping[str, Any]) -> None:
+    for key, value in source.items():
+        if isinstance(value, Mapping) and isinstance(target.get(key), dict):
+            _deep_update(target[key], value)
+        else:
+            target[key] = value
+
+
+def env_config_names() -> list[str]:
+    """Names of the env configs shipped in ``configs/env``."""
+    return sorted(p.stem for p in (CONFIG_DIR / "env").glob("*.yaml"))
+
+
+def load_env_config(name_or_path: str = "default", overrides: Mapping[str, Any] | None = None) -> EnvConfig:
+    """An env config by shipped name (``configs/env/<name>.yaml``) or YAML path, plus overrides.
+
+    ``overrides`` maps dotted keys to values, e.g. ``{"n_dynamic": 10, "robot.radius": 0.4}``.
+    """
+    path = Path(name_or_path)
+    if path.suffix not in (".yaml", ".yml"):
+        if name_or_path not in env_config_names():
+            raise ConfigError(f"env: unknown env config {name_or_path!r}; known: {env_config_names()}")
+        path = CONFIG_DIR / "env" / f"{name_or_path}.yaml"
+    data = _read_yaml(path)
+    for dotted, value in (overrides or {}).items():
+        node = data
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"env.{dotted}: {part!r} is not a group of keys")
+            node = child
+        node[leaf] = value
+    return EnvConfig.from_dict(data)

@@ -1,8 +1,9 @@
 """CrowdNavEnv: B independent crowd worlds stepped as one batch (SPEC §1).
 
 All simulation state lives in the tensordict (keys below, batch-first); the only thing the env keeps
-besides its config is one pyrvo simulator per world, which is a function of that state (see
-:mod:`astg_rl.envs.orca`) and an episode counter per phase.
+besides its config is one pyrvo simulator per world, which follows that state (a restored or edited
+tensordict steps the same as the original; see :mod:`astg_rl.envs.orca`), and an episode counter per
+phase.
 
 | key | shape | meaning |
 |---|---|---|
@@ -201,10 +202,9 @@ class CrowdNavEnv(EnvBase):
         start = step_outcome(self.params, rpos, rpos, robot_row[5:7].expand(k, 2), hpos, hpos,
                              new_humans[..., 4], new_mask, torch.zeros(k, 1, dtype=torch.int64))
         info.get("d_min")[idx] = start["d_min"]
-        keys = self._world_keys(info)
         humans_np, static_np, mask_np = humans.numpy(), out.get(("humans", "static")).numpy(), mask.numpy()
         for world in worlds:
-            self._crowd.build(world, int(keys[world]), humans_np[world], static_np[world], mask_np[world])
+            self._crowd.build(world, humans_np[world], static_np[world], mask_np[world])
         return out
 
     def _current_or_zeros(self, tensordict: TensorDictBase | None) -> TensorDict:
@@ -216,11 +216,6 @@ class CrowdNavEnv(EnvBase):
                 if value is not None:
                     zeros.set(key, value.clone())
         return zeros
-
-    @staticmethod
-    def _world_keys(info: TensorDictBase) -> np.ndarray:
-        """One integer per world naming its (phase, episode), for the ORCA simulators."""
-        return (info.get("episode") * len(PHASES) + info.get("phase")).numpy()
 
     # ------------------------------------------------------------------ step
     def robot_velocity(self, action: torch.Tensor) -> torch.Tensor:
@@ -239,7 +234,7 @@ class CrowdNavEnv(EnvBase):
         step = tensordict.get("step_count") + 1
 
         robot_next = robot_next_state(robot, self.robot_velocity(tensordict.get("action")), self.cfg.time_step)
-        pos, vel = self._crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy(), self._world_keys(info))
+        pos, vel = self._crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy())
         humans_next = torch.cat([torch.from_numpy(pos), torch.from_numpy(vel), humans[..., 4:]], dim=-1)
         out = step_outcome(self.params, robot[:, 0:2], robot_next[:, 0:2], robot[:, 5:7], humans[..., 0:2],
                            humans_next[..., 0:2], humans[..., 4], mask, step)

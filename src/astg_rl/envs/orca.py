@@ -2,10 +2,10 @@
 
 :class:`HumanCrowd` keeps one RVO2 simulator per world holding every real human (dynamic and
 static, the robot excluded: it is invisible). A simulator is built at reset and stepped. It is a
-function of the tensordict: before a step, a world whose tensordict state differs from what its
-simulator holds (a replayed or restored state) gets its positions and velocities written back, and
-a world whose episode differs from the one its simulator was built for is rebuilt. RVO2 works in
-float32, as the tensordict does, so the round trip is exact.
+function of the tensordict: before a step, a world whose humans (mask, static flags, radii) differ
+from those its simulator was built with is rebuilt, and a world whose positions or velocities differ
+from what its simulator holds (a replayed, restored or edited state) gets them written back. RVO2
+works in float32, as the tensordict does, so the round trip is exact.
 """
 
 from __future__ import annotations
@@ -38,18 +38,23 @@ class HumanCrowd:
     """The ORCA humans of B worlds, one RVO2 simulator each.
 
     Arrays in and out are NumPy float32, batch-first: state [B, N, 5] (px, py, vx, vy, r),
-    goal [B, N, 2], static and mask [B, N] bool, key [B] int64 (the episode each world runs).
+    goal [B, N, 2], static and mask [B, N] bool.
     """
 
     def __init__(self, batch: int, n_humans: int, cfg: EnvConfig):
         self.cfg = cfg
         self.sims: list = [None] * batch
-        self.keys = np.full(batch, -1, dtype=np.int64)
+        self.built = np.full((batch, n_humans, 3), np.nan, dtype=np.float32)  # mask, static, radius
         self.dynamic: list[np.ndarray] = [np.zeros(0, dtype=np.int64)] * batch  # slots of dynamic humans
         self.agent_of: list[dict[int, int]] = [{} for _ in range(batch)]  # slot -> RVO2 agent id
         self.held = np.full((batch, n_humans, 4), np.nan, dtype=np.float32)  # pos/vel each sim holds
 
-    def build(self, b: int, key: int, state: np.ndarray, static: np.ndarray, mask: np.ndarray) -> None:
+    @staticmethod
+    def _signature(state: np.ndarray, static: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """What a simulator is built from, per human: [..., N, 3] (mask, static, radius)."""
+        return np.stack([mask, static, state[..., 4]], axis=-1).astype(np.float32)
+
+    def build(self, b: int, state: np.ndarray, static: np.ndarray, mask: np.ndarray) -> None:
         """(Re)builds world b's simulator from its human state [N, 5]."""
         cfg = self.cfg
         sim = make_simulator(cfg.orca, cfg.time_step)
@@ -61,7 +66,7 @@ class HumanCrowd:
         self.sims[b] = sim
         self.agent_of[b] = agent_of
         self.dynamic[b] = np.flatnonzero(mask & ~static)
-        self.keys[b] = key
+        self.built[b] = self._signature(state, static, mask)
         self.held[b] = state[:, :4]
 
     def _write_back(self, b: int, state: np.ndarray) -> None:
@@ -72,13 +77,13 @@ class HumanCrowd:
             sim.set_agent_velocity(agent, (vx, vy))
         self.held[b] = state[:, :4]
 
-    def step(self, state: np.ndarray, goal: np.ndarray, static: np.ndarray, mask: np.ndarray,
-             key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def step(self, state: np.ndarray, goal: np.ndarray, static: np.ndarray,
+             mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One ORCA step of every world; returns new positions and velocities [B, N, 2]."""
-        rebuild = key != self.keys
+        rebuild = (self._signature(state, static, mask) != self.built).any(axis=(1, 2))
         stale = (state[..., :4] != self.held).any(axis=(1, 2))
         for b in np.flatnonzero(rebuild):
-            self.build(b, int(key[b]), state[b], static[b], mask[b])
+            self.build(b, state[b], static[b], mask[b])
         for b in np.flatnonzero(stale & ~rebuild):
             self._write_back(b, state[b])
         pref = preferred_velocity(torch.from_numpy(state[..., 0:2]), torch.from_numpy(goal),

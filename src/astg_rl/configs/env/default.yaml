@@ -1,0 +1,42 @@
+# The crowd simulator of SPEC §1; every other env config starts from this one.
+scenario: circle_crossing  # scenario registry name: circle_crossing, distributed, row3and2, concave5, train_mix
+n_dynamic: null            # dynamic circle-crossing humans; null keeps the scenario's default (5)
+n_static: null             # static humans; null keeps the scenario's default (distributed: 2)
+time_step: 0.25            # Δt of one step (s)
+time_limit: 25.0           # the episode truncates once t >= time_limit (s): 100 steps
+circle_radius: 4.0         # radius of the crossing circle (m); the robot goes from (0, -R) to (0, R)
+discomfort_dist: 0.2       # body gap below which a step is a discomfort step (m)
+history: 4                 # frames H of human history in the observation (1 s)
+action_mode: discrete      # discrete: the 81 actions of SPEC §1.5; continuous: (vx, vy) velocities
+n_speeds: 5                # discrete speeds, exponentially spaced up to v_pref
+n_headings: 16             # discrete headings, evenly spaced over 2π
+seed: 0                    # base seed: episode i of a phase is a function of (seed, phase, i)
+robot:
+  radius: 0.3              # body radius (m)
+  v_pref: 1.0              # preferred and maximum speed (m/s)
+  start: null              # start position [x, y]; null means (0, -circle_radius)
+  goal: null               # goal position [x, y]; null means (0, circle_radius)
+human:
+  radius: 0.3              # body radius (m)
+  v_pref: 1.0              # preferred and maximum speed (m/s); static humans have 0
+orca:
+  neighbor_dist: 10.0      # RVO2 neighbour search distance (m)
+  max_neighbors: 10        # RVO2 neighbours considered per agent
+  time_horizon: 5.0        # RVO2 agent-agent horizon (s)
+  time_horizon_obst: 5.0   # RVO2 obstacle horizon (s)
+  radius_margin: 0.01      # added to every body radius inside RVO2 (m)
+reward:
+  success: 1.0             # reward for reaching the goal
+  collision: -0.25         # reward for touching a human
+  discomfort_scale: 0.5    # discomfort reward is (d_min - discomfort_dist) * scale * time_step
+  timeout: 0.0             # reward when the time runs out
+placement:
+  start_noise: 0.5         # each start coordinate gets U(-noise, noise) * v_pref (m)
+  clearance: 0.2           # extra gap between bodies when placing starts and goals (m)
+  static_disk_radius: 3.0  # distributed static humans lie uniform in this disk (m)
+  group_disk_radius: 1.5   # formation centres lie uniform in this disk (m)
+  jitter: 0.05             # each formation member moves by U(-jitter, jitter) per axis (m)
+  row_spacing: 0.7         # centre spacing inside a row of row3and2 (m)
+  row_gap: 1.5             # distance between the two rows of row3and2 (m)
+  concave_radius: 1.2      # half-circle radius of concave5 (m)
+  max_tries: 1000          # redraws per human or formation before placement fails with an error

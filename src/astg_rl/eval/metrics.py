@@ -1,0 +1,94 @@
+"""Per-episode statistics of batched rollouts and the metrics of SPEC §4.
+
+:class:`EpisodeTracker` accumulates, for B worlds at once, what each running episode needs for the
+metrics and emits one record per finished episode. :func:`summarize` turns records into the paper's
+metrics; every ratio is guarded (no success, no episode) and gives NaN rather than a crash.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDictBase
+
+from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS, EVENT_TIMEOUT
+
+RECORD_FIELDS = ("episode", "event", "steps", "discomfort_steps", "discounted_return", "min_separation",
+                 "path_length")
+
+
+class EpisodeTracker:
+    """Running per-world accumulators; :meth:`update` returns the records of finished episodes.
+
+    ``discount`` is γ̄ = γ^{Δt·v_pref}; the discounted return is Σ_t γ̄^t r_t (CrowdNav's total reward).
+    """
+
+    def __init__(self, num_worlds: int, discount: float):
+        self.discount = discount
+        self.ret = torch.zeros(num_worlds, dtype=torch.float64)
+        self.disc = torch.zeros(num_worlds, dtype=torch.int64)
+        self.min_sep = torch.full((num_worlds,), math.inf, dtype=torch.float64)
+        self.path = torch.zeros(num_worlds, dtype=torch.float64)
+
+    def update(self, td: TensorDictBase) -> dict[str, torch.Tensor]:
+        """Consumes a stepped tensordict [B] (with "next"); returns records {field: [F]} of the F
+        episodes that ended on this step."""
+        nxt = td.get("next")
+        step = td.get("step_count").squeeze(-1)
+        reward = nxt.get("reward").squeeze(-1).double()
+        self.ret += reward * self.discount ** step.double()
+        self.disc += nxt.get(("info", "discomfort")).squeeze(-1).long()
+        self.min_sep = torch.minimum(self.min_sep, nxt.get(("info", "d_min")).squeeze(-1).double())
+        moved = nxt.get(("robot", "state"))[:, 0:2] - td.get(("robot", "state"))[:, 0:2]
+        self.path += moved.double().norm(dim=-1)
+        done = nxt.get("done").squeeze(-1)
+        records = {
+            "episode": nxt.get(("info", "episode"))[done],
+            "event": nxt.get(("info", "event"))[done],
+            "steps": nxt.get("step_count").squeeze(-1)[done],
+            "discomfort_steps": self.disc[done].clone(),
+            "discounted_return": self.ret[done].clone(),
+            "min_separation": self.min_sep[done].clone(),
+            "path_length": self.path[done].clone(),
+        }
+        self.ret[done], self.disc[done], self.path[done] = 0.0, 0, 0.0
+        self.min_sep[done] = math.inf
+        return records
+
+
+def _ratio(num: float, den: float) -> float:
+    return num / den if den > 0 else math.nan
+
+
+def summarize(records: dict[str, torch.Tensor], time_step: float, time_limit: float) -> dict[str, float]:
+    """SPEC §4 metrics over episode records {field: [E]}.
+
+    success / collision / timeout rates; ``discomfort`` (Disc.): discomfort steps over all steps;
+    ``t_succ``: mean navigation time of successes; ``t_weighted`` (paper eq. 18):
+    (Σ_succ (t_i + 0.5·Δt·n_disc,i) + N_coll·t_limit) / (N_succ + N_coll); ``discounted_return``,
+    ``min_separation`` (mean over episodes of each episode's closest body gap; episodes without
+    humans excluded) and ``path_length`` are means over all episodes.
+    """
+    event = records["event"]
+    n = event.numel()
+    succ, coll = event == EVENT_SUCCESS, event == EVENT_COLLISION
+    n_succ, n_coll = int(succ.sum()), int(coll.sum())
+    t = records["steps"].double() * time_step
+    disc = records["discomfort_steps"].double()
+    t_succ = float(t[succ].sum())
+    weighted = t_succ + 0.5 * time_step * float(disc[succ].sum()) + n_coll * time_limit
+    sep = records["min_separation"]
+    sep = sep[torch.isfinite(sep)]
+    return {
+        "episodes": n,
+        "success": _ratio(n_succ, n),
+        "collision": _ratio(n_coll, n),
+        "timeout": _ratio(int((event == EVENT_TIMEOUT).sum()), n),
+        "discomfort": _ratio(float(disc.sum()), float(records["steps"].sum())),
+        "t_succ": _ratio(t_succ, n_succ),
+        "t_weighted": _ratio(weighted, n_succ + n_coll),
+        "discounted_return": _ratio(float(records["discounted_return"].sum()), n),
+        "min_separation": _ratio(float(sep.sum()), sep.numel()),
+        "path_length": _ratio(float(records["path_length"].sum()), n),
+    }

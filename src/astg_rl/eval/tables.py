@@ -1,0 +1,32 @@
+"""Markdown tables of metrics."""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping, Sequence
+
+COLUMNS = (
+    ("success", "success", "{:.2f}"),
+    ("collision", "collision", "{:.2f}"),
+    ("timeout", "timeout", "{:.2f}"),
+    ("discomfort", "Disc.", "{:.2f}"),
+    ("t_succ", "t_succ.nav", "{:.2f}"),
+    ("t_weighted", "t_weighted.nav", "{:.2f}"),
+    ("discounted_return", "return", "{:.3f}"),
+    ("min_separation", "min sep.", "{:.2f}"),
+    ("path_length", "path", "{:.2f}"),
+)
+
+
+def _cell(value: float, fmt: str) -> str:
+    return "–" if value is None or (isinstance(value, float) and math.isnan(value)) else fmt.format(value)
+
+
+def metrics_table(rows: Mapping[str, Mapping[str, float]], columns: Sequence[tuple[str, str, str]] = COLUMNS) -> str:
+    """One markdown row per method: {method: metrics} -> table text."""
+    head = "| method | " + " | ".join(title for _, title, _ in columns) + " |"
+    rule = "|---|" + "---|" * len(columns)
+    lines = [head, rule]
+    for method, metrics in rows.items():
+        lines.append(f"| {method} | " + " | ".join(_cell(metrics.get(k), f) for k, _, f in columns) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,87 @@
+"""Robot baselines that need no training: the ORCA robot and straight-to-goal.
+
+Both are TensorDictModules reading ``("robot", "state")`` (and the humans, for ORCA) and writing a
+continuous ``"action"`` (vx, vy) [*B, 2]. Given the env's discrete action table they write the index
+of the nearest discrete action instead, so they also drive a discrete env.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from astg_rl.envs.config import ConfigError, EnvConfig
+from astg_rl.envs.orca import ORCARobotPlanner
+
+
+def nearest_action(velocity: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
+    """Index [...] of the action in ``table`` [A, 2] closest to each velocity [..., 2]."""
+    return (velocity.unsqueeze(-2) - table).norm(dim=-1).argmin(dim=-1)
+
+
+class _VelocityPolicy(TensorDictModuleBase):
+    out_keys = ["action"]
+
+    def __init__(self, action_table: torch.Tensor | None = None):
+        super().__init__()
+        self.action_table = action_table
+
+    def velocity(self, td: TensorDictBase) -> torch.Tensor:
+        raise NotImplementedError
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        velocity = self.velocity(td)
+        if self.action_table is not None:
+            td.set("action", nearest_action(velocity, self.action_table))
+        else:
+            td.set("action", velocity)
+        return td
+
+
+class StraightToGoal(_VelocityPolicy):
+    """Heads straight for the goal at v_pref, slowing on the last step so as to stop on it."""
+
+    in_keys = [("robot", "state")]
+
+    def __init__(self, time_step: float, action_table: torch.Tensor | None = None):
+        super().__init__(action_table)
+        self.time_step = time_step
+
+    def velocity(self, td: TensorDictBase) -> torch.Tensor:
+        robot = td.get(("robot", "state"))
+        delta = robot[..., 5:7] - robot[..., 0:2]
+        dist = delta.norm(dim=-1, keepdim=True)
+        speed = torch.minimum(robot[..., 7:8], dist / self.time_step)
+        return delta / dist.clamp_min(1e-9) * speed
+
+
+class ORCARobot(_VelocityPolicy):
+    """The ORCA robot of SPEC §1.2/§2 (see :class:`ORCARobotPlanner`); ``safety_space`` in metres."""
+
+    in_keys = [("robot", "state"), ("humans", "state"), ("humans", "static"), ("humans", "mask")]
+
+    def __init__(self, cfg: EnvConfig, safety_space: float = 0.0, action_table: torch.Tensor | None = None):
+        super().__init__(action_table)
+        self.planner = ORCARobotPlanner(cfg, safety_space)
+
+    def velocity(self, td: TensorDictBase) -> torch.Tensor:
+        if td.batch_dims != 1:
+            raise ValueError(f"ORCARobot: expects a tensordict of batch [B], got {list(td.batch_size)}")
+        return self.planner.velocity(td.get(("robot", "state")), td.get(("humans", "state")),
+                                     td.get(("humans", "static")), td.get(("humans", "mask")))
+
+
+BASELINES: dict[str, Callable[..., _VelocityPolicy]] = {
+    "orca": lambda cfg, action_table=None, safety_space=0.0: ORCARobot(cfg, safety_space, action_table),
+    "straight": lambda cfg, action_table=None, **_: StraightToGoal(cfg.time_step, action_table),
+}
+
+
+def make_baseline(name: str, cfg: EnvConfig, action_table: torch.Tensor | None = None, **kwargs) -> _VelocityPolicy:
+    """A baseline policy by name ("orca", "straight") for env config ``cfg``."""
+    if name not in BASELINES:
+        raise ConfigError(f"policy: unknown baseline {name!r}; known: {sorted(BASELINES)}")
+    return BASELINES[name](cfg, action_table=action_table, **kwargs)
