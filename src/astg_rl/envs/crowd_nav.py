@@ -15,6 +15,7 @@ phase.
 | "step_count", "time" | [B, 1] | steps and seconds since reset |
 | ("info", "event") | [B] | 0 none, 1 success, 2 collision, 3 timeout |
 | ("info", "d_min"), ("info", "discomfort") | [B, 1] | closest body gap of the step, discomfort step |
+| ("info", "human_contacts") | [B, 1] | pairs of human bodies overlapping after the step (logged only) |
 | ("info", "phase"), ("info", "episode") | [B] | which fixed world the env is running |
 | "action" | [B] or [B, 2] | index into the 81 actions, or (vx, vy) in continuous mode |
 
@@ -39,6 +40,7 @@ from astg_rl.envs.dynamics import (
     StepParams,
     action_velocities,
     clip_speed,
+    human_contacts,
     robot_next_state,
     shift_history,
     step_outcome,
@@ -49,7 +51,8 @@ from astg_rl.envs.scenarios import PHASES, SCENARIOS, sample_world
 STATE_KEYS = (
     ("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "goal"),
     ("humans", "mask"), ("humans", "static"), "step_count", "time",
-    ("info", "event"), ("info", "d_min"), ("info", "discomfort"), ("info", "phase"), ("info", "episode"),
+    ("info", "event"), ("info", "d_min"), ("info", "discomfort"), ("info", "human_contacts"),
+    ("info", "phase"), ("info", "episode"),
 )
 
 
@@ -131,7 +134,7 @@ class CrowdNavEnv(EnvBase):
             ),
             info=Composite(
                 event=Categorical(4, shape=shape, dtype=torch.int64), d_min=Unbounded((b, 1)),
-                discomfort=flag(1), phase=Categorical(len(PHASES), shape=shape, dtype=torch.int64),
+                discomfort=flag(1), human_contacts=Unbounded((b, 1), dtype=torch.int64), phase=Categorical(len(PHASES), shape=shape, dtype=torch.int64),
                 episode=Unbounded(shape, dtype=torch.int64), shape=shape,
             ),
             step_count=Unbounded((b, 1), dtype=torch.int64),
@@ -195,6 +198,7 @@ class CrowdNavEnv(EnvBase):
         info = out.get("info")
         info.get("event")[idx] = 0
         info.get("discomfort")[idx] = False
+        info.get("human_contacts")[idx] = human_contacts(new_humans, new_mask)
         info.get("phase")[idx] = PHASES[self.phase]
         info.get("episode")[idx] = torch.tensor(episodes, dtype=torch.int64)
         # the body gap at the start, so that d_min is defined before the first step
@@ -251,6 +255,7 @@ class CrowdNavEnv(EnvBase):
                 ("info", "event"): out["event"],
                 ("info", "d_min"): out["d_min"],
                 ("info", "discomfort"): out["discomfort"],
+                ("info", "human_contacts"): human_contacts(humans_next, mask),
                 ("info", "phase"): info.get("phase"),
                 ("info", "episode"): info.get("episode"),
                 "reward": out["reward"],

@@ -147,6 +147,16 @@ def step_outcome(
     }
 
 
+def human_contacts(human_state: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Pairs of real humans whose bodies overlap: [..., N, 5], [..., N] -> [..., 1] int64."""
+    pos, radius = human_state[..., 0:2], human_state[..., 4]
+    dist = (pos.unsqueeze(-2) - pos.unsqueeze(-3)).norm(dim=-1)
+    overlap = dist < radius.unsqueeze(-1) + radius.unsqueeze(-2)
+    pair = mask.unsqueeze(-1) & mask.unsqueeze(-2)
+    upper = torch.ones(dist.shape[-2:], dtype=torch.bool).triu(1)
+    return (overlap & pair & upper).sum(dim=(-2, -1)).unsqueeze(-1)
+
+
 def robot_next_state(robot_state: torch.Tensor, velocity: torch.Tensor, time_step: float) -> torch.Tensor:
     """Holonomic robot moved by ``velocity`` for one step: [..., 9], [..., 2] -> [..., 9].
 

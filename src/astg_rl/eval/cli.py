@@ -11,10 +11,7 @@ Every method runs on the same test worlds (episode i of the test phase is one fi
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
-import tempfile
 import time
 
 import torch
@@ -26,6 +23,7 @@ from astg_rl.envs.scenarios import SCENARIOS, PlacementError
 from astg_rl.eval.metrics import summarize
 from astg_rl.eval.rollout import run_episodes
 from astg_rl.eval.tables import metrics_table
+from astg_rl.io import write_json
 from astg_rl.policies.baselines import BASELINES, make_baseline
 
 
@@ -38,20 +36,6 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
             raise ConfigError(f"--set {item!r}: expected key=value")
         out[key.strip()] = yaml.safe_load(value)
     return out
-
-
-def write_json_atomic(path: str, data: object) -> None:
-    """Writes JSON to ``path`` through a temporary file and a rename: never half-written."""
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -98,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
           f"seed {cfg.seed}\n")
     print(metrics_table(results))
     if args.json:
-        write_json_atomic(args.json, {"env": cfg.to_dict(), "episodes": args.episodes, "phase": args.phase,
+        write_json(args.json, {"env": cfg.to_dict(), "episodes": args.episodes, "phase": args.phase,
                                       "results": results})
     return 0
 

@@ -1,0 +1,96 @@
+"""A single-world Gymnasium view of the same simulator: ``gymnasium.make("astg_rl/CrowdNav-v0")``.
+
+Observation: a dict of NumPy arrays, ``robot`` [9], ``humans`` [N, 5], ``history`` [N, H, 5],
+``mask`` and ``static`` [N] (int8). Action: ``Discrete(81)`` or a ``Box`` velocity in continuous
+mode. ``info`` carries ``event`` ("none", "success", "collision", "timeout"), ``d_min``,
+``discomfort``, ``time`` and ``episode``. ``reset(seed=s)`` restarts the episode counter of seed s;
+``reset(options={"phase": "test", "episode": i})`` runs a chosen fixed world.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.envs.dynamics import EVENT_NAMES
+
+ENV_ID = "astg_rl/CrowdNav-v0"
+
+
+class CrowdNavGymEnv(gymnasium.Env):
+    """Gymnasium wrapper around a :class:`CrowdNavEnv` with one world; kwargs are env config keys."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, cfg=None, **overrides: Any):
+        self.env = CrowdNavEnv(cfg, batch_size=1, **overrides)
+        n, h = self.env.n_humans, self.env.cfg.history
+        box = lambda *shape: spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)  # noqa: E731
+        self.observation_space = spaces.Dict({
+            "robot": box(9), "humans": box(n, 5), "history": box(n, h, 5),
+            "mask": spaces.MultiBinary(n), "static": spaces.MultiBinary(n),
+        })
+        if self.env.cfg.action_mode == "discrete":
+            self.action_space = spaces.Discrete(self.env.actions.shape[0])
+        else:
+            v = self.env.cfg.robot.v_pref
+            self.action_space = spaces.Box(-v, v, shape=(2,), dtype=np.float32)
+        self._td = None
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        td = self._td
+        return {
+            "robot": td.get(("robot", "state"))[0].numpy().copy(),
+            "humans": td.get(("humans", "state"))[0].numpy().copy(),
+            "history": td.get(("humans", "history"))[0].numpy().copy(),
+            "mask": td.get(("humans", "mask"))[0].numpy().astype(np.int8),
+            "static": td.get(("humans", "static"))[0].numpy().astype(np.int8),
+        }
+
+    def _info(self) -> dict[str, Any]:
+        td = self._td
+        return {
+            "event": EVENT_NAMES[int(td.get(("info", "event"))[0])],
+            "d_min": float(td.get(("info", "d_min"))[0, 0]),
+            "discomfort": bool(td.get(("info", "discomfort"))[0, 0]),
+            "time": float(td.get("time")[0, 0]),
+            "episode": int(td.get(("info", "episode"))[0]),
+        }
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self.env.set_seed(seed)
+        options = dict(options or {})
+        phase = options.pop("phase", self.env.phase)
+        episode = options.pop("episode", None)
+        if options:
+            raise ValueError(f"reset options: unknown keys {sorted(options)}; known: ['episode', 'phase']")
+        self.env.set_phase(phase)
+        self._td = self.env.reset(episodes=None if episode is None else [int(episode)])
+        return self._observation(), self._info()
+
+    def step(self, action):
+        if self._td is None:
+            raise RuntimeError("CrowdNavGymEnv.step called before reset")
+        if self.env.cfg.action_mode == "discrete":
+            act = torch.tensor([int(action)], dtype=torch.int64)
+        else:
+            act = torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, 2)
+        td = self._td.clone(False)
+        td.set("action", act)
+        nxt = self.env.step(td).get("next")
+        self._td = nxt
+        return (self._observation(), float(nxt.get("reward")[0, 0]), bool(nxt.get("terminated")[0, 0]),
+                bool(nxt.get("truncated")[0, 0]), self._info())
+
+
+def register() -> None:
+    """Registers ``astg_rl/CrowdNav-v0`` with Gymnasium (done on ``import astg_rl``)."""
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="astg_rl.envs.gym:CrowdNavGymEnv")

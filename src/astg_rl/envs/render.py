@@ -1,0 +1,138 @@
+"""Rendering recorded episodes: trajectories with time marks (PNG) and animations (GIF).
+
+Input is a rollout tensordict of one world, ``[T]`` (``env.rollout(...)`` of a batch-1 env,
+squeezed) or ``[1, T]``: the root holds the state before each step and ``"next"`` the state after
+it; the episode is cut at its first done step. Matplotlib's Agg backend and Pillow do the drawing;
+no ffmpeg is needed. When the rollout carries ``("attention", "social")`` [T, N], humans are
+coloured by their attention weight.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from matplotlib import animation  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+from tensordict import TensorDictBase  # noqa: E402
+
+from astg_rl.envs.dynamics import EVENT_NAMES  # noqa: E402
+from astg_rl.io import atomic_write  # noqa: E402
+
+
+class Episode:
+    """One world's episode as NumPy arrays: robot [T+1, 9], humans [T+1, N, 5], static [N]."""
+
+    def __init__(self, rollout: TensorDictBase, time_step: float):
+        if rollout.batch_dims == 2:
+            if rollout.batch_size[0] != 1:
+                raise ValueError(f"render: expected one world, got a rollout of batch {list(rollout.batch_size)}")
+            rollout = rollout[0]
+        if rollout.batch_dims != 1:
+            raise ValueError(f"render: expected a rollout [T] or [1, T], got {list(rollout.batch_size)}")
+        done = rollout.get(("next", "done")).reshape(-1)
+        last = int(done.nonzero()[0]) + 1 if done.any() else done.numel()
+        rollout = rollout[:last]
+        self.time_step = time_step
+        self.robot = torch.cat([rollout.get(("robot", "state")), rollout.get(("next", "robot", "state"))[-1:]]).numpy()
+        self.humans = torch.cat([rollout.get(("humans", "state")), rollout.get(("next", "humans", "state"))[-1:]]).numpy()
+        self.static = rollout.get(("humans", "static"))[0].numpy()
+        self.mask = rollout.get(("humans", "mask"))[0].numpy()
+        self.event = EVENT_NAMES[int(rollout.get(("next", "info", "event"))[-1])]
+        attention = rollout.get(("attention", "social"), None)
+        self.attention = None if attention is None else attention.reshape(last, -1).numpy()
+
+    @property
+    def steps(self) -> int:
+        return self.robot.shape[0] - 1
+
+
+def _human_colours(ep: Episode, t: int) -> list:
+    cmap = plt.get_cmap("viridis")
+    colours = []
+    for i in range(ep.humans.shape[1]):
+        if ep.static[i]:
+            colours.append("0.45")
+        elif ep.attention is not None:
+            w = ep.attention[min(t, ep.attention.shape[0] - 1), i]
+            colours.append(cmap(float(w) / max(float(ep.attention[min(t, ep.attention.shape[0] - 1)].max()), 1e-9)))
+        else:
+            colours.append(plt.get_cmap("tab10")(i % 10))
+    return colours
+
+
+def _setup_axes(ax, ep: Episode, title: str | None) -> None:
+    extent = max(5.0, float(np.abs(ep.robot[:, [0, 1, 5, 6]]).max()) + 1.0)
+    ax.set_xlim(-extent, extent)
+    ax.set_ylim(-extent, extent)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.plot(ep.robot[0, 5], ep.robot[0, 6], "r*", markersize=14, label="goal")
+    ax.set_title(f"{title + ': ' if title else ''}{ep.event}, {ep.steps * ep.time_step:.2f} s")
+
+
+def _draw_trajectories(ax, ep: Episode, mark_every: float) -> None:
+    every = max(1, int(round(mark_every / ep.time_step)))
+    colours = _human_colours(ep, 0)
+    for i in np.flatnonzero(ep.mask):
+        ax.plot(ep.humans[:, i, 0], ep.humans[:, i, 1], "-", color=colours[i], lw=1)
+    ax.plot(ep.robot[:, 0], ep.robot[:, 1], "-", color="gold", lw=2, label="robot")
+    for t in range(0, ep.steps + 1, every):
+        colours = _human_colours(ep, t)
+        for i in np.flatnonzero(ep.mask):
+            if ep.static[i] and t > 0:
+                continue
+            ax.add_patch(Circle(ep.humans[t, i, 0:2], ep.humans[t, i, 4], fill=False, color=colours[i], lw=1))
+        ax.add_patch(Circle(ep.robot[t, 0:2], ep.robot[t, 4], fill=True, color="gold", alpha=0.6))
+        ax.text(ep.robot[t, 0], ep.robot[t, 1], f"{t * ep.time_step:.0f}", fontsize=7, ha="center", va="center")
+
+
+def render_png(rollouts: TensorDictBase | Mapping[str, TensorDictBase], path: str, time_step: float = 0.25,
+               mark_every: float = 1.0) -> str:
+    """Trajectories with time marks every ``mark_every`` seconds; one panel per rollout, side by side."""
+    if isinstance(rollouts, TensorDictBase):
+        rollouts = {"": rollouts}
+    episodes = {title: Episode(r, time_step) for title, r in rollouts.items()}
+    fig, axes = plt.subplots(1, len(episodes), figsize=(5 * len(episodes), 5), squeeze=False)
+    for ax, (title, ep) in zip(axes[0], episodes.items()):
+        _setup_axes(ax, ep, title or None)
+        _draw_trajectories(ax, ep, mark_every)
+    fig.tight_layout()
+    atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=100))
+    plt.close(fig)
+    return path
+
+
+def render_gif(rollout: TensorDictBase, path: str, time_step: float = 0.25, fps: int = 8,
+               title: str | None = None) -> str:
+    """An animation of the episode, one frame per step, written as a GIF with Pillow."""
+    ep = Episode(rollout, time_step)
+    fig, ax = plt.subplots(figsize=(5, 5))
+    _setup_axes(ax, ep, title)
+    n = ep.humans.shape[1]
+    humans = [ax.add_patch(Circle((0, 0), ep.humans[0, i, 4], fill=True, alpha=0.7)) for i in range(n)]
+    robot = ax.add_patch(Circle((0, 0), ep.robot[0, 4], color="gold"))
+    (trail,) = ax.plot([], [], "-", color="gold", lw=1.5)
+    clock = ax.text(0.02, 0.96, "", transform=ax.transAxes, va="top")
+
+    def frame(t: int):
+        colours = _human_colours(ep, t)
+        for i, patch in enumerate(humans):
+            patch.set_center(ep.humans[t, i, 0:2])
+            patch.set_color(colours[i])
+            patch.set_visible(bool(ep.mask[i]))
+        robot.set_center(ep.robot[t, 0:2])
+        trail.set_data(ep.robot[: t + 1, 0], ep.robot[: t + 1, 1])
+        clock.set_text(f"t = {t * ep.time_step:.2f} s")
+        return [*humans, robot, trail, clock]
+
+    anim = animation.FuncAnimation(fig, frame, frames=ep.steps + 1, blit=False)
+    atomic_write(path, lambda p: anim.save(p, writer=animation.PillowWriter(fps=fps)))
+    plt.close(fig)
+    return path

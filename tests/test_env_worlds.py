@@ -1,0 +1,190 @@
+"""Scenarios, seeds and resets: SPEC §1.2-1.3 geometry, fixed episodes, partial resets."""
+
+import numpy as np
+import pytest
+import torch
+
+from astg_rl.envs.config import ConfigError, EnvConfig
+from astg_rl.envs.crowd_nav import STATE_KEYS, CrowdNavEnv
+from astg_rl.envs.scenarios import PlacementError, sample_world
+
+
+def _all_points(cfg, world):
+    """Every start and goal with its radius: robot, dynamic humans, static humans."""
+    pts = [np.array(cfg.robot_start), np.array(cfg.robot_goal)]
+    radii = [cfg.robot.radius] * 2
+    for s, g in zip(world.dynamic_start, world.dynamic_goal):
+        pts += [s, g]
+        radii += [cfg.human.radius] * 2
+    for p in world.static_position:
+        pts.append(p)
+        radii.append(cfg.human.radius)
+    return np.array(pts), np.array(radii)
+
+
+@pytest.mark.parametrize("scenario,n,m", [("circle_crossing", 10, None), ("distributed", 5, 8),
+                                          ("row3and2", 5, None), ("concave5", 5, None), ("train_mix", None, None)])
+def test_clearance_between_every_start_and_goal(scenario, n, m):
+    cfg = EnvConfig.from_dict(scenario=scenario, n_dynamic=n, n_static=m)
+    for episode in range(30):
+        world = sample_world(cfg, "test", episode)
+        pts, radii = _all_points(cfg, world)
+        # check every pair but a human's own start and goal, and members of one formation (0.7 m apart)
+        n_dyn, n_sta = len(world.dynamic_start), len(world.static_position)
+        static_owner = np.arange(n_sta) if scenario in ("distributed", "train_mix") else np.zeros(n_sta, int)
+        owner = np.concatenate([[0, 1], np.repeat(np.arange(n_dyn) + 2, 2), static_owner + 2 + n_dyn])
+        gaps = np.linalg.norm(pts[:, None] - pts[None], axis=-1) - radii[:, None] - radii[None]
+        other = owner[:, None] != owner[None]
+        assert (gaps[other] >= 0.2 - 1e-9).all()
+
+
+def test_dynamic_humans_start_on_the_circle_and_mirror():
+    cfg = EnvConfig.from_dict(scenario="circle_crossing", n_dynamic=15)
+    world = sample_world(cfg, "train", 3)
+    radius = np.linalg.norm(world.dynamic_start, axis=-1)
+    assert (np.abs(radius - 4.0) <= 0.5 * np.sqrt(2) + 1e-9).all()
+    np.testing.assert_array_equal(world.dynamic_goal, -world.dynamic_start)
+
+
+def test_distributed_statics_lie_in_the_disk():
+    cfg = EnvConfig.from_dict(scenario="distributed", n_static=8)
+    for episode in range(20):
+        world = sample_world(cfg, "test", episode)
+        assert world.static_position.shape == (8, 2)
+        assert (np.linalg.norm(world.static_position, axis=-1) <= 3.0).all()
+
+
+def test_row3and2_geometry():
+    cfg = EnvConfig.from_dict(scenario="row3and2", placement={"jitter": 0.0})
+    for episode in range(20):
+        pos = sample_world(cfg, "test", episode).static_position
+        front, back = pos[:3], pos[3:]
+        assert np.allclose(front[:, 1], front[0, 1]) and np.allclose(back[:, 1], back[0, 1])  # rows along x
+        assert np.allclose(np.diff(front[:, 0]), 0.7) and np.allclose(np.diff(back[:, 0]), 0.7)
+        assert back[0, 1] - front[0, 1] == pytest.approx(1.5)  # the row of 3 faces the robot's start
+        centre = np.array([front[1, 0], (front[0, 1] + back[0, 1]) / 2])
+        assert back[:, 0].mean() == pytest.approx(centre[0])
+        assert np.linalg.norm(centre) <= 1.5 + 1e-9
+
+
+def test_row3and2_jitter_is_bounded():
+    cfg = EnvConfig.from_dict(scenario="row3and2")
+    pos = sample_world(cfg, "test", 0).static_position
+    assert np.abs(np.diff(pos[:3, 0]) - 0.7).max() <= 0.1 + 1e-9
+    assert np.abs(pos[:3, 1] - pos[:3, 1].mean()).max() <= 0.1 + 1e-9
+    assert not np.allclose(np.diff(pos[:3, 0]), 0.7)  # the jitter is there
+
+
+def test_concave5_geometry():
+    cfg = EnvConfig.from_dict(scenario="concave5", placement={"jitter": 0.0})
+    for episode in range(20):
+        pos = sample_world(cfg, "test", episode).static_position
+        centre = (pos[0] + pos[-1]) / 2  # the two ends of the half circle
+        assert np.allclose(np.linalg.norm(pos - centre, axis=-1), 1.2)
+        assert (pos[:, 1] >= centre[1] - 1e-9).all()  # the cup opens towards the robot's start (-y)
+        assert pos[2, 1] == pytest.approx(centre[1] + 1.2)
+        assert np.linalg.norm(centre) <= 1.5 + 1e-9
+
+
+def test_same_seed_same_world_and_different_seed_different_world():
+    a = sample_world(EnvConfig.from_dict(scenario="train_mix", seed=7), "test", 12)
+    b = sample_world(EnvConfig.from_dict(scenario="train_mix", seed=7), "test", 12)
+    c = sample_world(EnvConfig.from_dict(scenario="train_mix", seed=8), "test", 12)
+    d = sample_world(EnvConfig.from_dict(scenario="train_mix", seed=7), "val", 12)
+    np.testing.assert_array_equal(a.dynamic_start, b.dynamic_start)
+    np.testing.assert_array_equal(a.static_position, b.static_position)
+    assert not np.allclose(a.dynamic_start, c.dynamic_start)
+    assert not np.allclose(a.dynamic_start, d.dynamic_start)
+
+
+def test_episode_is_the_same_world_whatever_the_batch_size():
+    big = CrowdNavEnv(batch_size=6, scenario="train_mix", phase="test")
+    worlds = big.reset().get(("humans", "state"))
+    small = CrowdNavEnv(batch_size=1, scenario="train_mix", phase="test")
+    for episode in range(6):
+        td = small.reset()
+        assert td.get(("info", "episode")).item() == episode
+        assert torch.equal(td.get(("humans", "state"))[0], worlds[episode])
+    reordered = CrowdNavEnv(batch_size=3, scenario="train_mix", phase="test")
+    td = reordered.reset(episodes=[5, 0, 3])
+    assert torch.equal(td.get(("humans", "state")), worlds[[5, 0, 3]])
+
+
+def test_seeded_rollouts_reproduce_bit_for_bit():
+    def run():
+        env = CrowdNavEnv(batch_size=4, scenario="train_mix", seed=3)
+        torch.manual_seed(0)
+        return env.rollout(120, break_when_any_done=False)
+
+    a, b = run(), run()
+    assert (a == b).all()
+
+
+def test_partial_reset_leaves_other_worlds_bit_identical():
+    ref = CrowdNavEnv(batch_size=4, scenario="train_mix", seed=1)
+    env = CrowdNavEnv(batch_size=4, scenario="train_mix", seed=1)
+    actions = torch.randint(0, 81, (30, 4), generator=torch.Generator().manual_seed(0))
+    td_ref, td = ref.reset(), env.reset()
+    for t in range(30):
+        td_ref.set("action", actions[t])
+        td.set("action", actions[t])
+        td_ref = ref.step(td_ref).get("next")
+        td = env.step(td).get("next")
+        if t == 10:  # reset worlds 0 and 2 of one env only
+            before = td.clone()
+            reset = torch.tensor([[True], [False], [True], [False]])
+            td.set("_reset", reset)
+            td = env.reset(td)
+            for key in STATE_KEYS:
+                assert torch.equal(td.get(key)[[1, 3]], before.get(key)[[1, 3]]), key
+            assert td.get(("info", "episode")).tolist() == [4, 1, 5, 3]
+            assert (td.get("step_count")[[0, 2]] == 0).all()
+    for key in STATE_KEYS:
+        if key not in (("info", "episode"),):
+            assert torch.equal(td.get(key)[[1, 3]], td_ref.get(key)[[1, 3]]), key
+
+
+def test_restored_state_steps_like_the_original():
+    env = CrowdNavEnv(batch_size=2, scenario="circle_crossing", n_dynamic=5)
+    td = env.reset()
+    for _ in range(5):
+        td = env.step(td.set("action", torch.zeros(2, dtype=torch.long))).get("next")
+    saved = td.clone()
+    first = env.step(td.clone().set("action", torch.zeros(2, dtype=torch.long))).get("next")
+    for _ in range(3):  # move the simulators on, then step the saved state again
+        td = env.step(td.set("action", torch.zeros(2, dtype=torch.long))).get("next")
+    again = env.step(saved.set("action", torch.zeros(2, dtype=torch.long))).get("next")
+    assert torch.equal(first.get(("humans", "state")), again.get(("humans", "state")))
+
+
+@pytest.mark.parametrize("overrides,key", [
+    ({"scenario": "moon"}, "env.scenario"),
+    ({"robot": {"radius": -0.3}}, "env.robot.radius"),
+    ({"human": {"radius": 0}}, "env.human.radius"),
+    ({"n_dynamic": -1}, "env.n_dynamic"),
+    ({"n_static": -2, "scenario": "distributed"}, "env.n_static"),
+    ({"n_static": 3, "scenario": "row3and2"}, "env.n_static"),
+    ({"n_static": 3}, "env.n_static"),
+    ({"time_step": 0.0}, "env.time_step"),
+    ({"action_mode": "joystick"}, "env.action_mode"),
+    ({"rbot": {}}, "env.rbot"),
+    ({"orca": {"max_neighbours": 3}}, "env.orca.max_neighbours"),
+    ({"placement": {"max_tries": 0}}, "env.placement.max_tries"),
+])
+def test_invalid_config_names_the_key(overrides, key):
+    with pytest.raises(ConfigError) as err:
+        CrowdNavEnv(batch_size=1, **overrides)
+    message = str(err.value)
+    assert message.startswith(key + ":") and "\n" not in message
+
+
+def test_impossible_placement_fails_fast_with_a_clear_error():
+    with pytest.raises(PlacementError, match="could not place dynamic human .* lower env.n_dynamic"):
+        CrowdNavEnv(batch_size=1, scenario="circle_crossing", n_dynamic=60, placement={"max_tries": 200})
+    with pytest.raises(PlacementError, match="static human"):
+        CrowdNavEnv(batch_size=1, scenario="distributed", n_static=60, placement={"max_tries": 200})
+
+
+def test_bad_batch_size():
+    with pytest.raises(ConfigError, match="batch_size"):
+        CrowdNavEnv(batch_size=0)
