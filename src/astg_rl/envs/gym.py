@@ -31,9 +31,10 @@ class CrowdNavGymEnv(gymnasium.Env):
         self.env = CrowdNavEnv(cfg, batch_size=1, **overrides)
         n, h = self.env.n_humans, self.env.cfg.history
         box = lambda *shape: spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)  # noqa: E731
+        flags = lambda n: spaces.Box(0, 1, shape=(n,), dtype=np.int8)  # noqa: E731  (N may be 0)
         self.observation_space = spaces.Dict({
             "robot": box(9), "humans": box(n, 5), "history": box(n, h, 5),
-            "mask": spaces.MultiBinary(n), "static": spaces.MultiBinary(n),
+            "mask": flags(n), "static": flags(n),
         })
         if self.env.cfg.action_mode == "discrete":
             self.action_space = spaces.Discrete(self.env.actions.shape[0])

@@ -1,0 +1,65 @@
+"""The Gymnasium view, rendering and the astg-eval command."""
+
+import json
+
+import gymnasium
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+
+import astg_rl  # noqa: F401  (registers astg_rl/CrowdNav-v0)
+from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.envs.render import render_gif, render_png
+from astg_rl.eval.cli import main as eval_main
+from astg_rl.policies import make_baseline
+
+
+def test_gym_make_runs_the_same_simulator():
+    env = gymnasium.make("astg_rl/CrowdNav-v0", scenario="train_mix")
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=5, options={"phase": "test", "episode": 2})
+    assert obs["humans"].shape == (7, 5) and env.action_space.n == 81
+    batched = CrowdNavEnv(batch_size=3, scenario="train_mix", phase="test", seed=5).reset()
+    np.testing.assert_array_equal(obs["humans"], batched.get(("humans", "state"))[2].numpy())
+    total, done, steps = 0.0, False, 0
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(0)
+        total, done, steps = total + reward, terminated or truncated, steps + 1
+    assert info["event"] in ("collision", "timeout") and steps <= 100
+
+
+def test_gym_continuous_mode():
+    env = gymnasium.make("astg_rl/CrowdNav-v0", action_mode="continuous", n_dynamic=0)
+    env.reset(seed=0)
+    obs, reward, *_ = env.step(np.array([0.0, 1.0], dtype=np.float32))
+    assert obs["robot"][1] == pytest.approx(-3.75)
+
+
+def test_render_png_and_gif(tmp_path):
+    env = CrowdNavEnv(batch_size=1, scenario="row3and2", action_mode="continuous")
+    orca = env.rollout(100, make_baseline("orca", env.cfg))
+    env.set_phase("train", 0)
+    straight = env.rollout(100, make_baseline("straight", env.cfg))
+    png = render_png({"orca": orca, "straight": straight}, str(tmp_path / "side_by_side.png"))
+    gif = render_gif(orca, str(tmp_path / "orca.gif"))
+    with open(png, "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+    with open(gif, "rb") as f:
+        assert f.read(6) in (b"GIF89a", b"GIF87a")
+    assert (tmp_path / "orca.gif").stat().st_size > 1000
+
+
+def test_eval_cli_prints_a_table_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "metrics.json"
+    assert eval_main(["--episodes", "4", "--batch", "2", "--env", "train_mix", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "| orca |" in printed and "| straight |" in printed and "t_weighted.nav" in printed
+    data = json.loads(out.read_text())
+    assert data["results"]["orca"]["episodes"] == 4
+
+
+def test_eval_cli_bad_key_is_one_line(capsys):
+    assert eval_main(["--episodes", "2", "--set", "robot.radious=0.3"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("astg-eval: env.robot.radious: unknown key") and "\n" not in err

@@ -1,0 +1,61 @@
+"""SPEC §4 metrics on hand-made episodes and on tracked rollouts."""
+
+import math
+
+import pytest
+import torch
+
+from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS, EVENT_TIMEOUT
+from astg_rl.eval import metrics_table, run_episodes, summarize
+from astg_rl.policies import make_baseline
+
+
+def _records(**fields):
+    return {k: torch.tensor(v) for k, v in fields.items()}
+
+
+def test_hand_made_success_collision_timeout():
+    records = _records(
+        episode=[0, 1, 2], event=[EVENT_SUCCESS, EVENT_COLLISION, EVENT_TIMEOUT], steps=[40, 10, 100],
+        discomfort_steps=[3, 2, 0], discounted_return=[0.5, -0.3, 0.0], min_separation=[0.1, -0.05, 0.4],
+        path_length=[8.0, 2.0, 5.0],
+    )
+    m = summarize(records, time_step=0.25, time_limit=25.0)
+    assert m["success"] == pytest.approx(1 / 3) and m["collision"] == pytest.approx(1 / 3)
+    assert m["timeout"] == pytest.approx(1 / 3)
+    assert m["discomfort"] == pytest.approx(5 / 150)
+    assert m["t_succ"] == pytest.approx(10.0)
+    # eq. 18: (10 s + 0.5 * 0.25 * 3 + 1 collision * 25 s) / (1 + 1)
+    assert m["t_weighted"] == pytest.approx((10.0 + 0.375 + 25.0) / 2)
+    assert m["discounted_return"] == pytest.approx(0.2 / 3)
+    assert m["min_separation"] == pytest.approx(0.45 / 3)
+    assert m["path_length"] == pytest.approx(5.0)
+
+
+def test_no_success_gives_nan_not_a_crash():
+    records = _records(episode=[0], event=[EVENT_TIMEOUT], steps=[100], discomfort_steps=[0],
+                       discounted_return=[0.0], min_separation=[math.inf], path_length=[0.0])
+    m = summarize(records, 0.25, 25.0)
+    assert math.isnan(m["t_succ"]) and math.isnan(m["t_weighted"]) and math.isnan(m["min_separation"])
+    assert "–" in metrics_table({"x": m})
+
+
+def test_tracked_records_of_a_known_episode():
+    env = CrowdNavEnv(batch_size=2, scenario="circle_crossing", n_dynamic=0, action_mode="continuous")
+    records = run_episodes(env, make_baseline("straight", env.cfg), 3)
+    assert records["episode"].tolist() == [0, 1, 2]
+    assert records["steps"].tolist() == [31, 31, 31]
+    assert records["path_length"][0].item() == pytest.approx(31 * 0.25, abs=1e-4)
+    gamma_bar = 0.9 ** 0.25
+    assert records["discounted_return"][0].item() == pytest.approx(gamma_bar ** 30, rel=1e-6)
+
+
+def test_the_same_test_worlds_whatever_the_batch():
+    def run(batch):
+        env = CrowdNavEnv(batch_size=batch, scenario="train_mix", action_mode="continuous")
+        return run_episodes(env, make_baseline("orca", env.cfg), 12)
+
+    a, b = run(5), run(12)
+    for key in a:
+        assert torch.equal(a[key], b[key]), key
