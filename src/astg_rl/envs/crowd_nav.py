@@ -92,6 +92,7 @@ class CrowdNavEnv(EnvBase):
         self._counters = {name: 0 for name in PHASES}
         self.set_phase(phase)
         self._make_specs()
+        self._zero_state = self.observation_spec.zero().select(*STATE_KEYS)
         sample_world(cfg, "train", 0)  # an impossible placement fails here, not mid-training
 
     # ------------------------------------------------------------------ phases and seeds
@@ -211,9 +212,15 @@ class CrowdNavEnv(EnvBase):
             self._crowd.build(world, humans_np[world], static_np[world], mask_np[world])
         return out
 
-    def _current_or_zeros(self, tensordict: TensorDictBase | None) -> TensorDict:
-        """A copy of the state entries of ``tensordict`` (zeros where absent) to write resets into."""
-        zeros = self.observation_spec.zero()
+    def _current_or_zeros(self, tensordict: TensorDictBase | None) -> TensorDictBase:
+        """A copy of the state entries of ``tensordict`` (zeros where absent) to write resets into.
+
+        TorchRL's ``step_and_maybe_reset`` passes only the "_reset" mask; the rows of the worlds not
+        reset are then taken from its own copy, so zeros there are never seen.
+        """
+        if tensordict is not None and all(key in tensordict.keys(True) for key in STATE_KEYS):
+            return tensordict.select(*STATE_KEYS).clone()
+        zeros = self._zero_state.clone()
         if tensordict is not None:
             for key in STATE_KEYS:
                 value = tensordict.get(key, None)

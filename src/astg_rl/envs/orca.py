@@ -45,8 +45,9 @@ class HumanCrowd:
         self.cfg = cfg
         self.sims: list = [None] * batch
         self.built = np.full((batch, n_humans, 3), np.nan, dtype=np.float32)  # mask, static, radius
-        self.dynamic: list[np.ndarray] = [np.zeros(0, dtype=np.int64)] * batch  # slots of dynamic humans
         self.agent_of: list[dict[int, int]] = [{} for _ in range(batch)]  # slot -> RVO2 agent id
+        self.moving: list[list[tuple[int, int]]] = [[] for _ in range(batch)]  # (slot, agent) of dynamic humans
+        self._flat: tuple[np.ndarray, np.ndarray] | None = None  # (world, slot) of every moving human
         self.held = np.full((batch, n_humans, 4), np.nan, dtype=np.float32)  # pos/vel each sim holds
 
     @staticmethod
@@ -65,7 +66,8 @@ class HumanCrowd:
             agent_of[int(slot)] = add_agent(sim, cfg.orca, (px, py), (vx, vy), r + cfg.orca.radius_margin, max_speed)
         self.sims[b] = sim
         self.agent_of[b] = agent_of
-        self.dynamic[b] = np.flatnonzero(mask & ~static)
+        self.moving[b] = [(int(slot), agent_of[int(slot)]) for slot in np.flatnonzero(mask & ~static)]
+        self._flat = None
         self.built[b] = self._signature(state, static, mask)
         self.held[b] = state[:, :4]
 
@@ -86,19 +88,24 @@ class HumanCrowd:
             self.build(b, state[b], static[b], mask[b])
         for b in np.flatnonzero(stale & ~rebuild):
             self._write_back(b, state[b])
+        if self._flat is None:
+            pairs = [(b, slot) for b, moving in enumerate(self.moving) for slot, _ in moving]
+            self._flat = (np.array([p[0] for p in pairs], dtype=np.int64), np.array([p[1] for p in pairs], dtype=np.int64))
         pref = preferred_velocity(torch.from_numpy(state[..., 0:2]), torch.from_numpy(goal),
                                   self.cfg.human.v_pref).tolist()
-        pos, vel = state[..., 0:2].copy(), state[..., 2:4].copy()
-        for b, sim in enumerate(self.sims):
-            slots = self.dynamic[b]
-            agents = [self.agent_of[b][int(s)] for s in slots]
-            pref_b = pref[b]
-            for slot, agent in zip(slots.tolist(), agents):
+        new_pos, new_vel = [], []
+        for sim, moving, pref_b in zip(self.sims, self.moving, pref):
+            for slot, agent in moving:
                 sim.set_agent_pref_velocity(agent, pref_b[slot])
             sim.do_step()
-            if len(agents):
-                pos[b, slots] = [sim.get_agent_position(a).to_tuple() for a in agents]
-                vel[b, slots] = [sim.get_agent_velocity(a).to_tuple() for a in agents]
+            for _, agent in moving:
+                new_pos.append(sim.get_agent_position(agent).to_tuple())
+                new_vel.append(sim.get_agent_velocity(agent).to_tuple())
+        pos, vel = state[..., 0:2].copy(), state[..., 2:4].copy()
+        if new_pos:
+            worlds, slots = self._flat
+            pos[worlds, slots] = new_pos
+            vel[worlds, slots] = new_vel
         self.held[..., 0:2] = pos
         self.held[..., 2:4] = vel
         return pos, vel

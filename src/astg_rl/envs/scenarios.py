@@ -37,20 +37,37 @@ class _Occupied:
     """Points already placed (starts and goals) with the radius of the body standing there."""
 
     def __init__(self) -> None:
-        self.points: list[tuple[float, float]] = []
-        self.radii: list[float] = []
+        self.points = np.zeros((0, 2))
+        self.radii = np.zeros(0)
 
-    def add(self, point: np.ndarray, radius: float) -> None:
-        self.points.append((float(point[0]), float(point[1])))
-        self.radii.append(radius)
+    def add(self, points: np.ndarray, radius: float) -> None:
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        self.points = np.concatenate([self.points, points])
+        self.radii = np.concatenate([self.radii, np.full(len(points), radius)])
 
-    def free(self, candidates: np.ndarray, radius: float, clearance: float) -> bool:
-        """True if every candidate [k, 2] keeps ``radius + r_other + clearance`` from all points."""
-        if not self.points:
-            return True
-        pts = np.asarray(self.points)
-        gaps = np.linalg.norm(candidates[:, None, :] - pts[None], axis=-1)
-        return bool((gaps >= radius + np.asarray(self.radii) + clearance).all())
+    def free(self, candidates: np.ndarray, radius: float, clearance: float) -> np.ndarray:
+        """Which candidates [D, k, 2] (D draws of k bodies each) keep ``radius + r_other + clearance``
+        from every placed point: [D] bool."""
+        gaps = np.linalg.norm(candidates[:, :, None, :] - self.points[None, None], axis=-1)
+        return (gaps >= radius + self.radii + clearance).all(axis=(1, 2))
+
+
+def _first_free(draw, occupied: _Occupied, radius: float, cfg: EnvConfig) -> np.ndarray | None:
+    """Rejection sampling in chunks: ``draw(d)`` gives d candidate groups [d, k, 2]; returns the
+    first free group [k, 2] within ``max_tries`` draws, or None. Taking the first free draw of a
+    chunk of i.i.d. draws is the same distribution as redrawing one at a time."""
+    tries = cfg.placement.max_tries
+    while tries > 0:
+        chunk = min(_CHUNK, tries)
+        candidates = draw(chunk)
+        ok = occupied.free(candidates, radius, cfg.placement.clearance)
+        if ok.any():
+            return candidates[int(ok.argmax())]
+        tries -= chunk
+    return None
+
+
+_CHUNK = 16  # candidate draws per vectorised rejection round
 
 
 class Scenario:
@@ -82,8 +99,7 @@ class Scenario:
     def sample(self, rng: np.random.Generator, cfg: EnvConfig) -> World:
         n, m = self.counts(cfg)
         occupied = _Occupied()
-        occupied.add(np.asarray(cfg.robot_start), cfg.robot.radius)
-        occupied.add(np.asarray(cfg.robot_goal), cfg.robot.radius)
+        occupied.add(np.array([cfg.robot_start, cfg.robot_goal]), cfg.robot.radius)
         start, goal = _circle_crossing(rng, cfg, n, occupied, self.name)
         static = self.place_static(rng, cfg, m, occupied)
         return World(start, goal, static)
@@ -98,32 +114,32 @@ def _circle_crossing(
     rng: np.random.Generator, cfg: EnvConfig, n: int, occupied: _Occupied, name: str
 ) -> tuple[np.ndarray, np.ndarray]:
     """SPEC §1.2: start on the circle plus noise, goal the mirror point; rejection on clearance."""
-    r, v_pref = cfg.human.radius, cfg.human.v_pref
-    noise = cfg.placement.start_noise * v_pref
-    starts, goals = np.zeros((n, 2)), np.zeros((n, 2))
+    r, noise = cfg.human.radius, cfg.placement.start_noise * cfg.human.v_pref
+
+    def draw(d: int) -> np.ndarray:
+        angle = rng.uniform(0.0, 2.0 * math.pi, size=d)
+        jitter = rng.uniform(-noise, noise, size=(d, 2))
+        return (cfg.circle_radius * np.stack([np.cos(angle), np.sin(angle)], -1) + jitter)[:, None]
+
+    starts = np.zeros((n, 2))
     for i in range(n):
-        for _ in range(cfg.placement.max_tries):
-            angle = rng.uniform(0.0, 2.0 * math.pi)
-            jitter = rng.uniform(-noise, noise, size=2)
-            start = cfg.circle_radius * np.array([math.cos(angle), math.sin(angle)]) + jitter
-            if occupied.free(start[None], r, cfg.placement.clearance):
-                break
-        else:
+        start = _first_free(draw, occupied, r, cfg)
+        if start is None:
             raise PlacementError(
                 f"scenario {name!r}: could not place dynamic human {i + 1} of {n} after "
                 f"{cfg.placement.max_tries} tries on a {cfg.circle_radius} m circle; "
                 f"lower env.n_dynamic"
             )
-        starts[i], goals[i] = start, -start
-        occupied.add(start, r)
-        occupied.add(-start, r)
-    return starts, goals
+        starts[i] = start[0]
+        occupied.add(np.concatenate([start, -start]), r)
+    return starts, -starts
 
 
-def _uniform_in_disk(rng: np.random.Generator, radius: float) -> np.ndarray:
-    rho = radius * math.sqrt(rng.uniform())
-    phi = rng.uniform(0.0, 2.0 * math.pi)
-    return np.array([rho * math.cos(phi), rho * math.sin(phi)])
+def _uniform_in_disk(rng: np.random.Generator, radius: float, d: int) -> np.ndarray:
+    """d points [d, 2] uniform in the disk of ``radius`` around the origin."""
+    rho = radius * np.sqrt(rng.uniform(size=d))
+    phi = rng.uniform(0.0, 2.0 * math.pi, size=d)
+    return np.stack([rho * np.cos(phi), rho * np.sin(phi)], -1)
 
 
 def _robot_axes(cfg: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -144,17 +160,15 @@ class Distributed(Scenario):
         r = cfg.human.radius
         out = np.zeros((m, 2))
         for j in range(m):
-            for _ in range(cfg.placement.max_tries):
-                pos = _uniform_in_disk(rng, cfg.placement.static_disk_radius)
-                if occupied.free(pos[None], r, cfg.placement.clearance):
-                    break
-            else:
+            pos = _first_free(lambda d: _uniform_in_disk(rng, cfg.placement.static_disk_radius, d)[:, None],
+                              occupied, r, cfg)
+            if pos is None:
                 raise PlacementError(
                     f"scenario {self.name!r}: could not place static human {j + 1} of {m} after "
                     f"{cfg.placement.max_tries} tries in a {cfg.placement.static_disk_radius} m "
                     f"disk; lower env.n_static"
                 )
-            out[j] = pos
+            out[j] = pos[0]
             occupied.add(pos, r)
         return out
 
@@ -172,18 +186,18 @@ class Formation(Scenario):
     def place_static(self, rng, cfg, m, occupied):
         r, p = cfg.human.radius, cfg.placement
         offsets = self.offsets(cfg)
-        for _ in range(p.max_tries):
-            centre = _uniform_in_disk(rng, p.group_disk_radius)
-            members = centre + offsets + rng.uniform(-p.jitter, p.jitter, size=offsets.shape)
-            if occupied.free(members, r, p.clearance):
-                break
-        else:
+
+        def draw(d: int) -> np.ndarray:
+            centres = _uniform_in_disk(rng, p.group_disk_radius, d)
+            return centres[:, None] + offsets + rng.uniform(-p.jitter, p.jitter, size=(d, *offsets.shape))
+
+        members = _first_free(draw, occupied, r, cfg)
+        if members is None:
             raise PlacementError(
                 f"scenario {self.name!r}: could not place the formation after {p.max_tries} "
                 f"tries; lower env.n_dynamic or env.placement.clearance"
             )
-        for pos in members:
-            occupied.add(pos, r)
+        occupied.add(members, r)
         return members
 
 
