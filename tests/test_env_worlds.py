@@ -188,3 +188,16 @@ def test_impossible_placement_fails_fast_with_a_clear_error():
 def test_bad_batch_size():
     with pytest.raises(ConfigError, match="batch_size"):
         CrowdNavEnv(batch_size=0)
+
+
+@pytest.mark.parametrize("time_step", [0.25, 0.1])
+def test_tensordict_state_is_exactly_what_the_orca_simulators_hold(time_step):
+    env = CrowdNavEnv(batch_size=3, scenario="train_mix", time_step=time_step)
+    td = env.reset()
+    for _ in range(40):
+        _, td = env.step_and_maybe_reset(td.set("action", torch.zeros(3, dtype=torch.long)))
+    humans = td.get(("humans", "state"))
+    for b, sim in enumerate(env._crowd.sims):
+        for slot, agent in env._crowd.agent_of[b].items():
+            assert sim.get_agent_position(agent).to_tuple() == tuple(humans[b, slot, 0:2].tolist())
+            assert sim.get_agent_velocity(agent).to_tuple() == tuple(humans[b, slot, 2:4].tolist())

@@ -63,3 +63,12 @@ def test_eval_cli_bad_key_is_one_line(capsys):
     assert eval_main(["--episodes", "2", "--set", "robot.radious=0.3"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("astg-eval: env.robot.radious: unknown key") and "\n" not in err
+
+
+def test_render_cli_writes_png_and_gifs(tmp_path):
+    from astg_rl.eval.render_cli import main as render_main
+
+    assert render_main(["--env", "concave5", "--episode", "2", "--out", str(tmp_path)]) == 0
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["concave5_test2.png", "concave5_test2_orca.gif", "concave5_test2_straight.gif"]
+    assert all((tmp_path / n).stat().st_size > 1000 for n in names)

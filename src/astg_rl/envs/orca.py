@@ -93,19 +93,19 @@ class HumanCrowd:
             self._flat = (np.array([p[0] for p in pairs], dtype=np.int64), np.array([p[1] for p in pairs], dtype=np.int64))
         pref = preferred_velocity(torch.from_numpy(state[..., 0:2]), torch.from_numpy(goal),
                                   self.cfg.human.v_pref).tolist()
-        new_pos, new_vel = [], []
+        new_vel = []
         for sim, moving, pref_b in zip(self.sims, self.moving, pref):
             for slot, agent in moving:
                 sim.set_agent_pref_velocity(agent, pref_b[slot])
             sim.do_step()
-            for _, agent in moving:
-                new_pos.append(sim.get_agent_position(agent).to_tuple())
-                new_vel.append(sim.get_agent_velocity(agent).to_tuple())
+            new_vel.extend([sim.get_agent_velocity(agent).to_tuple() for _, agent in moving])
         pos, vel = state[..., 0:2].copy(), state[..., 2:4].copy()
-        if new_pos:
+        if new_vel:
             worlds, slots = self._flat
-            pos[worlds, slots] = new_pos
             vel[worlds, slots] = new_vel
+            # RVO2 moves an agent by position += velocity * time_step in float32; the same two
+            # float32 operations here give its positions bit for bit (tested) at half the calls
+            pos[worlds, slots] += vel[worlds, slots] * np.float32(self.cfg.time_step)
         self.held[..., 0:2] = pos
         self.held[..., 2:4] = vel
         return pos, vel
