@@ -29,6 +29,12 @@ def test_gym_make_runs_the_same_simulator():
     assert info["event"] in ("collision", "timeout") and steps <= 100
 
 
+def test_gym_make_with_module_prefix_needs_no_import():
+    env = gymnasium.make("astg_rl:astg_rl/CrowdNav-v0", n_dynamic=3)
+    obs, _ = env.reset(seed=0)
+    assert obs["humans"].shape == (3, 5)
+
+
 def test_gym_continuous_mode():
     env = gymnasium.make("astg_rl/CrowdNav-v0", action_mode="continuous", n_dynamic=0)
     env.reset(seed=0)
