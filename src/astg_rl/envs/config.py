@@ -116,7 +116,7 @@ class EnvConfig:
         """Builds a validated config from a nested mapping (e.g. parsed YAML) plus overrides."""
         merged = dict(data or {})
         merged.update(overrides)
-        cfg = _build(cls, merged, prefix="env")
+        cfg = build_dataclass(cls, merged, prefix="env")
         cfg.validate()
         return cfg
 
@@ -196,8 +196,9 @@ def _int_at_least(key: str, value: Any, low: int) -> None:
         raise ConfigError(f"{key}: must be an integer >= {low}, got {value!r}")
 
 
-def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
-    """Instantiates dataclass ``cls`` from ``data``, recursing into nested dataclass fields."""
+def build_dataclass(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
+    """Instantiates dataclass ``cls`` from ``data``, recursing into nested dataclass fields; an unknown
+    key raises :class:`ConfigError` naming ``prefix.key``. Lists become tuples."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"{prefix}: expected a mapping, got {type(data).__name__}")
     fields = {f.name: f for f in dataclasses.fields(cls)}
@@ -211,7 +212,7 @@ def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
             if isinstance(value, default):
                 kwargs[name] = value
             else:
-                kwargs[name] = _build(default, value, f"{prefix}.{name}")
+                kwargs[name] = build_dataclass(default, value, f"{prefix}.{name}")
         else:
             if isinstance(value, list):
                 value = tuple(value)
@@ -222,7 +223,7 @@ def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
+def read_yaml(path: Path) -> dict[str, Any]:
     """Reads one env YAML, merging the files of its ``defaults`` list (same folder) under it."""
     import yaml
 
@@ -238,7 +239,7 @@ def _read_yaml(path: Path) -> dict[str, Any]:
     for base in data.pop("defaults", []) or []:
         if base == "_self_":
             continue
-        _deep_update(merged, _read_yaml(path.parent / f"{base}.yaml"))
+        _deep_update(merged, read_yaml(path.parent / f"{base}.yaml"))
     _deep_update(merged, data)
     return merged
 
@@ -266,7 +267,7 @@ def load_env_config(name_or_path: str = "default", overrides: Mapping[str, Any] 
         if name_or_path not in env_config_names():
             raise ConfigError(f"env: unknown env config {name_or_path!r}; known: {env_config_names()}")
         path = CONFIG_DIR / "env" / f"{name_or_path}.yaml"
-    data = _read_yaml(path)
+    data = read_yaml(path)
     for dotted, value in (overrides or {}).items():
         node = data
         *parents, leaf = dotted.split(".")

@@ -1,0 +1,178 @@
+"""ASTG (paper §IV, SPEC §3): spatial graph, temporal graph, social attention, value head.
+
+Each branch is its own TensorDictModule; ASTG and its ablations are compositions of them::
+
+    astg          = TensorDictSequential(RobotCentricFeatures(), SpatialGraph(), TemporalGraph(),
+                                         SocialAttention([SPATIAL, TEMPORAL]), ValueHead(...))
+    astg_spatial  = ... without TemporalGraph, SocialAttention([SPATIAL])
+    astg_temporal = ... without SpatialGraph,  SocialAttention([TEMPORAL])
+
+Swap a graph layer in one line: ``SpatialGraph(layer=make_graph_layer("gatv2", 64, 64))``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase, TensorDictSequential
+from torch import nn
+
+from astg_rl.envs.config import ConfigError
+from astg_rl.models.common import human_adjacency, masked_mean, masked_softmax, mlp
+from astg_rl.models.features import HISTORY_FEATURES, HUMAN_FEATURES, MASK, ROBOT_FEATURES, RobotCentricFeatures
+from astg_rl.models.layers import GraphLayer, make_graph_layer
+
+SPATIAL = ("embeddings", "spatial")  # [..., N, 64]  H_S
+TEMPORAL = ("embeddings", "temporal")  # [..., N, 32]  H_T
+CROWD = ("embeddings", "crowd")  # [..., D]  c
+STATE_VALUE = "state_value"  # [..., 1]
+
+
+class SpatialGraph(TensorDictModuleBase):
+    """e^i = MLP_S(s^r ⊕ s^i); (ẽ, α) = graph layer over the humans; H_S = E + Ẽ.
+
+    Reads ("features", "robot") [..., 5], ("features", "humans") [..., N, 7], ("humans", "mask");
+    writes ("embeddings", "spatial") [..., N, D] and ("attention", "spatial") [..., N, N].
+    """
+
+    in_keys = [ROBOT_FEATURES, HUMAN_FEATURES, MASK]
+    out_keys = [SPATIAL, ("attention", "spatial")]
+
+    def __init__(self, mlp_sizes: Sequence[int] = (128, 64), layer: GraphLayer | None = None,
+                 robot_dim: int = 5, human_dim: int = 7):
+        super().__init__()
+        self.embed = mlp(robot_dim + human_dim, mlp_sizes, last_activation=True)
+        dim = mlp_sizes[-1]
+        self.layer = layer if layer is not None else make_graph_layer("gat", dim, dim)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        humans, mask = td.get(HUMAN_FEATURES), td.get(MASK)
+        robot = td.get(ROBOT_FEATURES).unsqueeze(-2).expand(*humans.shape[:-1], -1)
+        e = self.embed(torch.cat([robot, humans], dim=-1))
+        e_tilde, weights = self.layer(e, human_adjacency(mask))
+        td.set(SPATIAL, e + e_tilde)
+        td.set(("attention", "spatial"), weights)
+        return td
+
+
+class TemporalGraph(TensorDictModuleBase):
+    """g^i_t = MLP_T(s^i_t) per frame; h^i = GRU over the window; graph layer on H; H_T = H + H̃.
+
+    Reads ("features", "history") [..., N, H, 7] and the mask; writes ("embeddings", "temporal")
+    [..., N, D] and ("attention", "temporal") [..., N, N].
+    """
+
+    in_keys = [HISTORY_FEATURES, MASK]
+    out_keys = [TEMPORAL, ("attention", "temporal")]
+
+    def __init__(self, mlp_sizes: Sequence[int] = (64, 32), gru_hidden: int = 32, layer: GraphLayer | None = None,
+                 human_dim: int = 7):
+        super().__init__()
+        self.embed = mlp(human_dim, mlp_sizes, last_activation=True)
+        self.gru = nn.GRU(mlp_sizes[-1], gru_hidden, batch_first=True)
+        self.layer = layer if layer is not None else make_graph_layer("gat", gru_hidden, gru_hidden)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        window, mask = td.get(HISTORY_FEATURES), td.get(MASK)
+        g = self.embed(window)  # [..., N, H, D]
+        lead, frames = g.shape[:-2], g.shape[-2]
+        flat = g.reshape(-1, frames, g.shape[-1])
+        if flat.shape[0] > 0:
+            h = self.gru(flat)[1][-1].reshape(*lead, -1)
+        else:  # no humans at all
+            h = g.new_zeros(*lead, self.gru.hidden_size)
+        h_tilde, weights = self.layer(h, human_adjacency(mask))
+        td.set(TEMPORAL, h + h_tilde)
+        td.set(("attention", "temporal"), weights)
+        return td
+
+
+class SocialAttention(TensorDictModuleBase):
+    """ST^i = concat of the embeddings; ST^m = mean_i ST^i; w^i = f_α(ST^i, ST^m);
+    c = Σ_i softmax(w)^i V^i with V = ST (ASTG) or the embedding at ``value_key`` (SARL).
+
+    Writes ``out_key`` [..., D_V] and ("attention", "social") [..., N] (masked humans get 0).
+    """
+
+    def __init__(self, embedding_keys: Sequence, embedding_dim: int, mlp_sizes: Sequence[int] = (100, 100),
+                 value_key=None, out_key=CROWD):
+        super().__init__()
+        self.embedding_keys = list(embedding_keys)
+        self.value_key = value_key
+        self.in_keys = self.embedding_keys + ([value_key] if value_key is not None else []) + [MASK]
+        self.out_keys = [out_key, ("attention", "social")]
+        self.out_key = out_key
+        self.score = mlp(2 * embedding_dim, [*mlp_sizes, 1])
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        mask = td.get(MASK)
+        st = torch.cat([td.get(k) for k in self.embedding_keys], dim=-1)
+        mean = masked_mean(st, mask).unsqueeze(-2).expand_as(st)
+        weights = masked_softmax(self.score(torch.cat([st, mean], dim=-1)).squeeze(-1), mask)
+        values = st if self.value_key is None else td.get(self.value_key)
+        td.set(self.out_key, (weights.unsqueeze(-1) * values).sum(-2))
+        td.set(("attention", "social"), weights)
+        return td
+
+
+class ValueHead(TensorDictModuleBase):
+    """V = MLP(concat of ``in_keys``) -> ``out_key`` [..., 1]."""
+
+    def __init__(self, in_keys: Sequence, in_dim: int, mlp_sizes: Sequence[int] = (150, 100, 100),
+                 out_key=STATE_VALUE):
+        super().__init__()
+        self.in_keys = list(in_keys)
+        self.out_keys = [out_key]
+        self.net = mlp(in_dim, [*mlp_sizes, 1])
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        td.set(self.out_keys[0], self.net(torch.cat([td.get(k) for k in self.in_keys], dim=-1)))
+        return td
+
+
+# ---------------------------------------------------------------------- config and factory
+BRANCHES = ("spatial", "temporal")
+
+
+@dataclass
+class ASTGConfig:
+    """ASTG and its ablations; default sizes of SPEC §3."""
+
+    branches: tuple[str, ...] = BRANCHES  # which branches feed the social attention
+    spatial_mlp: tuple[int, ...] = (128, 64)  # MLP_S hidden and output sizes
+    spatial_layer: str = "gat"  # graph layer of the spatial branch (registry name)
+    temporal_mlp: tuple[int, ...] = (64, 32)  # MLP_T sizes, per frame
+    gru_hidden: int = 32  # GRU state size
+    temporal_layer: str = "gat"  # graph layer of the temporal branch (registry name)
+    attention_mlp: tuple[int, ...] = (100, 100)  # f_α hidden sizes
+    value_mlp: tuple[int, ...] = (150, 100, 100)  # MLP_V hidden sizes
+    layer_kwargs: dict = field(default_factory=dict)  # extra arguments of both graph layers
+
+    def validate(self) -> None:
+        if not self.branches or any(b not in BRANCHES for b in self.branches) or len(set(self.branches)) != len(self.branches):
+            raise ConfigError(f"model.branches: must be a non-empty subset of {list(BRANCHES)}, got {list(self.branches)}")
+
+
+def make_astg(cfg: ASTGConfig | None = None) -> TensorDictSequential:
+    """ASTG (both branches) or an ablation (``branches=("spatial",)`` / ``("temporal",)``)."""
+    cfg = cfg or ASTGConfig()
+    cfg.validate()
+    modules: list[TensorDictModuleBase] = [RobotCentricFeatures(history="temporal" in cfg.branches)]
+    keys, dim = [], 0
+    if "spatial" in cfg.branches:
+        d = cfg.spatial_mlp[-1]
+        modules.append(SpatialGraph(cfg.spatial_mlp, make_graph_layer(cfg.spatial_layer, d, d, **cfg.layer_kwargs)))
+        keys.append(SPATIAL)
+        dim += d
+    if "temporal" in cfg.branches:
+        d = cfg.gru_hidden
+        layer = make_graph_layer(cfg.temporal_layer, d, d, **cfg.layer_kwargs)
+        modules.append(TemporalGraph(cfg.temporal_mlp, cfg.gru_hidden, layer))
+        keys.append(TEMPORAL)
+        dim += d
+    modules.append(SocialAttention(keys, dim, cfg.attention_mlp))
+    modules.append(ValueHead([ROBOT_FEATURES, CROWD], 5 + dim, cfg.value_mlp))
+    return TensorDictSequential(*modules)

@@ -1,0 +1,79 @@
+"""Model registry and factory: a model is a config dataclass plus a builder.
+
+    model = make_model("astg")                                   # SPEC defaults
+    model = make_model("astg", spatial_layer="gatv2")            # swap a layer by config key
+    model = make_model(load_model_config("sarl"))                # from configs/model/sarl.yaml
+
+Add a model: a config dataclass (with ``validate``), a builder returning a TensorDictModule that
+writes "state_value", and a :func:`register_model` call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+from tensordict.nn import TensorDictModuleBase
+
+from astg_rl.envs.config import CONFIG_DIR, ConfigError, read_yaml, build_dataclass
+from astg_rl.models.astg import ASTGConfig, make_astg
+from astg_rl.models.rgl import RGLConfig, make_rgl
+from astg_rl.models.sarl import SARLConfig, make_sarl
+from astg_rl.models.sgdqn import SGDQNConfig, make_sgdqn
+
+
+@dataclass
+class ModelEntry:
+    config: type
+    build: Callable[[Any], TensorDictModuleBase]
+    defaults: dict = field(default_factory=dict)  # config values that define this entry (ablations)
+
+
+MODELS: dict[str, ModelEntry] = {
+    "astg": ModelEntry(ASTGConfig, make_astg),
+    "astg_spatial": ModelEntry(ASTGConfig, make_astg, {"branches": ("spatial",)}),
+    "astg_temporal": ModelEntry(ASTGConfig, make_astg, {"branches": ("temporal",)}),
+    "sarl": ModelEntry(SARLConfig, make_sarl),
+    "rgl": ModelEntry(RGLConfig, make_rgl),
+    "sgdqn": ModelEntry(SGDQNConfig, make_sgdqn),
+}
+
+
+def register_model(name: str, config: type, build: Callable[[Any], TensorDictModuleBase], **defaults) -> None:
+    MODELS[name] = ModelEntry(config, build, defaults)
+
+
+def model_config(name: str | Mapping[str, Any], **overrides: Any) -> tuple[str, Any]:
+    """(registry name, validated config dataclass) from a name or a mapping with a ``name`` key."""
+    data = {"name": name} if isinstance(name, str) else dict(name)
+    data.update(overrides)
+    model_name = data.pop("name", None)
+    if model_name not in MODELS:
+        raise ConfigError(f"model.name: unknown model {model_name!r}; known: {sorted(MODELS)}")
+    entry = MODELS[model_name]
+    cfg = build_dataclass(entry.config, {**entry.defaults, **data}, prefix="model")
+    cfg.validate()
+    return model_name, cfg
+
+
+def make_model(name: str | Mapping[str, Any], **overrides: Any) -> TensorDictModuleBase:
+    """Builds a registered model from its name or config mapping, with keyword overrides."""
+    model_name, cfg = model_config(name, **overrides)
+    return MODELS[model_name].build(cfg)
+
+
+def load_model_config(name_or_path: str) -> dict[str, Any]:
+    """A model config mapping from ``configs/model/<name>.yaml`` or a YAML path."""
+    from pathlib import Path
+
+    path = Path(name_or_path)
+    if path.suffix not in (".yaml", ".yml"):
+        path = CONFIG_DIR / "model" / f"{name_or_path}.yaml"
+        if not path.is_file():
+            known = sorted(p.stem for p in (CONFIG_DIR / "model").glob("*.yaml"))
+            raise ConfigError(f"model: unknown model config {name_or_path!r}; known: {known}")
+    return read_yaml(path)
+
+
+def parameter_count(module) -> int:
+    return sum(p.numel() for p in module.parameters())

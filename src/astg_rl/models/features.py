@@ -1,0 +1,52 @@
+"""The robot-centric features (SPEC §1.6) as the first module of every value network."""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from astg_rl.envs.frames import goal_frame, robot_centric_humans, robot_centric_robot, rotate
+
+ROBOT_FEATURES = ("features", "robot")  # [..., 5]  d_g, vx', vy', v_pref, r
+HUMAN_FEATURES = ("features", "humans")  # [..., N, 7]  px', py', vx', vy', r_i, d_i, r_i + r
+HISTORY_FEATURES = ("features", "history")  # [..., N, H, 7]  the window, in the current robot frame
+MASK = ("humans", "mask")  # [..., N]
+
+
+class RobotCentricFeatures(TensorDictModuleBase):
+    """Reads ("robot", "state") [..., 9], ("humans", "state") [..., N, 5] and, with
+    ``history=True``, ("humans", "history") [..., N, H, 5]; writes the robot-centric features
+    above. Works over any leading dims (``()``, ``[B]``, ``[B, K]``)."""
+
+    def __init__(self, history: bool = True):
+        super().__init__()
+        self.history = history
+        self.in_keys = [("robot", "state"), ("humans", "state")] + ([("humans", "history")] if history else [])
+        self.out_keys = [ROBOT_FEATURES, HUMAN_FEATURES] + ([HISTORY_FEATURES] if history else [])
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        robot = td.get(("robot", "state"))
+        td.set(ROBOT_FEATURES, robot_centric_robot(robot))
+        td.set(HUMAN_FEATURES, robot_centric_humans(robot, td.get(("humans", "state"))))
+        if self.history:
+            td.set(HISTORY_FEATURES, robot_centric_humans(robot, td.get(("humans", "history"))))
+        return td
+
+
+def sarl_self_state(robot_features: torch.Tensor) -> torch.Tensor:
+    """CrowdNav's 6-d self state [d_g, v_pref, θ', r, vx', vy'] from s^r [..., 5].
+
+    θ' is 0: the robot is holonomic, so its heading carries no information (CrowdNav does the same).
+    """
+    d_g, vx, vy, v_pref, r = robot_features.unbind(-1)
+    return torch.stack([d_g, v_pref, torch.zeros_like(d_g), r, vx, vy], dim=-1)
+
+
+def full_robot_state(robot_state: torch.Tensor) -> torch.Tensor:
+    """The 9-d robot state in the goal frame (SG-DQN's input): [0, 0, vx', vy', r, d_g, 0, v_pref, 0]."""
+    cos, sin = goal_frame(robot_state)
+    vel = rotate(robot_state[..., 2:4], cos, sin)
+    d_g = (robot_state[..., 5:7] - robot_state[..., 0:2]).norm(dim=-1, keepdim=True)
+    zero = torch.zeros_like(d_g)
+    return torch.cat([zero, zero, vel, robot_state[..., 4:5], d_g, zero, robot_state[..., 7:8], zero], dim=-1)

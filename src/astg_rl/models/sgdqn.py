@@ -1,0 +1,107 @@
+"""SG-DQN (Zhou et al. 2022, SPEC §3): robot and human embeddings, two single-head GAT layers
+evaluated at the robot node, and a dueling head giving 81 Q-values.
+
+Edges: every node receives from every real node (self loops kept) except that humans do not receive
+from the robot. The robot node's output is X + H1 + H2 with H1 = GAT1(X), H2 = GAT2(H1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase, TensorDictSequential
+
+from astg_rl.envs.config import ConfigError
+from astg_rl.models.astg import STATE_VALUE
+from astg_rl.models.common import mlp
+from astg_rl.models.features import MASK, RobotCentricFeatures, full_robot_state
+from astg_rl.models.layers import make_graph_layer
+from astg_rl.models.rgl import ROBOT_NODE, crowd_graph_nodes
+
+ACTION_VALUE = "action_value"  # [..., A]
+
+
+def robot_star_adjacency(node_mask: torch.Tensor) -> torch.Tensor:
+    """[..., 1+N] -> [..., 1+N, 1+N] (receiver, sender): all real pairs, minus robot → human."""
+    adj = node_mask.unsqueeze(-1) & node_mask.unsqueeze(-2)
+    adj[..., 1:, 0] = False
+    return adj
+
+
+class SocialGraph(TensorDictModuleBase):
+    """Robot 9→64→32 and human 5→64→32 embeddings, two graph layers, output at the robot node."""
+
+    in_keys = [("robot", "state"), ("features", "humans"), MASK]
+    out_keys = [ROBOT_NODE, ("attention", "graph1"), ("attention", "graph2")]
+
+    def __init__(self, robot_mlp=(64, 32), human_mlp=(64, 32), layer: str = "gat", layer_kwargs=None):
+        super().__init__()
+        dim = robot_mlp[-1]
+        self.robot = mlp(9, robot_mlp, last_activation=True)
+        self.human = mlp(5, human_mlp, last_activation=True)
+        kwargs = dict(negative_slope=0.04, attention_hidden=(64,)) if layer == "gat" else {}
+        kwargs.update(layer_kwargs or {})
+        self.layer1 = make_graph_layer(layer, dim, dim, **kwargs)
+        self.layer2 = make_graph_layer(layer, dim, dim, **kwargs)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        humans = td.get(("features", "humans"))[..., 0:5]  # px', py', vx', vy', r
+        x, node_mask = crowd_graph_nodes(self.robot(full_robot_state(td.get(("robot", "state")))),
+                                         self.human(humans), td.get(MASK))
+        adj = robot_star_adjacency(node_mask)
+        h1, w1 = self.layer1(x, adj)
+        h2, w2 = self.layer2(h1, adj)
+        td.set(ROBOT_NODE, (x + h1 + h2)[..., 0, :])
+        td.set(("attention", "graph1"), w1)
+        td.set(("attention", "graph2"), w2)
+        return td
+
+
+class DuelingHead(TensorDictModuleBase):
+    """trunk 32→128→128; value 128→128→1; advantage 128→128→A; Q = V + A − mean_a A (per state)."""
+
+    in_keys = [ROBOT_NODE]
+    out_keys = [ACTION_VALUE, STATE_VALUE]
+
+    def __init__(self, in_dim: int = 32, trunk=(128, 128), value=(128,), advantage=(128,), n_actions: int = 81):
+        super().__init__()
+        self.trunk = mlp(in_dim, trunk, last_activation=True)
+        self.value = mlp(trunk[-1], [*value, 1])
+        self.advantage = mlp(trunk[-1], [*advantage, n_actions])
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        z = self.trunk(td.get(ROBOT_NODE))
+        value, advantage = self.value(z), self.advantage(z)
+        td.set(ACTION_VALUE, value + advantage - advantage.mean(dim=-1, keepdim=True))
+        td.set(STATE_VALUE, value)
+        return td
+
+
+@dataclass
+class SGDQNConfig:
+    """SG-DQN sizes of SPEC §3."""
+
+    robot_mlp: tuple[int, ...] = (64, 32)  # robot embedding 9 -> 32
+    human_mlp: tuple[int, ...] = (64, 32)  # human embedding 5 -> 32
+    layer: str = "gat"  # graph layer (registry name); "gat" uses a 64→64→1 scorer, LeakyReLU 0.04
+    trunk_mlp: tuple[int, ...] = (128, 128)  # dueling trunk
+    value_mlp: tuple[int, ...] = (128,)  # value stream hidden sizes (-> 1)
+    advantage_mlp: tuple[int, ...] = (128,)  # advantage stream hidden sizes (-> n_actions)
+    n_actions: int = 81  # discrete actions (SPEC §1.5)
+
+    def validate(self) -> None:
+        if self.robot_mlp[-1] != self.human_mlp[-1]:
+            raise ConfigError("model.human_mlp: its output size must equal robot_mlp's")
+
+
+def make_sgdqn(cfg: SGDQNConfig | None = None) -> TensorDictSequential:
+    cfg = cfg or SGDQNConfig()
+    cfg.validate()
+    dim = cfg.robot_mlp[-1]
+    return TensorDictSequential(
+        RobotCentricFeatures(history=False),
+        SocialGraph(cfg.robot_mlp, cfg.human_mlp, cfg.layer),
+        DuelingHead(dim, cfg.trunk_mlp, cfg.value_mlp, cfg.advantage_mlp, cfg.n_actions),
+    )
