@@ -23,7 +23,7 @@ ROBOT_NODE = ("embeddings", "robot_node")  # [..., D]  the robot's node after th
 def crowd_graph_nodes(robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor):
     """Node features [..., 1 + N, D] (robot first) and the node mask [..., 1 + N]."""
     nodes = torch.cat([robot.unsqueeze(-2), humans], dim=-2)
-    node_mask = torch.cat([torch.ones_like(mask[..., :1]), mask], dim=-1)
+    node_mask = torch.cat([torch.ones((*mask.shape[:-1], 1), dtype=torch.bool), mask], dim=-1)
     return nodes, node_mask
 
 

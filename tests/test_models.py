@@ -1,0 +1,207 @@
+"""The value networks of SPEC §3: shapes, invariances, masking, gradients, layers, configs."""
+
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from astg_rl.envs.config import ConfigError
+from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.envs.dynamics import lookahead
+from astg_rl.models import (
+    GRAPH_LAYERS, MODELS, ASTGConfig, SpatialGraph, load_model_config, make_astg, make_graph_layer, make_model,
+)
+
+MODEL_NAMES = sorted(MODELS)
+
+
+@pytest.fixture(scope="module")
+def states():
+    """Observations [4] of the training world after a few steps (so velocities and windows vary)."""
+    env = CrowdNavEnv(batch_size=4, scenario="train_mix", seed=2)
+    td = env.reset()
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        td = env.step(td.set("action", torch.randint(1, 81, (4,), generator=gen))).get("next")
+    return env, td.select(("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask"),
+                          ("humans", "static"), "step_count")
+
+
+def value(model, td):
+    return model(td.clone()).get("state_value")
+
+
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_output_shapes_at_any_leading_dims(name, states):
+    env, td = states
+    torch.manual_seed(0)
+    model = make_model(name)
+    assert value(model, td[0]).shape == (1,)
+    assert value(model, td).shape == (4, 1)
+    candidates = lookahead(td, env.actions, env.params)
+    assert value(model, candidates).shape == (4, 81, 1)
+    if name == "sgdqn":
+        assert model(td.clone()).get("action_value").shape == (4, 81)
+
+
+def _permute(td, perm):
+    out = td.clone()
+    for key in [("humans", "state"), ("humans", "history"), ("humans", "mask"), ("humans", "static")]:
+        out.set(key, td.get(key)[:, perm])
+    return out
+
+
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_permuting_humans_leaves_the_value_unchanged(name, states):
+    _, td = states
+    torch.manual_seed(0)
+    model = make_model(name)
+    perm = torch.tensor([3, 0, 6, 1, 5, 2, 4])
+    assert torch.allclose(value(model, td), value(model, _permute(td, perm)), atol=1e-5)
+
+
+def _rigid_motion(td, angle, shift):
+    rot = torch.tensor([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
+    out = td.clone()
+    robot = out.get(("robot", "state"))
+    robot[..., 0:2] = robot[..., 0:2] @ rot.T + shift
+    robot[..., 2:4] = robot[..., 2:4] @ rot.T
+    robot[..., 5:7] = robot[..., 5:7] @ rot.T + shift
+    for key in [("humans", "state"), ("humans", "history")]:
+        x = out.get(key)
+        x[..., 0:2] = x[..., 0:2] @ rot.T + shift
+        x[..., 2:4] = x[..., 2:4] @ rot.T
+    return out
+
+
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_translating_and_rotating_the_world_leaves_the_value_unchanged(name, states):
+    _, td = states
+    torch.manual_seed(0)
+    model = make_model(name)
+    moved = _rigid_motion(td, angle=2.3, shift=torch.tensor([5.0, -3.0]))
+    assert not torch.allclose(moved.get(("humans", "state")), td.get(("humans", "state")))
+    assert torch.allclose(value(model, td), value(model, moved), atol=1e-4)
+
+
+def _pad(td, extra=2):
+    """Adds ``extra`` padded humans with junk values and mask False."""
+    b, n = td.get(("humans", "mask")).shape
+    h = td.get(("humans", "history")).shape[-2]
+    out = TensorDict({
+        ("robot", "state"): td.get(("robot", "state")),
+        ("humans", "state"): torch.cat([td.get(("humans", "state")), torch.randn(b, extra, 5) * 3], 1),
+        ("humans", "history"): torch.cat([td.get(("humans", "history")), torch.randn(b, extra, h, 5) * 3], 1),
+        ("humans", "mask"): torch.cat([td.get(("humans", "mask")), torch.zeros(b, extra, dtype=torch.bool)], 1),
+        ("humans", "static"): torch.cat([td.get(("humans", "static")), torch.zeros(b, extra, dtype=torch.bool)], 1),
+    }, batch_size=[b])
+    return out
+
+
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_a_padded_masked_human_leaves_the_value_unchanged(name, states):
+    _, td = states
+    torch.manual_seed(0)
+    model = make_model(name)
+    padded = _pad(td)
+    assert torch.allclose(value(model, td), value(model, padded), atol=1e-5)
+    out = model(padded.clone())
+    if name.startswith("astg") or name == "sarl":
+        social = out.get(("attention", "social"))
+        assert (social[:, -2:] == 0).all() and torch.allclose(social.sum(-1), torch.ones(4))
+
+
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_no_humans_at_all(name, states):
+    _, td = states
+    empty = td.clone()
+    for key in [("humans", "state"), ("humans", "history"), ("humans", "mask"), ("humans", "static")]:
+        empty.set(key, td.get(key)[:, :0])
+    v = value(make_model(name), empty)
+    assert v.shape == (4, 1) and torch.isfinite(v).all()
+
+
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_every_parameter_receives_a_gradient(name, states):
+    _, td = states
+    torch.manual_seed(0)
+    model = make_model(name)
+    out = model(td.clone())
+    loss = out.get("state_value").pow(2).sum()
+    if name == "sgdqn":
+        loss = loss + out.get("action_value").pow(2).sum()
+    loss.backward()
+    missing = [n for n, p in model.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
+    assert not missing, missing
+
+
+@pytest.mark.parametrize("layer", sorted(GRAPH_LAYERS))
+def test_every_registry_layer_runs_inside_astg(layer, states):
+    env, td = states
+    torch.manual_seed(0)
+    model = make_model("astg", spatial_layer=layer, temporal_layer=layer)
+    assert value(model, lookahead(td, env.actions, env.params)).shape == (4, 81, 1)
+    perm = torch.tensor([6, 5, 4, 3, 2, 1, 0])
+    assert torch.allclose(value(model, td), value(model, _permute(td, perm)), atol=1e-5)
+    out = model(td.clone())
+    spatial = out.get(("attention", "spatial"))
+    assert spatial.shape == (4, 7, 7)
+
+
+def test_swapping_a_layer_in_composition_code():
+    cfg = ASTGConfig()
+    model = make_astg(cfg)
+    model.module[1] = SpatialGraph(cfg.spatial_mlp, make_graph_layer("gatv2", 64, 64))
+    assert type(model.module[1].layer).__name__ == "GATv2Layer"
+
+
+def test_attention_rows_are_distributions(states):
+    _, td = states
+    out = make_model("astg")(td.clone())
+    for key in [("attention", "spatial"), ("attention", "temporal")]:
+        assert torch.allclose(out.get(key).sum(-1), torch.ones(4, 7), atol=1e-5)
+    assert out.get(("attention", "social")).shape == (4, 7)
+
+
+def test_sgdqn_dueling_mean_is_per_state(states):
+    env, td = states
+    torch.manual_seed(0)
+    out = make_model("sgdqn")(lookahead(td, env.actions, env.params))
+    q, v = out.get("action_value"), out.get("state_value")
+    assert q.shape == (4, 81, 81)
+    assert torch.allclose(q.mean(-1, keepdim=True), v, atol=1e-5)  # every state on its own
+    assert not torch.allclose(v[:, :1], v)  # and the states differ
+
+
+def test_sgdqn_humans_do_not_receive_from_the_robot(states):
+    _, td = states
+    out = make_model("sgdqn")(td.clone())
+    w = out.get(("attention", "graph1"))  # [4, 8, 8], node 0 is the robot
+    assert (w[:, 1:, 0] == 0).all() and (w[:, 0, 1:] > 0).all()
+
+
+def test_ablations_have_only_their_branch(states):
+    _, td = states
+    spatial = make_model("astg_spatial")(td.clone())
+    temporal = make_model("astg_temporal")(td.clone())
+    assert ("embeddings", "spatial") in spatial.keys(True) and ("embeddings", "temporal") not in spatial.keys(True)
+    assert ("embeddings", "temporal") in temporal.keys(True) and ("embeddings", "spatial") not in temporal.keys(True)
+
+
+def test_every_shipped_model_config_builds():
+    for name in MODEL_NAMES:
+        cfg = load_model_config(name)
+        assert cfg["name"] == name
+        make_model(cfg)
+
+
+@pytest.mark.parametrize("kwargs,message", [
+    ({"name": "transformer"}, "model.name: unknown model"),
+    ({"name": "astg", "spatial_layr": "gat"}, "model.spatial_layr: unknown key"),
+    ({"name": "astg", "spatial_layer": "gin"}, "graph layer: unknown layer 'gin'"),
+    ({"name": "astg", "branches": ["spatial", "social"]}, "model.branches"),
+])
+def test_bad_model_configs_name_the_problem(kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        make_model(kwargs)
