@@ -36,23 +36,28 @@ class GATLayer(GraphLayer):
     α_ij = softmax_j(LeakyReLU(a[W x_i ‖ W x_j])), out_i = σ(Σ_j α_ij W x_j).
 
     ``attention_hidden`` replaces the linear scorer ``a`` by an MLP with those hidden sizes (SG-DQN
-    scores pairs with 64→64→1); ``activation`` is σ ("elu", "relu" or "none").
+    scores pairs with 64→64→1); ``activation`` is σ ("elu", "relu" or "none"). The scorer's first
+    linear map of [W x_i ‖ W x_j] is split into a receiver and a sender part, so no [N, N, 2D]
+    tensor of pairs is ever built.
     """
 
     def __init__(self, in_dim: int, out_dim: int, negative_slope: float = 0.2,
                  attention_hidden: Sequence[int] = (), activation: str = "elu"):
         super().__init__(in_dim, out_dim)
         self.W = nn.Linear(in_dim, out_dim, bias=False)
-        self.score = mlp(2 * out_dim, [*attention_hidden, 1])
+        first = attention_hidden[0] if attention_hidden else 1
+        self.score_receiver = nn.Linear(out_dim, first)
+        self.score_sender = nn.Linear(out_dim, first, bias=False)
+        self.score_rest = mlp(first, [*attention_hidden[1:], 1]) if attention_hidden else None
         self.negative_slope = negative_slope
         self.activation = _activation(activation)
 
     def forward(self, x, adj):
         wx = self.W(x)
-        n = wx.shape[-2]
-        pairs = torch.cat([wx.unsqueeze(-2).expand(*wx.shape[:-1], n, self.out_dim),
-                           wx.unsqueeze(-3).expand(*wx.shape[:-2], n, n, self.out_dim)], dim=-1)
-        scores = F.leaky_relu(self.score(pairs).squeeze(-1), self.negative_slope)
+        scores = self.score_receiver(wx).unsqueeze(-2) + self.score_sender(wx).unsqueeze(-3)  # [..., N, N, H]
+        if self.score_rest is not None:
+            scores = self.score_rest(F.relu(scores))
+        scores = F.leaky_relu(scores.squeeze(-1), self.negative_slope)
         weights = masked_softmax(scores, adj)
         return self.activation(weights @ wx), weights
 

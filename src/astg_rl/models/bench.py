@@ -1,0 +1,116 @@
+"""``astg-bench-models``: forward cost of one lookahead and of one training step, per model, one thread.
+
+    astg-bench-models                          # every model, n in {5, 10, 15}
+    astg-bench-models --models astg sarl --humans 5
+    astg-bench-models --params                 # parameter counts
+
+Lookahead: 64 worlds x 81 candidate actions, propagated with the env's lookahead and scored by the
+model (no grad); the figure is the model's forward only, the propagation is printed beside it.
+Training step: a batch of 100 states — forward, MSE backward, a target-network forward on the 100
+next states, and a (fused) Adam step. The reference is CrowdNav's SARL: 6.5 ms per training step of 100
+on this machine (data loading included).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import time
+
+import torch
+
+from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.envs.dynamics import lookahead
+from astg_rl.models.factory import MODELS, make_model, parameter_count
+
+CROWDNAV_SARL_TRAIN_STEP_MS = 6.5
+
+
+def _timed(fn, repeats: int) -> float:
+    fn()  # warm-up
+    start = time.perf_counter()
+    for _ in range(repeats):
+        fn()
+    return (time.perf_counter() - start) / repeats * 1e3
+
+
+def _states(n: int, batch: int, seed: int = 0):
+    """Observations [batch] of n-human crossings a few steps in, and their next states."""
+    env = CrowdNavEnv(batch_size=batch, scenario="circle_crossing", n_dynamic=n, seed=seed)
+    td = env.reset()
+    gen = torch.Generator().manual_seed(seed)
+    for _ in range(3):
+        td = env.step(td.set("action", torch.randint(0, 81, (batch,), generator=gen))).get("next")
+    nxt = env.step(td.clone().set("action", torch.randint(0, 81, (batch,), generator=gen))).get("next")
+    return env, td, nxt
+
+
+def bench_lookahead(name: str, n: int, repeats: int) -> tuple[float, float]:
+    env, td, _ = _states(n, 64)
+    model = make_model(name)
+    propagate_ms = _timed(lambda: lookahead(td, env.actions, env.params), repeats)
+    candidates = lookahead(td, env.actions, env.params)
+    with torch.no_grad():
+        forward_ms = _timed(lambda: model(candidates.clone(False)), repeats)
+    return forward_ms, propagate_ms
+
+
+def bench_train_step(name: str, n: int, repeats: int) -> float:
+    _, td, nxt = _states(n, 100)
+    model = make_model(name)
+    target = copy.deepcopy(model)
+    optim = torch.optim.Adam(model.parameters(), lr=1e-3, fused=True)
+    reward = torch.zeros(100, 1)
+
+    def step():
+        with torch.no_grad():
+            y = reward + 0.97 * target(nxt.clone(False)).get("state_value")
+        loss = torch.nn.functional.mse_loss(model(td.clone(False)).get("state_value"), y)
+        optim.zero_grad()
+        loss.backward()
+        optim.step()
+
+    return _timed(step, repeats)
+
+
+def main(argv: list[str] | None = None) -> int:
+    torch.set_num_threads(1)
+    parser = argparse.ArgumentParser(prog="astg-bench-models", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--models", nargs="+", default=sorted(MODELS), choices=sorted(MODELS))
+    parser.add_argument("--humans", type=int, nargs="+", default=[5, 10, 15])
+    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--params", action="store_true", help="print the parameter counts only")
+    args = parser.parse_args(argv)
+    if args.params:
+        print("| model | parameters |\n|---|---|")
+        for name in args.models:
+            print(f"| {name} | {parameter_count(make_model(name)):,} |")
+        return 0
+    print(f"one thread, torch {torch.__version__}; ms per call\n")
+    head = " | ".join(f"lookahead n={n}" for n in args.humans) + " | " + " | ".join(f"train n={n}" for n in args.humans)
+    print(f"| model | {head} |")
+    print("|---|" + "---|" * (2 * len(args.humans)))
+    propagate = {}
+    train = {}
+    for name in args.models:
+        cells = []
+        for n in args.humans:
+            forward_ms, propagate[n] = bench_lookahead(name, n, args.repeats)
+            cells.append(f"{forward_ms:.1f}")
+        for n in args.humans:
+            train[name, n] = bench_train_step(name, n, args.repeats)
+            cells.append(f"{train[name, n]:.1f}")
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    print("\nlookahead propagation (64 x 81, shared by every model): "
+          + ", ".join(f"n={n}: {propagate[n]:.1f} ms" for n in args.humans))
+    n0 = args.humans[0]
+    if ("sarl", n0) in train:
+        print(f"SARL training step at n={n0}: {train['sarl', n0]:.1f} ms vs CrowdNav's "
+              f"{CROWDNAV_SARL_TRAIN_STEP_MS} ms ({CROWDNAV_SARL_TRAIN_STEP_MS / train['sarl', n0]:.1f}x faster)")
+        if ("astg", n0) in train:
+            print(f"ASTG / SARL training step at n={n0}: {train['astg', n0] / train['sarl', n0]:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
