@@ -205,3 +205,38 @@ def test_every_shipped_model_config_builds():
 def test_bad_model_configs_name_the_problem(kwargs, message):
     with pytest.raises(ConfigError, match=message):
         make_model(kwargs)
+
+
+def test_the_readme_composition_example_runs(states):
+    from tensordict.nn import TensorDictSequential
+
+    from astg_rl.models import CROWD, SPATIAL, TEMPORAL, RobotCentricFeatures, SocialAttention, TemporalGraph, ValueHead
+    from astg_rl.models.features import ROBOT_FEATURES
+
+    env, td = states
+    astg = TensorDictSequential(
+        RobotCentricFeatures(),
+        SpatialGraph(layer=make_graph_layer("gatv2", 64, 64)),
+        TemporalGraph(),
+        SocialAttention([SPATIAL, TEMPORAL], embedding_dim=96),
+        ValueHead([ROBOT_FEATURES, CROWD], in_dim=5 + 96),
+    )
+    assert astg(lookahead(td, env.actions, env.params))["state_value"].shape == (4, 81, 1)
+    assert sum(p.numel() for p in astg.parameters()) > 0
+
+
+def test_a_new_registered_layer_is_usable_by_name(states):
+    from astg_rl.models import GraphLayer, register_graph_layer
+    from astg_rl.models.layers import GRAPH_LAYERS
+
+    class MeanLayer(GraphLayer):
+        def forward(self, x, adj):
+            w = adj.float() / adj.float().sum(-1, keepdim=True).clamp_min(1)
+            return w @ x, w
+
+    register_graph_layer("mean", MeanLayer)
+    try:
+        _, td = states
+        assert value(make_model("astg", spatial_layer="mean"), td).shape == (4, 1)
+    finally:
+        GRAPH_LAYERS.pop("mean")
