@@ -1,0 +1,85 @@
+"""The one-step-lookahead actor of Deep V-learning (SPEC §2) and SG-DQN's online planner.
+
+For every world of a batch [B], all A actions are propagated in one call to the env's
+:func:`~astg_rl.envs.dynamics.lookahead` ([B, A, ...]), scored by the value network in one batched
+call, and the greedy action taken; in training, ε-greedy exploration on the schedule of
+:func:`linear_epsilon`. Evaluation is deterministic: exploration happens only under TorchRL's
+``ExplorationType.RANDOM`` (the collectors' default) or with no exploration type set, and is off
+under ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (or with ``epsilon = 0``).
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs.utils import ExplorationType, exploration_type
+
+from astg_rl.envs.dynamics import StepParams, lookahead
+
+SCORES = ("lookahead", "scores")  # [B, A]  r̂ + γ̄·V(s') per action (−inf outside SG-DQN's top k)
+
+
+def linear_epsilon(episode: int, start: float = 0.5, end: float = 0.1, decay_episodes: int = 4000) -> float:
+    """ε of SPEC §2: linear from ``start`` to ``end`` over the first ``decay_episodes`` episodes."""
+    if decay_episodes <= 0:
+        return end
+    frac = min(max(episode, 0) / decay_episodes, 1.0)
+    return start + (end - start) * frac
+
+
+class LookaheadActor(TensorDictModuleBase):
+    """Scores every action as r̂ + γ̄·V(s') and writes the greedy (or ε-greedy) ``"action"`` [B].
+
+    Args:
+        value_net: module writing "state_value" [..., 1] (and "action_value" [..., A] for SG-DQN).
+        actions: the env's action table [A, 2].
+        params: the env's :class:`StepParams` (same reward code as the simulator).
+        discount: γ̄ = γ^{Δt·v_pref}.
+        planner: "value" (SARL/RGL/ASTG) or "q_topk" (SG-DQN: keep the top ``top_k`` actions by Q and
+            score them by (r̂ + γ̄·V(ŝ') + Q) / 2).
+        seed: seed of the exploration generator (its state is part of a checkpoint).
+    """
+
+    in_keys = [("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask"),
+               ("humans", "static"), "step_count"]
+    out_keys = ["action", SCORES]
+
+    def __init__(self, value_net: TensorDictModuleBase, actions: torch.Tensor, params: StepParams, discount: float,
+                 planner: str = "value", top_k: int = 10, epsilon: float = 0.0, seed: int = 0):
+        super().__init__()
+        if planner not in ("value", "q_topk"):
+            raise ValueError(f"planner: must be 'value' or 'q_topk', got {planner!r}")
+        self.value_net = value_net
+        self.register_buffer("actions", actions.clone())
+        self.params = params
+        self.discount = discount
+        self.planner = planner
+        self.top_k = min(top_k, actions.shape[0])
+        self.epsilon = epsilon
+        self.generator = torch.Generator().manual_seed(seed)
+
+    @torch.no_grad()
+    def scores(self, td: TensorDictBase) -> torch.Tensor:
+        """r̂ + γ̄·V(s') for every action [B, A] (SG-DQN: −inf outside the top k by Q)."""
+        if self.planner == "value":
+            candidates = lookahead(td, self.actions, self.params)
+            value = self.value_net(candidates).get("state_value").squeeze(-1)
+            return candidates.get("reward").squeeze(-1) + self.discount * value
+        q = self.value_net(td.clone(False)).get("action_value")  # [B, A]
+        top = q.topk(self.top_k, dim=-1).indices  # [B, k]
+        candidates = lookahead(td, self.actions[top], self.params)  # [B, k]
+        value = self.value_net(candidates).get("state_value").squeeze(-1)
+        refined = (candidates.get("reward").squeeze(-1) + self.discount * value + q.gather(-1, top)) / 2
+        return torch.full_like(q, float("-inf")).scatter(-1, top, refined)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        scores = self.scores(td)
+        action = scores.argmax(dim=-1)
+        if self.epsilon > 0 and exploration_type() in (None, ExplorationType.RANDOM):
+            explore = torch.rand(action.shape, generator=self.generator) < self.epsilon
+            random = torch.randint(0, scores.shape[-1], action.shape, generator=self.generator)
+            action = torch.where(explore, random, action)
+        td.set("action", action)
+        td.set(SCORES, scores)
+        return td
