@@ -166,3 +166,36 @@ def test_double_dqn_target(world):
     mask = torch.tensor([[1.0], [0.0], [1.0], [1.0], [1.0]])
     expected = nxt.get("reward") + GAMMA_BAR * q_target * mask
     assert torch.allclose(loss.td_target(batch), expected, atol=1e-6)
+
+
+def test_discounted_returns_stop_at_episode_ends():
+    from astg_rl.learning.imitation import discounted_returns
+
+    reward = torch.tensor([[0.0, 0.0, 1.0, 0.0, -0.25]])
+    done = torch.tensor([[False, False, True, False, True]])
+    out = discounted_returns(reward, done, 0.5)
+    assert out.tolist() == [[0.25, 0.5, 1.0, -0.125, -0.25]]
+
+
+def test_demonstrations_have_monte_carlo_values_and_do_not_depend_on_the_batch():
+    from astg_rl.envs.config import load_env_config
+    from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS
+    from astg_rl.eval import run_episodes
+    from astg_rl.learning.imitation import collect_demonstrations
+    from astg_rl.policies import make_baseline
+
+    cfg = load_env_config("train_mix")
+    data = collect_demonstrations(cfg, 6, GAMMA_BAR, batch_size=4)
+    again = collect_demonstrations(cfg, 6, GAMMA_BAR, batch_size=3)
+    assert (data == again).all()
+    episodes = data.get("episode").unique().tolist()
+    assert len(episodes) == 6
+    # replay the same worlds with the same demonstrator: value of the first state = discounted return
+    env = CrowdNavEnv(cfg, batch_size=2, action_mode="continuous")
+    records = run_episodes(env, make_baseline("orca", env.cfg, safety_space=0.15), max(episodes) + 1,
+                           phase="train", gamma=0.9)
+    for ep in episodes:
+        first = data[data.get("episode") == ep][0]
+        assert first.get("step_count").item() == 0
+        assert records["event"][ep].item() in (EVENT_SUCCESS, EVENT_COLLISION)
+        assert first.get("value_target").item() == pytest.approx(records["discounted_return"][ep].item(), abs=1e-5)

@@ -1,0 +1,75 @@
+"""Imitation data (SPEC §2): ORCA-robot demonstrations with Monte-Carlo value targets.
+
+The demonstrator drives a continuous-action copy of the env in B worlds at once; each finished
+episode contributes its states with V(s_t) = Σ_{k≥t} γ̄^{k−t} r_k. As in CrowdNav, only episodes
+that end in success or collision are kept (a timeout's return says little about its states).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import step_mdp
+
+from astg_rl.envs.config import EnvConfig
+from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS
+from astg_rl.policies.baselines import make_baseline
+
+STATE_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask"),
+              ("humans", "static"), "step_count")
+VALUE_TARGET = "value_target"  # [N, 1]
+
+
+def discounted_returns(reward: torch.Tensor, done: torch.Tensor, discount: float) -> torch.Tensor:
+    """Returns-to-go within episodes: reward, done [B, T] -> [B, T] (an episode ends at done)."""
+    out = torch.zeros_like(reward)
+    running = torch.zeros_like(reward[:, 0])
+    for t in range(reward.shape[1] - 1, -1, -1):
+        running = reward[:, t] + discount * running * (~done[:, t]).to(reward.dtype)
+        out[:, t] = running
+    return out
+
+
+@torch.no_grad()
+def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, batch_size: int = 32,
+                           safety_space: float = 0.15, first_episode: int = 0, phase: str = "train") -> TensorDict:
+    """States of the first ``num_episodes`` ORCA-robot episodes that end in success or collision.
+
+    The worlds are episodes ``first_episode, first_episode + 1, ...`` of ``phase``, run ``batch_size``
+    at a time, each to its end (finished worlds idle until the batch is done), so the data do not
+    depend on ``batch_size``. Returns a flat TensorDict [N] of STATE_KEYS, "value_target" and "episode",
+    ordered by episode and time.
+    """
+    demo_cfg = EnvConfig.from_dict({**dataclasses.asdict(cfg), "action_mode": "continuous"})
+    env = CrowdNavEnv(demo_cfg, batch_size=batch_size, phase=phase)
+    policy = make_baseline("orca", demo_cfg, safety_space=safety_space)
+    kept: list[TensorDict] = []
+    next_episode = first_episode
+    while len(kept) < num_episodes:
+        td = env.reset(episodes=list(range(next_episode, next_episode + batch_size)))
+        next_episode += batch_size
+        steps, finished = [], torch.zeros(batch_size, dtype=torch.bool)
+        while not finished.all():
+            stepped = env.step(policy(td))
+            steps.append(stepped.select(*STATE_KEYS, ("info", "episode"), ("next", "reward"), ("next", "done"),
+                                        ("next", "info", "event")).clone())
+            finished |= stepped.get(("next", "done")).squeeze(-1)
+            td = step_mdp(stepped)
+        chunk = torch.stack(steps, dim=1)  # [B, T]
+        done = chunk.get(("next", "done")).squeeze(-1)
+        length = done.int().argmax(dim=1) + 1  # steps up to each world's first done
+        values = discounted_returns(chunk.get(("next", "reward")).squeeze(-1), done, discount)
+        for b in range(batch_size):
+            end = int(length[b]) - 1
+            if int(chunk.get(("next", "info", "event"))[b, end]) not in (EVENT_SUCCESS, EVENT_COLLISION):
+                continue
+            part = chunk[b, : end + 1].select(*STATE_KEYS).clone()
+            part.set(VALUE_TARGET, values[b, : end + 1].unsqueeze(-1))
+            part.set("episode", chunk.get(("info", "episode"))[b, : end + 1])
+            kept.append(part)
+            if len(kept) == num_episodes:
+                break
+    return torch.cat(kept)
