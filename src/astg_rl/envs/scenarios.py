@@ -253,7 +253,7 @@ def register_scenario(cls: type[Scenario]) -> type[Scenario]:
 for _cls in (Scenario, Distributed, Row3And2, Concave5, TrainMix):
     register_scenario(_cls)
 
-PHASES: dict[str, int] = {"train": 0, "val": 1, "test": 2}
+PHASES: dict[str, int] = {"train": 0, "val": 1, "test": 2, "imitation": 3}  # disjoint seed streams
 
 
 def episode_rng(seed: int, phase: str, episode: int) -> np.random.Generator:

@@ -14,10 +14,16 @@ counts update steps, and copies every interval + 1 of them).
 
 from __future__ import annotations
 
+import warnings
+
 import torch
 from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from tensordict.nn import TensorDictModuleBase
 from torchrl.objectives import LossModule
+
+
+# our targets are copied per episode by TargetCopy, not by a TorchRL updater
+warnings.filterwarnings("ignore", message="No target network updater has been associated")
 
 
 class DeepVLoss(LossModule):

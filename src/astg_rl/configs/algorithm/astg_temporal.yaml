@@ -1,0 +1,2 @@
+# The astg_temporal schedule: Deep V-learning as in SPEC §2.
+defaults: [deep_v]                # everything as in algorithm/deep_v.yaml

@@ -1,0 +1,21 @@
+# Deep V-learning with a one-step lookahead (SPEC §2): SARL's and ASTG's schedule.
+name: deep_v                      # algorithm name
+loss: deep_v                      # deep_v: TD(0) on V with a target net; double_dqn: SG-DQN's Q target
+planner: value                    # value: argmax r + γ̄V(s'); q_topk: SG-DQN's top-k planning
+top_k: 10                         # actions kept by q_topk
+gamma: 0.9                        # discount per second at v_pref; γ̄ = γ^(Δt·v_pref) per step
+il_episodes: 3000                 # ORCA demonstrations (success or collision) for imitation; 0 skips it
+il_epochs: 50                     # passes over the demonstrations
+il_lr: 0.01                       # Adam learning rate of imitation
+il_safety_space: 0.15             # the demonstrator's safety space (m); humans do not see the robot
+rl_episodes: 10000                # reinforcement-learning episodes
+lr: 0.001                         # Adam learning rate of RL
+batch_size: 100                   # transitions per update
+updates_per_episode: 100          # updates after each collected episode
+buffer_size: 100000               # replay memory (transitions)
+target_update_episodes: 50        # copy the target network every this many episodes
+epsilon_start: 0.5                # ε-greedy exploration at the first RL episode
+epsilon_end: 0.1                  # ... and from epsilon_decay_episodes on
+epsilon_decay_episodes: 4000      # linear decay length (episodes)
+val_every_episodes: 1000          # validate on the fixed validation episodes this often
+val_episodes: 100                 # validation episodes

@@ -1,0 +1,35 @@
+# astg-train: Deep V-learning (SPEC §2) of one model on one env. Override any key on the command line.
+defaults:
+  - env: train_mix                # env config group (configs/env): the paper's training world
+  - model: astg                   # model config group (configs/model)
+  - algorithm: ${model}           # training schedule; each model has its SPEC schedule
+  - logger: csv                   # csv always; logger=wandb adds wandb (offline unless logger.mode=online)
+  - _self_
+  - optional experiment: null     # presets such as experiment=quickstart (applied over this file)
+  - override hydra/job_logging: stdout  # log to the terminal, no empty train.log in the run folder
+
+seed: 0                           # seeds the worlds, the networks, exploration and sampling
+env_batch: 16                     # worlds collected in parallel per collector (same updates per episode)
+threads: 1                        # torch threads; one is fastest for these small kernels on small machines
+progress: true                    # tqdm bar over training episodes
+checkpoint_every_episodes: 100    # write run_dir/last.pt this often (also after imitation and at the end)
+compile: false                    # torch.compile the value network (measure before switching on)
+bf16: false                       # bfloat16 autocast for the value network's forward passes
+collector:
+  backend: sync                   # sync: one process; multisync / multiasync: worker processes; ray: Ray actors
+  workers: 2                      # worker processes (multisync, multiasync, ray)
+eval:
+  episodes: 200                   # test episodes evaluated with the best checkpoint at the end (0: skip)
+  batch: 100                      # worlds per evaluation batch
+resume: null                      # a run folder to continue from its last checkpoint (other overrides not allowed)
+run_dir: ${astg_run_dir:${resume},runs/${model.name}-${env.scenario}-s${seed}-${now:%Y%m%d-%H%M%S}}  # run folder
+
+hydra:
+  run:
+    dir: ${run_dir}
+  sweep:
+    dir: runs/multirun-${now:%Y%m%d-%H%M%S}
+    subdir: ${hydra.job.num}-${model.name}-s${seed}
+  output_subdir: null             # the run folder holds our own config.yaml instead of .hydra/
+  job:
+    chdir: false

@@ -1,0 +1,46 @@
+"""Atomic checkpoints with clear errors for corrupt or mismatched files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from astg_rl.io import atomic_write
+
+FORMAT = 1  # bump when the checkpoint layout changes
+MUST_MATCH = ("env", "model", "algorithm", "seed")  # config sections a checkpoint is bound to
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint is missing, corrupt, of another format, or from a different config."""
+
+
+def save_checkpoint(path: Path | str, state: dict[str, Any]) -> None:
+    """torch.save through a temporary file and a rename: a kill leaves the old file or the new one."""
+    atomic_write(str(path), lambda tmp: torch.save({"format": FORMAT, **state}, tmp))
+
+
+def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -> dict[str, Any]:
+    """Loads a checkpoint; with ``expect``, checks that it was written under the same env, model,
+    algorithm and seed."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {str(path)!r}: no such file")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # torch raises several types for truncated or foreign files
+        raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or not a checkpoint "
+                              f"({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
+    if not isinstance(state, dict) or state.get("format") != FORMAT:
+        raise CheckpointError(f"checkpoint {str(path)!r}: not an astg-rl checkpoint of format {FORMAT}")
+    if expect is not None:
+        want = OmegaConf.to_container(expect, resolve=True) if isinstance(expect, DictConfig) else expect
+        have = state.get("config", {})
+        for key in MUST_MATCH:
+            if have.get(key) != want.get(key):
+                raise CheckpointError(f"checkpoint {str(path)!r} was trained with a different {key!r} config "
+                                      f"({have.get(key)!r} != {want.get(key)!r})")
+    return state

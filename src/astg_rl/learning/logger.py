@@ -1,0 +1,59 @@
+"""Run logging: a CSV file always (run_dir/log.csv), wandb beside it when configured.
+
+Rows are long-format ``step,key,value,wall_s``; keys follow ``train/…``, ``eval/…``, ``time/…``.
+A resumed run truncates the CSV to where its checkpoint was taken, so no row is counted twice, and
+reattaches to the same wandb run id. wandb is offline unless ``logger.mode=online`` and is never
+started with ``mode=disabled``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+
+class RunLogger:
+    def __init__(self, run_dir: Path, cfg: DictConfig, resume_state: dict | None = None):
+        self.path = Path(run_dir) / "log.csv"
+        self.start = time.time()
+        self.wandb_id = None if resume_state is None else resume_state.get("wandb_id")
+        if resume_state is not None and self.path.exists():
+            with open(self.path, "r+b") as f:
+                f.truncate(int(resume_state["csv_bytes"]))
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        self._file = open(self.path, "a", newline="")
+        self._csv = csv.writer(self._file)
+        if new:
+            self._csv.writerow(["step", "key", "value", "wall_s"])
+            self._file.flush()
+        self._wandb = None
+        if cfg.logger.backend == "wandb" and cfg.logger.mode != "disabled":
+            import wandb
+
+            self._wandb = wandb.init(project=cfg.logger.project, mode=cfg.logger.mode, dir=str(run_dir),
+                                     name=Path(run_dir).name, id=self.wandb_id, resume="allow",
+                                     config=OmegaConf.to_container(cfg, resolve=True))
+            self.wandb_id = self._wandb.id
+
+    def log(self, metrics: dict[str, Any], step: int) -> None:
+        wall = time.time() - self.start
+        for key, value in metrics.items():
+            value = float(value) if value is not None else math.nan
+            self._csv.writerow([step, key, f"{value:.6g}", f"{wall:.1f}"])
+        self._file.flush()
+        if self._wandb is not None:
+            self._wandb.log(dict(metrics), step=step)
+
+    def state(self) -> dict[str, Any]:
+        self._file.flush()
+        return {"csv_bytes": self.path.stat().st_size, "wandb_id": self.wandb_id}
+
+    def close(self) -> None:
+        self._file.close()
+        if self._wandb is not None:
+            self._wandb.finish()
