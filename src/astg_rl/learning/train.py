@@ -103,6 +103,9 @@ def make_collector(cfg: DictConfig, env_cfg: EnvConfig, actor: LookaheadActor):
     if backend == "sync":
         collector = Collector(make_env, actor, **common)
     elif backend in ("multisync", "multiasync"):
+        # the default file-descriptor sharing fails to rebuild some storages in spawned workers here
+        # ("unable to resize file ... Invalid argument"); shared files work
+        torch.multiprocessing.set_sharing_strategy("file_system")
         cls = MultiSyncCollector if backend == "multisync" else MultiAsyncCollector
         workers = int(cfg.collector.workers)
         collector = cls([make_env] * workers, actor, **common)
@@ -263,7 +266,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
         })
 
     # -- imitation
-    if int(alg.il_episodes) > 0 and not counters["il_done"]:
+    if alg.imitation and int(alg.il_episodes) > 0 and not counters["il_done"]:
         imitation(cfg, env_cfg, loss, discount, log)
         counters["il_done"] = True
         checkpoint(None)
@@ -366,11 +369,14 @@ def _hydra_main(cfg: DictConfig) -> None:
 
     torch.set_num_threads(int(cfg.threads))
     hc = HydraConfig.get()
+    run_dir = Path(hc.runtime.output_dir)
     try:
-        train(cfg, Path(hc.runtime.output_dir), list(hc.overrides.task))
+        train(cfg, run_dir, list(hc.overrides.task))
     except (ConfigError, CheckpointError, PlacementError) as err:
         # one line naming the problem (Hydra would print a traceback); SystemExit passes through Hydra
         print(f"astg-train: {err}", file=sys.stderr)
+        if run_dir.is_dir() and not any(run_dir.iterdir()):
+            run_dir.rmdir()  # Hydra made the folder; leave nothing behind for a config that never ran
         sys.exit(2)
 
 

@@ -4,7 +4,8 @@ loss: deep_v                      # deep_v: TD(0) on V with a target net; double
 planner: value                    # value: argmax r + γ̄V(s'); q_topk: SG-DQN's top-k planning
 top_k: 10                         # actions kept by q_topk
 gamma: 0.9                        # discount per second at v_pref; γ̄ = γ^(Δt·v_pref) per step
-il_episodes: 3000                 # ORCA demonstrations (success or collision) for imitation; 0 skips it
+imitation: true                   # start with imitation of the ORCA demonstrator (SG-DQN: false)
+il_episodes: 3000                 # ORCA demonstrations (success or collision) for imitation
 il_epochs: 50                     # passes over the demonstrations
 il_lr: 0.01                       # Adam learning rate of imitation
 il_safety_space: 0.15             # the demonstrator's safety space (m); humans do not see the robot

@@ -2,6 +2,6 @@
 defaults: [deep_v]                # everything else as in algorithm/deep_v.yaml
 loss: double_dqn                  # y = r + γ̄ Q_target(s', argmax_a Q(s', a)) (1 - terminated)
 planner: q_topk                   # keep the top 10 actions by Q, score (r + γ̄V(s') + Q) / 2
-il_episodes: 0                    # no imitation phase
+imitation: false                  # no imitation phase
 updates_per_episode: 50           # updates after each collected episode
 target_update_episodes: 500       # copy the target network every this many episodes

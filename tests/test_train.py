@@ -1,0 +1,135 @@
+"""End-to-end training through the real entry point: every model, resume after kill -9, bad input."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from astg_rl.learning.checkpoint import CheckpointError, load_checkpoint
+from astg_rl.learning.train import CONFIG_DIR, train
+
+TRAIN = [sys.executable, "-c", "from astg_rl.learning.train import main; main()"]
+ENV = {**os.environ, "WANDB_MODE": "disabled", "HYDRA_FULL_ERROR": "0"}
+
+
+def compose_cfg(*overrides):
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose("train", overrides=["experiment=smoke", *overrides], return_hydra_config=False)
+
+
+def logged_keys(run_dir: Path) -> set[str]:
+    with open(run_dir / "log.csv") as f:
+        return {row["key"] for row in csv.DictReader(f)}
+
+
+@pytest.mark.parametrize("model", ["astg", "sarl", "rgl", "sgdqn"])
+def test_tiny_run_per_model(model, tmp_path):
+    run_dir = tmp_path / model
+    summary = train(compose_cfg(f"model={model}", f"run_dir={run_dir}"), run_dir)
+    assert summary["episodes"] == 8
+    assert {"config.yaml", "last.pt", "best.pt", "log.csv", "summary.json"} <= {p.name for p in run_dir.iterdir()}
+    keys = logged_keys(run_dir)
+    assert {"train/loss", "train/epsilon", "eval/val_success", "eval/test_success", "time/collect_s"} <= keys
+    assert ("train/il_loss" in keys) == (model != "sgdqn")  # SG-DQN has no imitation phase
+    state = load_checkpoint(run_dir / "last.pt")
+    assert state["counters"]["episodes"] == 8
+    assert state["counters"]["updates"] == 8 * (2 if model != "sgdqn" else 2)
+    assert 0.0 <= summary["test"]["success"] <= 1.0
+
+
+def test_entry_point_writes_a_self_describing_run_folder(tmp_path):
+    run_dir = tmp_path / "run"
+    out = subprocess.run([*TRAIN, "experiment=smoke", "model=sarl", f"run_dir={run_dir}"], env=ENV,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "| sarl |" in out.stdout
+    saved = (run_dir / "config.yaml").read_text()
+    assert "name: sarl" in saved and "scenario: train_mix" in saved and "resume: null" in saved
+
+
+def _final_weights(run_dir: Path):
+    return load_checkpoint(run_dir / "last.pt")["model"]
+
+
+def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
+    args = ["experiment=smoke", "model=sarl", "algorithm.rl_episodes=16", "eval.episodes=8"]
+    straight, broken = tmp_path / "straight", tmp_path / "broken"
+    done = subprocess.run([*TRAIN, *args, f"run_dir={straight}"], env=ENV, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+    proc = subprocess.Popen([*TRAIN, *args, f"run_dir={broken}"], env=ENV, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline:  # kill -9 once RL has started and a checkpoint exists
+        log = broken / "log.csv"
+        if (broken / "last.pt").exists() and log.exists() and "train/episodes" in log.read_text():
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    killed_at = load_checkpoint(broken / "last.pt")["counters"]["episodes"]
+    assert killed_at < 16, "the run finished before it could be killed"
+
+    resumed = subprocess.run([*TRAIN, f"resume={broken}"], env=ENV, capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    a, b = _final_weights(straight), _final_weights(broken)
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert (straight / "summary.json").read_text().split('"time"')[0] == \
+        (broken / "summary.json").read_text().split('"time"')[0].replace(str(broken), str(straight))
+    # the CSV holds each step once
+    with open(broken / "log.csv") as f:
+        episodes = [int(r["step"]) for r in csv.DictReader(f) if r["key"] == "train/episodes"]
+    assert episodes == sorted(set(episodes))
+
+
+def test_multisync_collector_with_two_workers(tmp_path):
+    run_dir = tmp_path / "multi"
+    summary = train(compose_cfg("model=rgl", "collector.backend=multisync", "collector.workers=2",
+                                "env_batch=2", f"run_dir={run_dir}"), run_dir)
+    assert summary["episodes"] == 8
+
+
+@pytest.mark.parametrize("override,message", [
+    ("+model.spatial_layr=gat", "model.spatial_layr: unknown key"),
+    ("env.robot.radius=-1", "env.robot.radius: must be a positive number"),
+    ("collector.backend=mpi", "collector.backend: must be"),
+    ("algorithm.loss=ppo", "algorithm.loss: must be"),
+])
+def test_bad_config_fails_in_one_line_and_writes_nothing(override, message, tmp_path):
+    run_dir = tmp_path / "bad"
+    out = subprocess.run([*TRAIN, "experiment=smoke", f"run_dir={run_dir}", override], env=ENV,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert lines[-1].startswith(f"astg-train: {message}")
+    assert not run_dir.exists()
+
+
+def test_unknown_hydra_key_names_it(tmp_path):
+    out = subprocess.run([*TRAIN, "experiment=smoke", f"run_dir={tmp_path / 'x'}", "model.spatial_layr=gat"],
+                         env=ENV, capture_output=True, text=True, timeout=120)
+    assert out.returncode != 0 and "spatial_layr" in out.stderr
+
+
+def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path):
+    run_dir = tmp_path / "run"
+    train(compose_cfg("model=rgl", "algorithm.rl_episodes=4", f"run_dir={run_dir}"), run_dir)
+    good = (run_dir / "last.pt").read_bytes()
+    (run_dir / "last.pt").write_bytes(good[: len(good) // 2])
+    out = subprocess.run([*TRAIN, f"resume={run_dir}"], env=ENV, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "is corrupt or not a checkpoint" in out.stderr.splitlines()[-1]
+    (run_dir / "last.pt").write_bytes(good)
+    with pytest.raises(CheckpointError, match="different 'model' config"):
+        load_checkpoint(run_dir / "last.pt", expect={**load_checkpoint(run_dir / "last.pt")["config"],
+                                                      "model": {"name": "astg"}})
+    out = subprocess.run([*TRAIN, f"resume={run_dir}", "seed=3"], env=ENV, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 2 and "drop ['seed=3']" in out.stderr.splitlines()[-1]
