@@ -6,6 +6,7 @@ import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
+from astg_rl.envs.config import ConfigError
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_NONE, EVENT_SUCCESS, EVENT_TIMEOUT, action_velocities
 from tests.helpers import action_index, place_humans, set_robot
@@ -110,9 +111,11 @@ def test_fast_crossing_cannot_tunnel_through_a_human():
                       robot={"v_pref": 10.0})
     td = env.reset()
     place_humans(td, [[0.0, -2.75]], static=[True])
+    human = torch.tensor([0.0, -2.75])
+    start_gap = (td.get(("robot", "state"))[0, 0:2] - human).norm() - 0.6
     nxt = _step(env, td, [0.0, 10.0])  # (0, -4) -> (0, -1.5) in one step, through the human
-    end_gap = (nxt.get(("robot", "state"))[0, 0:2] - torch.tensor([0.0, -2.75])).norm() - 0.6
-    assert end_gap > 0.5 and (torch.tensor([0.0, -4.0 + 2.75]).norm() - 0.6) > 0.5  # both endpoints clear
+    end_gap = (nxt.get(("robot", "state"))[0, 0:2] - human).norm() - 0.6
+    assert start_gap > 0.5 and end_gap > 0.5  # an endpoint-only check would see no contact
     assert nxt.get(("info", "event")).item() == EVENT_COLLISION
     assert nxt.get("reward").item() == pytest.approx(-0.25)
 
@@ -179,3 +182,19 @@ def test_human_contacts_are_logged_not_ended_on():
     nxt = _step(env, td, 0)
     assert nxt.get(("info", "human_contacts")).item() == 1
     assert not nxt.get("done").item()
+
+
+def test_bad_actions_are_refused_with_a_message_naming_the_action():
+    env, td = _one_human_env()
+    for bad in (torch.tensor([-1]), torch.tensor([81]), torch.tensor([1.0]), torch.tensor([[3]])):
+        with pytest.raises(ConfigError, match="^action: "):
+            env.step(td.clone().set("action", bad))
+    cont = CrowdNavEnv(batch_size=2, action_mode="continuous")
+    with pytest.raises(ConfigError, match=r"action: expected velocities of shape \[2, 2\]"):
+        cont.step(cont.reset().set("action", torch.zeros(2, 3)))
+
+
+def test_a_missing_state_key_is_named():
+    env, td = _one_human_env()
+    with pytest.raises(KeyError, match="humans', 'goal'"):
+        env.step(td.exclude(("humans", "goal")).set("action", torch.tensor([0])))

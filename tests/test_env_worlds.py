@@ -201,3 +201,32 @@ def test_tensordict_state_is_exactly_what_the_orca_simulators_hold(time_step):
         for slot, agent in env._crowd.agent_of[b].items():
             assert sim.get_agent_position(agent).to_tuple() == tuple(humans[b, slot, 0:2].tolist())
             assert sim.get_agent_velocity(agent).to_tuple() == tuple(humans[b, slot, 2:4].tolist())
+
+
+def test_nested_overrides_keep_the_other_nested_keys():
+    base = EnvConfig.from_dict(robot={"v_pref": 2.0, "goal": [1.0, 4.0]})
+    env = CrowdNavEnv(base, robot={"radius": 0.4})
+    assert env.cfg.robot.radius == 0.4 and env.cfg.robot.v_pref == 2.0 and env.cfg.robot.goal == (1.0, 4.0)
+
+
+def test_a_failed_placement_does_not_use_up_episode_indices(monkeypatch):
+    import astg_rl.envs.crowd_nav as crowd_nav
+
+    env = CrowdNavEnv(batch_size=2, scenario="train_mix")
+    real = crowd_nav.sample_world
+
+    def flaky(cfg, phase, episode):
+        if episode == 3:
+            raise PlacementError("scenario 'train_mix': could not place dynamic human 1 of 5")
+        return real(cfg, phase, episode)
+
+    monkeypatch.setattr(crowd_nav, "sample_world", flaky)
+    assert env.reset().get(("info", "episode")).tolist() == [0, 1]
+    with pytest.raises(PlacementError):
+        env.reset()  # episodes 2 and 3
+    assert env.episode_counters["train"] == 2
+
+
+def test_too_dense_crowds_fail_at_construction():
+    with pytest.raises(PlacementError):
+        CrowdNavEnv(batch_size=1, scenario="circle_crossing", n_dynamic=19)

@@ -149,11 +149,25 @@ def test_every_registry_layer_runs_inside_astg(layer, states):
     assert spatial.shape == (4, 7, 7)
 
 
-def test_swapping_a_layer_in_composition_code():
+def test_swapping_a_layer_in_composition_code(states):
+    _, td = states
     cfg = ASTGConfig()
+    torch.manual_seed(0)
     model = make_astg(cfg)
+    before = value(model, td)
     model.module[1] = SpatialGraph(cfg.spatial_mlp, make_graph_layer("gatv2", 64, 64))
     assert type(model.module[1].layer).__name__ == "GATv2Layer"
+    after = model(td.clone())
+    assert after.get("state_value").shape == (4, 1) and not torch.allclose(after.get("state_value"), before)
+    assert after.get(("attention", "spatial")).shape == (4, 7, 7)
+
+
+@pytest.mark.parametrize("name,count", [("astg", 94_264), ("astg_spatial", 73_047), ("astg_temporal", 57_719),
+                                        ("sarl", 96_502), ("rgl", 38_443), ("sgdqn", 80_020)])
+def test_parameter_counts_pin_the_spec_sizes(name, count):
+    from astg_rl.models import parameter_count
+
+    assert parameter_count(make_model(name)) == count
 
 
 def test_attention_rows_are_distributions(states):
@@ -201,6 +215,9 @@ def test_every_shipped_model_config_builds():
     ({"name": "astg", "spatial_layr": "gat"}, "model.spatial_layr: unknown key"),
     ({"name": "astg", "spatial_layer": "gin"}, "graph layer: unknown layer 'gin'"),
     ({"name": "astg", "branches": ["spatial", "social"]}, "model.branches"),
+    ({"name": "sarl", "mlp1": []}, "model.mlp1: must be a non-empty list"),
+    ({"name": "astg", "gru_hidden": 0}, "model.gru_hidden: must be a positive integer"),
+    ({"name": "astg", "temporal_layer": "gcn", "layer_kwargs": {"negative_slope": 0.1}}, "graph layer 'gcn'"),
 ])
 def test_bad_model_configs_name_the_problem(kwargs, message):
     with pytest.raises(ConfigError, match=message):

@@ -1,6 +1,6 @@
 """The crowd simulator: config, scenarios, dynamics, ORCA humans and the batched TorchRL env."""
 
-from astg_rl.envs.config import ConfigError, EnvConfig
+from astg_rl.envs.config import ConfigError, EnvConfig, load_env_config
 from astg_rl.envs.crowd_nav import CrowdNavEnv, make_env_config
 from astg_rl.envs.dynamics import (
     EVENT_COLLISION,
@@ -19,6 +19,6 @@ from astg_rl.envs.scenarios import SCENARIOS, PlacementError, Scenario, register
 __all__ = [
     "ConfigError", "CrowdNavEnv", "EnvConfig", "EVENT_COLLISION", "EVENT_NAMES", "EVENT_NONE",
     "EVENT_SUCCESS", "EVENT_TIMEOUT", "PlacementError", "SCENARIOS", "Scenario", "StepParams",
-    "action_velocities", "lookahead", "make_env_config", "register_scenario", "robot_centric",
+    "action_velocities", "load_env_config", "lookahead", "make_env_config", "register_scenario", "robot_centric",
     "robot_centric_humans", "robot_centric_robot", "sample_world", "step_outcome",
 ]

@@ -7,6 +7,7 @@ value raises :class:`ConfigError` with a one-line message that names the key.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -114,8 +115,8 @@ class EnvConfig:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None = None, **overrides: Any) -> "EnvConfig":
         """Builds a validated config from a nested mapping (e.g. parsed YAML) plus overrides."""
-        merged = dict(data or {})
-        merged.update(overrides)
+        merged = copy.deepcopy(dict(data or {}))
+        _deep_update(merged, overrides)  # robot={"radius": 0.4} keeps the other robot keys
         cfg = build_dataclass(cls, merged, prefix="env")
         cfg.validate()
         return cfg
@@ -177,6 +178,14 @@ class EnvConfig:
 
 
 # -------------------------------------------------------------------- helpers
+def require(td, key, where: str):
+    """``td.get(key)``, or a KeyError naming the missing key (tensordict returns None otherwise)."""
+    value = td.get(key, None)
+    if value is None:
+        raise KeyError(f"{where}: missing key {key!r} in the tensordict")
+    return value
+
+
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 

@@ -35,7 +35,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from astg_rl.envs.config import ConfigError, EnvConfig
+from astg_rl.envs.config import ConfigError, EnvConfig, require
 from astg_rl.envs.dynamics import (
     StepParams,
     action_velocities,
@@ -54,6 +54,9 @@ STATE_KEYS = (
     ("info", "event"), ("info", "d_min"), ("info", "discomfort"), ("info", "human_contacts"),
     ("info", "phase"), ("info", "episode"),
 )
+
+
+PLACEMENT_CHECK_EPISODES = 20  # episodes per phase sampled at construction
 
 
 def make_env_config(cfg: EnvConfig | Mapping[str, Any] | None = None, **overrides: Any) -> EnvConfig:
@@ -93,7 +96,9 @@ class CrowdNavEnv(EnvBase):
         self.set_phase(phase)
         self._make_specs()
         self._zero_state = self.observation_spec.zero().select(*STATE_KEYS)
-        sample_world(cfg, "train", 0)  # an impossible placement fails here, not mid-training
+        for phase in ("train", "test"):  # a crowd too dense to place fails here rather than mid-run
+            for episode in range(PLACEMENT_CHECK_EPISODES):
+                sample_world(cfg, phase, episode)
 
     # ------------------------------------------------------------------ phases and seeds
     def set_phase(self, phase: str, first_episode: int | None = None) -> None:
@@ -159,10 +164,10 @@ class CrowdNavEnv(EnvBase):
         else:
             reset = torch.ones(b, dtype=torch.bool)
         worlds = reset.nonzero().squeeze(-1).tolist()
+        advance = episodes is None
         if episodes is None:
             start = self._counters[self.phase]
             episodes = list(range(start, start + len(worlds)))
-            self._counters[self.phase] = start + len(worlds)
         else:
             episodes = [int(e) for e in torch.as_tensor(episodes).reshape(-1).tolist()]
             if len(episodes) != len(worlds):
@@ -176,6 +181,8 @@ class CrowdNavEnv(EnvBase):
         # sampling is per world (rejection sampling from the episode's own generator); the writes
         # below are batched over the reset worlds
         layouts = [sample_world(cfg, self.phase, episode) for episode in episodes]
+        if advance:  # only once every world could be placed
+            self._counters[self.phase] += len(worlds)
         positions = np.stack([np.concatenate([w.dynamic_start, w.static_position]) for w in layouts])
         goals = np.stack([np.concatenate([w.dynamic_goal, w.static_position]) for w in layouts])
         k, idx = len(worlds), torch.tensor(worlds, dtype=torch.long)
@@ -231,20 +238,27 @@ class CrowdNavEnv(EnvBase):
     # ------------------------------------------------------------------ step
     def robot_velocity(self, action: torch.Tensor) -> torch.Tensor:
         """Robot velocity [B, 2] for an action: a discrete index [B] or a velocity [B, 2]."""
+        b = self.num_worlds
         if self.cfg.action_mode == "discrete":
-            return self.actions[action.long()]
+            if action.dtype.is_floating_point or action.dtype == torch.bool or tuple(action.shape) != (b,):
+                raise ConfigError(f"action: expected integer indices of shape [{b}], got {action.dtype} "
+                                  f"{list(action.shape)}")
+            if b and (int(action.min()) < 0 or int(action.max()) >= self.actions.shape[0]):
+                raise ConfigError(f"action: indices must lie in 0..{self.actions.shape[0] - 1}, got "
+                                  f"{int(action.min())}..{int(action.max())}")
+            return self.actions[action]
+        if tuple(action.shape) != (b, 2):
+            raise ConfigError(f"action: expected velocities of shape [{b}, 2], got {list(action.shape)}")
         return clip_speed(action.to(torch.float32), self.cfg.robot.v_pref)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        robot = tensordict.get(("robot", "state"))
-        humans = tensordict.get(("humans", "state"))
-        goal = tensordict.get(("humans", "goal"))
-        static = tensordict.get(("humans", "static"))
-        mask = tensordict.get(("humans", "mask"))
-        info = tensordict.get("info")
-        step = tensordict.get("step_count") + 1
+        robot, humans, goal, static, mask, info, step, action = (
+            require(tensordict, key, "CrowdNavEnv.step") for key in (
+                ("robot", "state"), ("humans", "state"), ("humans", "goal"), ("humans", "static"),
+                ("humans", "mask"), "info", "step_count", "action"))
+        step = step + 1
 
-        robot_next = robot_next_state(robot, self.robot_velocity(tensordict.get("action")), self.cfg.time_step)
+        robot_next = robot_next_state(robot, self.robot_velocity(action), self.cfg.time_step)
         pos, vel = self._crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy())
         humans_next = torch.cat([torch.from_numpy(pos), torch.from_numpy(vel), humans[..., 4:]], dim=-1)
         out = step_outcome(self.params, robot[:, 0:2], robot_next[:, 0:2], robot[:, 5:7], humans[..., 0:2],

@@ -21,7 +21,7 @@ from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torch import nn
 
 from astg_rl.envs.config import ConfigError
-from astg_rl.models.common import human_adjacency, masked_mean, masked_softmax, mlp
+from astg_rl.models.common import check_positive_int, check_sizes, human_adjacency, masked_mean, masked_softmax, mlp
 from astg_rl.models.features import HISTORY_FEATURES, HUMAN_FEATURES, MASK, ROBOT_FEATURES, RobotCentricFeatures
 from astg_rl.models.layers import GraphLayer, make_graph_layer
 
@@ -152,6 +152,11 @@ class ASTGConfig:
     layer_kwargs: dict = field(default_factory=dict)  # extra arguments of both graph layers
 
     def validate(self) -> None:
+        for key in ("spatial_mlp", "temporal_mlp", "attention_mlp", "value_mlp"):
+            check_sizes(f"model.{key}", getattr(self, key))
+        check_positive_int("model.gru_hidden", self.gru_hidden)
+        if not isinstance(self.layer_kwargs, dict):
+            raise ConfigError(f"model.layer_kwargs: must be a mapping, got {self.layer_kwargs!r}")
         if not self.branches or any(b not in BRANCHES for b in self.branches) or len(set(self.branches)) != len(self.branches):
             raise ConfigError(f"model.branches: must be a non-empty subset of {list(BRANCHES)}, got {list(self.branches)}")
 

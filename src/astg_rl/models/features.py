@@ -6,6 +6,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
+from astg_rl.envs.config import require
 from astg_rl.envs.frames import goal_frame, robot_centric_humans, robot_centric_robot, rotate
 
 ROBOT_FEATURES = ("features", "robot")  # [..., 5]  d_g, vx', vy', v_pref, r
@@ -26,11 +27,12 @@ class RobotCentricFeatures(TensorDictModuleBase):
         self.out_keys = [ROBOT_FEATURES, HUMAN_FEATURES] + ([HISTORY_FEATURES] if history else [])
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        robot = td.get(("robot", "state"))
+        robot = require(td, ("robot", "state"), "RobotCentricFeatures")
         td.set(ROBOT_FEATURES, robot_centric_robot(robot))
-        td.set(HUMAN_FEATURES, robot_centric_humans(robot, td.get(("humans", "state"))))
+        td.set(HUMAN_FEATURES, robot_centric_humans(robot, require(td, ("humans", "state"), "RobotCentricFeatures")))
         if self.history:
-            td.set(HISTORY_FEATURES, robot_centric_humans(robot, td.get(("humans", "history"))))
+            history = require(td, ("humans", "history"), "RobotCentricFeatures")
+            td.set(HISTORY_FEATURES, robot_centric_humans(robot, history))
         return td
 
 

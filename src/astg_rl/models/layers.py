@@ -132,7 +132,7 @@ class IdentityLayer(GraphLayer):
 def _activation(name: str) -> Callable[[torch.Tensor], torch.Tensor]:
     table = {"elu": F.elu, "relu": F.relu, "none": lambda t: t}
     if name not in table:
-        raise ValueError(f"graph layer activation: unknown {name!r}; known: {sorted(table)}")
+        raise ConfigError(f"graph layer activation: unknown {name!r}; known: {sorted(table)}")
     return table[name]
 
 
@@ -154,4 +154,7 @@ def make_graph_layer(name: str, in_dim: int, out_dim: int, **kwargs) -> GraphLay
     """A registered graph layer by name."""
     if name not in GRAPH_LAYERS:
         raise ConfigError(f"graph layer: unknown layer {name!r}; known: {sorted(GRAPH_LAYERS)}")
-    return GRAPH_LAYERS[name](in_dim, out_dim, **kwargs)
+    try:
+        return GRAPH_LAYERS[name](in_dim, out_dim, **kwargs)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"graph layer {name!r}: bad arguments {sorted(kwargs)} ({err})") from None

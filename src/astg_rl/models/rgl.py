@@ -13,7 +13,7 @@ from torch import nn
 
 from astg_rl.envs.config import ConfigError
 from astg_rl.models.astg import ValueHead
-from astg_rl.models.common import mlp
+from astg_rl.models.common import check_positive_int, check_sizes, mlp
 from astg_rl.models.features import HUMAN_FEATURES, MASK, ROBOT_FEATURES, RobotCentricFeatures, sarl_self_state
 from astg_rl.models.layers import GraphConv, RelationMatrix
 
@@ -66,6 +66,9 @@ class RGLConfig:
     value_mlp: tuple[int, ...] = (150, 100, 100)  # value head on the robot node
 
     def validate(self) -> None:
+        for key in ("robot_mlp", "human_mlp", "value_mlp"):
+            check_sizes(f"model.{key}", getattr(self, key))
+        check_positive_int("model.layers", self.layers)
         if self.robot_mlp[-1] != self.human_mlp[-1]:
             raise ConfigError("model.human_mlp: its output size must equal robot_mlp's")
 

@@ -13,7 +13,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
 from astg_rl.models.astg import CROWD, SocialAttention, ValueHead
-from astg_rl.models.common import mlp
+from astg_rl.models.common import check_sizes, mlp
 from astg_rl.models.features import HUMAN_FEATURES, ROBOT_FEATURES, RobotCentricFeatures, sarl_self_state
 
 SELF_STATE = ("features", "self")  # [..., 6]  d_g, v_pref, θ', r, vx', vy'
@@ -53,7 +53,8 @@ class SARLConfig:
     value_mlp: tuple[int, ...] = (150, 100, 100)  # mlp3 on [self 6, crowd 50]
 
     def validate(self) -> None:
-        pass
+        for key in ("mlp1", "mlp2", "attention_mlp", "value_mlp"):
+            check_sizes(f"model.{key}", getattr(self, key))
 
 
 def make_sarl(cfg: SARLConfig | None = None) -> TensorDictSequential:

@@ -15,7 +15,7 @@ from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
 from astg_rl.envs.config import ConfigError
 from astg_rl.models.astg import STATE_VALUE
-from astg_rl.models.common import mlp
+from astg_rl.models.common import check_positive_int, check_sizes, mlp
 from astg_rl.models.features import MASK, RobotCentricFeatures, full_robot_state
 from astg_rl.models.layers import make_graph_layer
 from astg_rl.models.rgl import ROBOT_NODE, crowd_graph_nodes
@@ -92,6 +92,9 @@ class SGDQNConfig:
     n_actions: int = 81  # discrete actions (SPEC §1.5)
 
     def validate(self) -> None:
+        for key in ("robot_mlp", "human_mlp", "trunk_mlp", "value_mlp", "advantage_mlp"):
+            check_sizes(f"model.{key}", getattr(self, key))
+        check_positive_int("model.n_actions", self.n_actions)
         if self.robot_mlp[-1] != self.human_mlp[-1]:
             raise ConfigError("model.human_mlp: its output size must equal robot_mlp's")
 
