@@ -137,7 +137,7 @@ def test_deep_v_loss_is_the_mse_and_trains(world):
     model = make_model("sarl")
     loss = DeepVLoss(model, GAMMA_BAR, target_key="value_target")
     batch = td.clone().set("value_target", torch.full((5, 1), 0.7))
-    opt = torch.optim.Adam(loss.parameters(), lr=1e-2)
+    opt = torch.optim.Adam(loss.online_parameters(), lr=1e-2)
     first = loss(batch).get("loss_value").item()
     with torch.no_grad():
         v = model(td.clone()).get("state_value")

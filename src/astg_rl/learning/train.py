@@ -186,9 +186,8 @@ def imitation(cfg: DictConfig, env_cfg: EnvConfig, loss, discount: float, log: R
     data = collect_demonstrations(env_cfg, int(alg.il_episodes), discount, batch_size=int(cfg.env_batch),
                                   safety_space=float(alg.il_safety_space), phase="imitation")
     collect_s = time.perf_counter() - start
-    fit = DeepVLoss(loss.value_network, discount, target_key=VALUE_TARGET)
-    fit.value_network_params = loss.value_network_params  # one set of weights
-    optim = torch.optim.Adam(loss.value_network_params.values(True, True), lr=float(alg.il_lr))
+    fit = DeepVLoss(loss.value_network, discount, target_key=VALUE_TARGET)  # same online network
+    optim = torch.optim.Adam(loss.online_parameters(), lr=float(alg.il_lr), fused=True)
     gen = torch.Generator().manual_seed(int(cfg.seed))
     batch = int(alg.batch_size)
     for epoch in range(int(alg.il_epochs)):
@@ -201,8 +200,7 @@ def imitation(cfg: DictConfig, env_cfg: EnvConfig, loss, discount: float, log: R
             optim.step()
             total += value.item() * min(batch, data.shape[0] - i)
         log.log({"train/il_loss": total / data.shape[0], "train/il_epoch": epoch + 1}, step=0)
-    # the target starts from the imitated weights
-    loss.target_value_network_params.data.update_(loss.value_network_params.data)
+    loss.copy_target()  # the target starts from the imitated weights
     log.log({"time/il_collect_s": collect_s, "time/il_total_s": time.perf_counter() - start,
              "train/il_transitions": data.shape[0]}, step=0)
 
@@ -238,7 +236,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
     probe_env = CrowdNavEnv(env_cfg, batch_size=1)
     actor = make_actor(cfg, model, probe_env, discount)
     loss = make_loss(cfg, model, discount)
-    optim = torch.optim.Adam(loss.value_network_params.values(True, True), lr=float(alg.lr))
+    optim = torch.optim.Adam(loss.online_parameters(), lr=float(alg.lr), fused=True)
     target_copy = TargetCopy(loss, int(alg.target_update_episodes))
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(int(alg.buffer_size)), batch_size=int(alg.batch_size))
     log = RunLogger(run_dir, cfg, resume_state=None if state is None else state.get("logger"))
