@@ -133,3 +133,17 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path):
     out = subprocess.run([*TRAIN, f"resume={run_dir}", "seed=3"], env=ENV, capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 2 and "drop ['seed=3']" in out.stderr.splitlines()[-1]
+
+
+def test_ray_backend_without_ray_says_so(tmp_path):
+    pytest.importorskip("torchrl.collectors.distributed")
+    try:
+        import ray  # noqa: F401
+        pytest.skip("ray is installed")
+    except ImportError:
+        pass
+    out = subprocess.run([*TRAIN, "experiment=smoke", "model=rgl", "algorithm.imitation=false",
+                          f"run_dir={tmp_path / 'r'}", "collector.backend=ray"], env=ENV, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 2, out.stderr[-1500:]
+    assert "collector.backend: ray needs Ray installed" in out.stderr.splitlines()[-1]

@@ -110,12 +110,10 @@ def make_collector(cfg: DictConfig, env_cfg: EnvConfig, actor: LookaheadActor):
         workers = int(cfg.collector.workers)
         collector = cls([make_env] * workers, actor, **common)
     elif backend == "ray":
-        try:
-            from torchrl.collectors.distributed import RayCollector
-        except ImportError as err:  # pragma: no cover - optional dependency
-            raise ConfigError(f"collector.backend: ray needs `pip install ray` ({err})") from None
+        from torchrl.collectors.distributed import RayCollector
+
         collector = RayCollector([make_env] * int(cfg.collector.workers), actor, frames_per_batch=frames,
-                                 total_frames=-1)
+                                 total_frames=-1, reset_at_each_iter=True)
     else:
         raise ConfigError(f"collector.backend: must be sync, multisync, multiasync or ray, got {backend!r}")
     collector.set_seed(int(cfg.seed))
@@ -144,6 +142,11 @@ def validate_config(cfg: DictConfig) -> None:
         raise ConfigError(f"algorithm.planner: must be 'value' or 'q_topk', got {cfg.algorithm.planner!r}")
     if cfg.collector.backend not in ("sync", "multisync", "multiasync", "ray"):
         raise ConfigError(f"collector.backend: must be sync, multisync, multiasync or ray, got {cfg.collector.backend!r}")
+    if cfg.collector.backend == "ray":
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise ConfigError("collector.backend: ray needs Ray installed (pip install ray)")
     for key in ("env_batch", "checkpoint_every_episodes"):
         if int(cfg[key]) < 1:
             raise ConfigError(f"{key}: must be >= 1, got {cfg[key]}")
