@@ -56,19 +56,27 @@ def test_render_png_and_gif(tmp_path):
     assert (tmp_path / "orca.gif").stat().st_size > 1000
 
 
-def test_eval_cli_prints_a_table_and_writes_json(tmp_path, capsys):
-    out = tmp_path / "metrics.json"
-    assert eval_main(["--episodes", "4", "--batch", "2", "--env", "train_mix", "--json", str(out)]) == 0
+def test_eval_cli_prints_the_tables_and_writes_the_files(tmp_path, capsys):
+    out = tmp_path / "eval"
+    assert eval_main(["--episodes", "4", "--batch", "2", "--scenarios", "5", "5+2", "RO", "--out", str(out),
+                      "--no-progress", "--published"]) == 0
     printed = capsys.readouterr().out
-    assert "| orca |" in printed and "| straight |" in printed and "t_weighted.nav" in printed
-    data = json.loads(out.read_text())
-    assert data["results"]["orca"]["episodes"] == 4
+    assert "| orca |" in printed and "| straight |" in printed and "| ASTG (paper) |" in printed
+    assert "Disc. 5+2" in printed and "t_weighted.nav RO" in printed
+    data = json.loads((out / "metrics.json").read_text())
+    assert set(data["results"]["orca"]) == {"5", "5+2", "RO"}
+    for name in ["table1.md", "table2.md", "outcomes.md", "metrics.csv", "outcomes.png", "curves.png"]:
+        assert (out / name).stat().st_size > 0, name
 
 
-def test_eval_cli_bad_key_is_one_line(capsys):
+def test_eval_cli_bad_input_is_one_line(capsys):
     assert eval_main(["--episodes", "2", "--set", "robot.radious=0.3"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("astg-eval: env.robot.radious: unknown key") and "\n" not in err
+    assert eval_main(["--episodes", "2", "--scenarios", "7"]) == 2
+    assert capsys.readouterr().err.strip().startswith("astg-eval: --scenarios: unknown ['7']")
+    assert eval_main(["/no/such/run"]) == 2
+    assert "no such file" in capsys.readouterr().err
 
 
 def test_render_cli_writes_png_and_gifs(tmp_path):

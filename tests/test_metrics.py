@@ -19,7 +19,8 @@ def test_hand_made_success_collision_timeout():
     records = _records(
         episode=[0, 1, 2], event=[EVENT_SUCCESS, EVENT_COLLISION, EVENT_TIMEOUT], steps=[40, 10, 100],
         discomfort_steps=[3, 2, 0], discounted_return=[0.5, -0.3, 0.0], min_separation=[0.1, -0.05, 0.4],
-        path_length=[8.0, 2.0, 5.0],
+        path_length=[8.0, 2.0, 5.0], personal_space_steps=[10, 4, 0], heading_change=[1.0, 0.5, 0.0],
+        jerk_sum=[39.0, 9.0, 0.0], jerk_steps=[39, 9, 99],
     )
     m = summarize(records, time_step=0.25, time_limit=25.0)
     assert m["success"] == pytest.approx(1 / 3) and m["collision"] == pytest.approx(1 / 3)
@@ -31,13 +32,18 @@ def test_hand_made_success_collision_timeout():
     assert m["discounted_return"] == pytest.approx(0.2 / 3)
     assert m["min_separation"] == pytest.approx(0.45 / 3)
     assert m["path_length"] == pytest.approx(5.0)
+    assert m["personal_space"] == pytest.approx(14 / 150)
+    assert m["path_irregularity"] == pytest.approx(1.5 / 15.0)
+    assert m["jerk"] == pytest.approx(48.0 / 147)
 
 
 def test_no_success_gives_nan_not_a_crash():
     records = _records(episode=[0], event=[EVENT_TIMEOUT], steps=[100], discomfort_steps=[0],
-                       discounted_return=[0.0], min_separation=[math.inf], path_length=[0.0])
+                       discounted_return=[0.0], min_separation=[math.inf], path_length=[0.0],
+                       personal_space_steps=[0], heading_change=[0.0], jerk_sum=[0.0], jerk_steps=[0])
     m = summarize(records, 0.25, 25.0)
     assert math.isnan(m["t_succ"]) and math.isnan(m["t_weighted"]) and math.isnan(m["min_separation"])
+    assert math.isnan(m["path_irregularity"]) and math.isnan(m["jerk"])  # a robot that never moved
     assert "–" in metrics_table({"x": m})
 
 
@@ -49,6 +55,11 @@ def test_tracked_records_of_a_known_episode():
     assert records["path_length"][0].item() == pytest.approx(31 * 0.25, abs=1e-4)
     gamma_bar = 0.9 ** 0.25
     assert records["discounted_return"][0].item() == pytest.approx(gamma_bar ** 30, rel=1e-6)
+    # straight to goal: no turning; jerk only where it starts (0 -> 1 m/s) and slows on the last step
+    assert records["heading_change"][0].item() == pytest.approx(0.0, abs=1e-6)
+    assert records["jerk_steps"][0].item() == 30
+    start_jerk = 1.0 / 0.25 / 0.25  # a jumps from 4 m/s² to 0 between steps 1 and 2
+    assert records["jerk_sum"][0].item() >= start_jerk
 
 
 def test_the_same_test_worlds_whatever_the_batch():

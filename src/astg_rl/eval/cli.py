@@ -1,30 +1,39 @@
-"""``astg-eval``: evaluate robot policies on fixed test episodes and print the SPEC §4 metrics.
+"""``astg-eval``: trained runs and baselines on the paper's evaluation suite, same test worlds for all.
 
-    astg-eval                                   # ORCA robot and straight-to-goal, 5 dynamic humans
-    astg-eval --env train_mix --episodes 500    # a shipped env config, more episodes
-    astg-eval --set scenario=row3and2 --set n_dynamic=5 --policies orca
-    astg-eval --json results.json               # also write the metrics as JSON (atomically)
+    astg-eval runs/astg-... runs/sarl-...              # trained runs (best.pt) + ORCA + straight, 9 scenarios
+    astg-eval --scenarios 5 RO --episodes 200          # a subset, fewer episodes
+    astg-eval runs/astg-... --baselines --published    # no baselines; the paper's numbers alongside
+    astg-eval runs/astg-... --render 3 --render-scenario CO   # also render test episode 3 for every method
 
-Every method runs on the same test worlds (episode i of the test phase is one fixed world).
+Writes into ``--out`` (default results/eval-<time>): table1.md and table2.md (the layout of the paper's
+Tables I and II), outcomes.md (success / collision / timeout), metrics.csv and metrics.json (every
+metric of every method × scenario), outcomes.png and curves.png, and the renders. Bad input ends in
+one line naming the problem.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import sys
 import time
+from pathlib import Path
 
 import torch
 import yaml
 
 from astg_rl.envs.config import ConfigError, load_env_config
-from astg_rl.envs.crowd_nav import CrowdNavEnv
-from astg_rl.envs.scenarios import SCENARIOS, PlacementError
-from astg_rl.eval.metrics import summarize
-from astg_rl.eval.rollout import run_episodes
-from astg_rl.eval.tables import metrics_table
-from astg_rl.io import write_json
-from astg_rl.policies.baselines import BASELINES, make_baseline
+from astg_rl.envs.render import render_gif, render_png
+from astg_rl.envs.scenarios import PlacementError
+from astg_rl.eval.plots import plot_curves, plot_outcomes
+from astg_rl.eval.published import published
+from astg_rl.eval.suite import (
+    SCENARIO_LABELS, baseline_method, evaluate, record_episode, select_scenarios, trained_method,
+)
+from astg_rl.eval.tables import COLUMNS, RATE_METRICS, grouped_table, metrics_table
+from astg_rl.io import atomic_write, write_json
+from astg_rl.learning.checkpoint import CheckpointError
+from astg_rl.policies.baselines import BASELINES
 
 
 def parse_overrides(items: list[str]) -> dict[str, object]:
@@ -38,19 +47,37 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
     return out
 
 
+def _nested(overrides: dict[str, object]) -> dict[str, object]:
+    nested: dict[str, object] = {}
+    for dotted, value in overrides.items():
+        node = nested
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})  # type: ignore[assignment]
+        node[leaf] = value  # type: ignore[index]
+    return nested
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="astg-eval", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--env", default="circle_crossing", help="shipped env config name or YAML path")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override an env key, e.g. n_dynamic=10 or robot.radius=0.4 (repeatable)")
-    parser.add_argument("--policies", nargs="+", default=["orca", "straight"], choices=sorted(BASELINES))
-    parser.add_argument("--episodes", type=int, default=200, help="test episodes per method")
+    parser.add_argument("runs", nargs="*", help="run folders or checkpoint files of trained models")
+    parser.add_argument("--baselines", nargs="*", default=["orca", "straight"], metavar="NAME",
+                        help=f"untrained baselines to include ({', '.join(sorted(BASELINES))}); none if empty")
+    parser.add_argument("--scenarios", nargs="+", default=None, metavar="LABEL",
+                        help=f"suite columns to run (default all): {' '.join(SCENARIO_LABELS)}")
+    parser.add_argument("--episodes", type=int, default=1000, help="test episodes per scenario")
     parser.add_argument("--batch", type=int, default=100, help="worlds stepped in parallel")
-    parser.add_argument("--phase", default="test", choices=["train", "val", "test"])
+    parser.add_argument("--seed", type=int, default=0, help="seed of the test worlds (the same for every method)")
+    parser.add_argument("--env", default="train_mix", help="base env config of the baselines (robot, humans, Δt)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override an env key for every method and scenario (repeatable)")
     parser.add_argument("--safety-space", type=float, default=0.0, help="ORCA robot safety space (m)")
-    parser.add_argument("--gamma", type=float, default=0.9, help="discount γ of the return")
-    parser.add_argument("--json", default=None, help="also write the metrics to this JSON file")
-    parser.add_argument("--progress", action="store_true", help="show a progress bar over episodes")
+    parser.add_argument("--published", action="store_true", help="show the paper's numbers (SPEC §5) alongside")
+    parser.add_argument("--out", default=None, help="output folder (default results/eval-<time>)")
+    parser.add_argument("--render", type=int, default=None, metavar="EPISODE",
+                        help="also render this test episode for every method")
+    parser.add_argument("--render-scenario", default="5", help="suite column of the rendered episode")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
@@ -62,29 +89,73 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--episodes: must be >= 1, got {args.episodes}")
         if args.batch < 1:
             raise ConfigError(f"--batch: must be >= 1, got {args.batch}")
-        # the baselines plan continuous velocities
-        cfg = load_env_config(args.env, {**parse_overrides(args.set), "action_mode": "continuous"})
-        results = {}
-        for name in args.policies:
-            env = CrowdNavEnv(cfg, batch_size=min(args.batch, args.episodes))
-            policy = make_baseline(name, cfg, safety_space=args.safety_space)
-            start = time.perf_counter()
-            records = run_episodes(env, policy, args.episodes, phase=args.phase, gamma=args.gamma,
-                                   progress=args.progress)
-            metrics = summarize(records, cfg.time_step, cfg.time_limit)
-            metrics["wall_s"] = time.perf_counter() - start
-            results[name] = metrics
-    except (ConfigError, PlacementError) as err:
+        scenarios = select_scenarios(args.scenarios)
+        overrides = _nested(parse_overrides(args.set))
+        base = load_env_config(args.env)
+        methods = [trained_method(run) for run in args.runs]
+        methods += [baseline_method(name, base, args.safety_space) for name in args.baselines]
+        if not methods:
+            raise ConfigError("nothing to evaluate: give run folders or --baselines")
+        names = [m.name for m in methods]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"methods: two methods share a name in {names}; rename a run folder")
+        render_label = None
+        if args.render is not None:
+            render_label = select_scenarios([args.render_scenario])[0]
+        start = time.perf_counter()
+        results = evaluate(methods, scenarios, args.episodes, args.batch, args.seed, overrides,
+                           progress=not args.no_progress)
+        wall = time.perf_counter() - start
+    except (ConfigError, PlacementError, CheckpointError) as err:
         print(f"astg-eval: {err}", file=sys.stderr)
         return 2
-    n, m = SCENARIOS[cfg.scenario].counts(cfg)
-    print(f"scenario {cfg.scenario}: {n} dynamic + {m} static humans, {args.episodes} {args.phase} episodes, "
-          f"seed {cfg.seed}\n")
-    print(metrics_table(results))
-    if args.json:
-        write_json(args.json, {"env": cfg.to_dict(), "episodes": args.episodes, "phase": args.phase,
-                                      "results": results})
+
+    out = Path(args.out or f"results/eval-{time.strftime('%Y%m%d-%H%M%S')}")
+    labels = [s.label for s in scenarios]
+    shown = {**results, **(published() if args.published else {})}
+    table1_labels = [s.label for s in scenarios if s.group in ("dynamic", "static")]
+    table2_labels = [s.label for s in scenarios if s.group == "complex"]
+    parts = [f"{len(methods)} methods × {len(scenarios)} scenarios, {args.episodes} test episodes each, "
+             f"seed {args.seed} ({wall:.0f} s)\n"]
+    if table1_labels:
+        parts.append("Table I layout (simple scenarios)\n\n" + grouped_table(shown, table1_labels))
+    if table2_labels:
+        parts.append("Table II layout (5 dynamic + 5 static)\n\n" + grouped_table(shown, table2_labels))
+    parts.append("Outcomes\n\n" + grouped_table(results, labels, RATE_METRICS))
+    report = "\n\n".join(parts)
+    print(report)
+
+    write_json(str(out / "metrics.json"), {"episodes": args.episodes, "seed": args.seed, "scenarios": labels,
+                                           "methods": {m.name: m.source for m in methods}, "results": results})
+    atomic_write(str(out / "table1.md"), lambda p: Path(p).write_text(grouped_table(shown, table1_labels) + "\n"))
+    atomic_write(str(out / "table2.md"), lambda p: Path(p).write_text(grouped_table(shown, table2_labels) + "\n"))
+    atomic_write(str(out / "outcomes.md"),
+                 lambda p: Path(p).write_text(grouped_table(results, labels, RATE_METRICS) + "\n"))
+    for label in labels:
+        atomic_write(str(out / f"all_metrics_{label.replace('+', 'p')}.md"),
+                     lambda p, label=label: Path(p).write_text(
+                         metrics_table({m: results[m][label] for m in results}, COLUMNS) + "\n"))
+    atomic_write(str(out / "metrics.csv"), lambda p: _write_csv(p, results))
+    plot_outcomes(results, labels, str(out / "outcomes.png"))
+    plot_curves(shown, str(out / "curves.png"))
+    if render_label is not None:
+        rollouts = {m.name: record_episode(m, render_label, args.render, args.seed, overrides) for m in methods}
+        stem = out / f"episode{args.render}_{render_label.label.replace('+', 'p')}"
+        render_png(rollouts, f"{stem}.png")
+        for name, rollout in rollouts.items():
+            render_gif(rollout, f"{stem}_{name}.gif", title=name)
+    print(f"\nwritten to {out}/")
     return 0
+
+
+def _write_csv(path: str, results) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["method", "scenario", "metric", "value"])
+        for method, by_label in results.items():
+            for label, metrics in by_label.items():
+                for key, value in metrics.items():
+                    writer.writerow([method, label, key, value])
 
 
 if __name__ == "__main__":

@@ -15,21 +15,30 @@ from tensordict import TensorDictBase
 from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS, EVENT_TIMEOUT
 
 RECORD_FIELDS = ("episode", "event", "steps", "discomfort_steps", "discounted_return", "min_separation",
-                 "path_length")
+                 "path_length", "personal_space_steps", "heading_change", "jerk_sum", "jerk_steps")
+PERSONAL_SPACE = 0.45  # m of body gap: a step closer than this to any human intrudes on personal space
 
 
 class EpisodeTracker:
     """Running per-world accumulators; :meth:`update` returns the records of finished episodes.
 
     ``discount`` is γ̄ = γ^{Δt·v_pref}; the discounted return is Σ_t γ̄^t r_t (CrowdNav's total reward).
+    Social metrics: steps whose closest body gap is below ``personal_space``; the summed absolute
+    change of heading between consecutive moving steps (rad); and the robot's jerk
+    ‖(a_t − a_{t−1})/Δt‖ with a_t = (v_t − v_{t−1})/Δt, v_0 = 0, summed over the steps that have it.
     """
 
-    def __init__(self, num_worlds: int, discount: float):
-        self.discount = discount
+    def __init__(self, num_worlds: int, discount: float, time_step: float, personal_space: float = PERSONAL_SPACE):
+        self.discount, self.time_step, self.personal_space = discount, time_step, personal_space
         self.ret = torch.zeros(num_worlds, dtype=torch.float64)
         self.disc = torch.zeros(num_worlds, dtype=torch.int64)
         self.min_sep = torch.full((num_worlds,), math.inf, dtype=torch.float64)
         self.path = torch.zeros(num_worlds, dtype=torch.float64)
+        self.personal = torch.zeros(num_worlds, dtype=torch.int64)
+        self.heading = torch.zeros(num_worlds, dtype=torch.float64)
+        self.jerk = torch.zeros(num_worlds, dtype=torch.float64)
+        self.jerk_steps = torch.zeros(num_worlds, dtype=torch.int64)
+        self.prev_acc = torch.zeros(num_worlds, 2, dtype=torch.float64)
 
     def update(self, td: TensorDictBase) -> dict[str, torch.Tensor]:
         """Consumes a stepped tensordict [B] (with "next"); returns records {field: [F]} of the F
@@ -42,6 +51,16 @@ class EpisodeTracker:
         self.min_sep = torch.minimum(self.min_sep, nxt.get(("info", "d_min")).squeeze(-1).double())
         moved = nxt.get(("robot", "state"))[:, 0:2] - td.get(("robot", "state"))[:, 0:2]
         self.path += moved.double().norm(dim=-1)
+        self.personal += (nxt.get(("info", "d_min")).squeeze(-1) < self.personal_space).long()
+        v_prev, v_new = td.get(("robot", "state"))[:, 2:4].double(), nxt.get(("robot", "state"))[:, 2:4].double()
+        turning = (v_prev.norm(dim=-1) > 1e-6) & (v_new.norm(dim=-1) > 1e-6)
+        angle = torch.atan2(v_prev[:, 0] * v_new[:, 1] - v_prev[:, 1] * v_new[:, 0], (v_prev * v_new).sum(-1))
+        self.heading += torch.where(turning, angle.abs(), torch.zeros_like(angle))
+        acc = (v_new - v_prev) / self.time_step
+        has_jerk = step >= 1  # a_{t-1} exists from the second step on
+        self.jerk += torch.where(has_jerk, ((acc - self.prev_acc) / self.time_step).norm(dim=-1), torch.zeros_like(angle))
+        self.jerk_steps += has_jerk.long()
+        self.prev_acc = acc
         done = nxt.get("done").squeeze(-1)
         records = {
             "episode": nxt.get(("info", "episode"))[done],
@@ -51,9 +70,15 @@ class EpisodeTracker:
             "discounted_return": self.ret[done].clone(),
             "min_separation": self.min_sep[done].clone(),
             "path_length": self.path[done].clone(),
+            "personal_space_steps": self.personal[done].clone(),
+            "heading_change": self.heading[done].clone(),
+            "jerk_sum": self.jerk[done].clone(),
+            "jerk_steps": self.jerk_steps[done].clone(),
         }
-        self.ret[done], self.disc[done], self.path[done] = 0.0, 0, 0.0
+        self.ret[done], self.disc[done], self.path[done], self.personal[done] = 0.0, 0, 0.0, 0
+        self.heading[done], self.jerk[done], self.jerk_steps[done] = 0.0, 0.0, 0
         self.min_sep[done] = math.inf
+        self.prev_acc[done] = 0.0
         return records
 
 
@@ -91,4 +116,7 @@ def summarize(records: dict[str, torch.Tensor], time_step: float, time_limit: fl
         "discounted_return": _ratio(float(records["discounted_return"].sum()), n),
         "min_separation": _ratio(float(sep.sum()), sep.numel()),
         "path_length": _ratio(float(records["path_length"].sum()), n),
+        "personal_space": _ratio(float(records["personal_space_steps"].sum()), float(records["steps"].sum())),
+        "path_irregularity": _ratio(float(records["heading_change"].sum()), float(records["path_length"].sum())),
+        "jerk": _ratio(float(records["jerk_sum"].sum()), float(records["jerk_steps"].sum())),
     }

@@ -24,7 +24,7 @@ def run_episodes(env: CrowdNavEnv, policy, num_episodes: int, phase: str = "test
         raise ValueError(f"num_episodes: must be >= 1, got {num_episodes}")
     cfg = env.cfg
     env.set_phase(phase, first_episode)
-    tracker = EpisodeTracker(env.num_worlds, gamma ** (cfg.time_step * cfg.robot.v_pref))
+    tracker = EpisodeTracker(env.num_worlds, gamma ** (cfg.time_step * cfg.robot.v_pref), cfg.time_step)
     last = first_episode + num_episodes
     chunks: list[dict[str, torch.Tensor]] = []
     found = 0

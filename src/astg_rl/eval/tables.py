@@ -30,3 +30,24 @@ def metrics_table(rows: Mapping[str, Mapping[str, float]], columns: Sequence[tup
     for method, metrics in rows.items():
         lines.append(f"| {method} | " + " | ".join(_cell(metrics.get(k), f) for k, _, f in columns) + " |")
     return "\n".join(lines)
+
+
+PAPER_METRICS = (("discomfort", "Disc.", "{:.2f}"), ("t_succ", "t_succ.nav", "{:.2f}"),
+                 ("t_weighted", "t_weighted.nav", "{:.2f}"))
+RATE_METRICS = (("success", "success", "{:.2f}"), ("collision", "collision", "{:.2f}"),
+                ("timeout", "timeout", "{:.2f}"))
+
+
+def grouped_table(results: Mapping[str, Mapping[str, Mapping[str, float]]], labels: Sequence[str],
+                  metrics: Sequence[tuple[str, str, str]] = PAPER_METRICS) -> str:
+    """The paper's layout: one row per method, for each metric one column per scenario label.
+
+    results: {method: {scenario label: metrics}}; missing cells print "–".
+    """
+    head = "| method | " + " | ".join(f"{title} {label}" for _, title, _ in metrics for label in labels) + " |"
+    rule = "|---|" + "---|" * (len(metrics) * len(labels))
+    lines = [head, rule]
+    for method, by_label in results.items():
+        cells = [_cell(by_label.get(label, {}).get(key), fmt) for key, _, fmt in metrics for label in labels]
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,161 @@
+"""The evaluation suite of SPEC §1.3 / §4: methods × scenarios on the same fixed test worlds.
+
+A *method* is a trained run (a run folder or a checkpoint, evaluated with its deterministic lookahead
+actor) or an untrained baseline ("orca", "straight"). Every method sees test episodes 0..E−1 of
+every scenario under one seed, so the worlds are identical across methods.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from astg_rl.envs.config import ConfigError, EnvConfig
+from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.eval.metrics import summarize
+from astg_rl.eval.rollout import run_episodes
+from astg_rl.learning.checkpoint import load_checkpoint
+from astg_rl.learning.lookahead import LookaheadActor
+from astg_rl.models.factory import make_model
+from astg_rl.policies.baselines import BASELINES, make_baseline
+
+
+@dataclass(frozen=True)
+class SuiteScenario:
+    label: str  # column name in the tables
+    scenario: str  # scenario registry name
+    n_dynamic: int
+    n_static: int | None
+    group: str  # "dynamic", "static" (Table I) or "complex" (Table II)
+
+
+PAPER_SUITE = (
+    SuiteScenario("5", "circle_crossing", 5, None, "dynamic"),
+    SuiteScenario("10", "circle_crossing", 10, None, "dynamic"),
+    SuiteScenario("15", "circle_crossing", 15, None, "dynamic"),
+    SuiteScenario("5+2", "distributed", 5, 2, "static"),
+    SuiteScenario("5+4", "distributed", 5, 4, "static"),
+    SuiteScenario("5+8", "distributed", 5, 8, "static"),
+    SuiteScenario("DS", "distributed", 5, 5, "complex"),
+    SuiteScenario("RO", "row3and2", 5, None, "complex"),
+    SuiteScenario("CO", "concave5", 5, None, "complex"),
+)
+SCENARIO_LABELS = [s.label for s in PAPER_SUITE]
+
+
+def select_scenarios(labels: list[str] | None) -> list[SuiteScenario]:
+    if not labels:
+        return list(PAPER_SUITE)
+    unknown = [label for label in labels if label not in SCENARIO_LABELS]
+    if unknown:
+        raise ConfigError(f"--scenarios: unknown {unknown}; known: {SCENARIO_LABELS}")
+    return [s for s in PAPER_SUITE if s.label in labels]
+
+
+@dataclass
+class Method:
+    """A named policy factory: ``make(env)`` gives a policy for that env; ``env_cfg`` is its base config."""
+
+    name: str
+    env_cfg: EnvConfig
+    action_mode: str
+    make: Callable[[CrowdNavEnv], TensorDictModuleBase]
+    source: str  # where it came from (checkpoint path or "baseline")
+
+
+def baseline_method(name: str, base: EnvConfig, safety_space: float = 0.0) -> Method:
+    if name not in BASELINES:
+        raise ConfigError(f"--baselines: unknown baseline {name!r}; known: {sorted(BASELINES)}")
+    return Method(name, base, "continuous", lambda env: make_baseline(name, env.cfg, safety_space=safety_space),
+                  "baseline")
+
+
+def trained_method(path: str, name: str | None = None) -> Method:
+    """A run folder (its best.pt, else last.pt) or a checkpoint file."""
+    p = Path(path)
+    if p.is_dir():
+        ckpt = p / "best.pt" if (p / "best.pt").exists() else p / "last.pt"
+        if not ckpt.exists():
+            raise ConfigError(f"run {path!r}: no best.pt or last.pt in it")
+    else:
+        ckpt = p
+    state = load_checkpoint(ckpt)
+    cfg = OmegaConf.create(state["config"])
+    env_data = OmegaConf.to_container(cfg.env, resolve=True)
+    base = EnvConfig.from_dict(env_data)
+    model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
+    alg = cfg.algorithm
+    label = name or (p.name if p.is_dir() else f"{model_cfg['name']}:{p.stem}")
+
+    def make(env: CrowdNavEnv) -> LookaheadActor:
+        model = make_model(model_cfg)
+        model.load_state_dict(state["model"])
+        model.eval()
+        discount = float(alg.gamma) ** (env.cfg.time_step * env.cfg.robot.v_pref)
+        return LookaheadActor(model, env.actions, env.params, discount, planner=alg.planner, top_k=alg.top_k)
+
+    return Method(label, base, "discrete", make, str(ckpt))
+
+
+def scenario_config(method: Method, scenario: SuiteScenario, seed: int, overrides: dict[str, Any]) -> EnvConfig:
+    data = dataclasses.asdict(method.env_cfg)
+    data.update(scenario=scenario.scenario, n_dynamic=scenario.n_dynamic, n_static=scenario.n_static,
+                seed=seed, action_mode=method.action_mode)
+    return EnvConfig.from_dict(data, **overrides)
+
+
+def evaluate(methods: list[Method], scenarios: list[SuiteScenario], episodes: int, batch: int, seed: int,
+             overrides: dict[str, Any] | None = None, progress: bool = False, gamma: float = 0.9,
+             ) -> dict[str, dict[str, dict[str, float]]]:
+    """{method: {scenario label: metrics}} on test episodes 0..episodes−1 of every scenario."""
+    results: dict[str, dict[str, dict[str, float]]] = {}
+    for method in methods:
+        results[method.name] = {}
+        for scenario in scenarios:
+            cfg = scenario_config(method, scenario, seed, overrides or {})
+            env = CrowdNavEnv(cfg, batch_size=min(batch, episodes), phase="test")
+            policy = method.make(env)
+            with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+                records = run_episodes(env, policy, episodes, phase="test", gamma=gamma, progress=progress)
+            results[method.name][scenario.label] = summarize(records, cfg.time_step, cfg.time_limit)
+    return results
+
+
+class AttentionRecorder(TensorDictModuleBase):
+    """Runs a policy and also writes the value network's attention on the *current* state
+    (("attention", "social") when the model has one), for renders."""
+
+    def __init__(self, policy: TensorDictModuleBase):
+        super().__init__()
+        self.policy = policy
+        self.in_keys, self.out_keys = policy.in_keys, [*policy.out_keys, ("attention", "social")]
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        td = self.policy(td)
+        model = getattr(self.policy, "value_net", None)
+        if model is not None:
+            with torch.no_grad():
+                out = model(td.clone(False))
+            social = out.get(("attention", "social"), None)
+            if social is not None:
+                td.set(("attention", "social"), social)
+        return td
+
+
+def record_episode(method: Method, scenario: SuiteScenario, episode: int, seed: int,
+                   overrides: dict[str, Any] | None = None) -> TensorDictBase:
+    """One test episode of one method as a rollout [1, T] (with attention weights when available)."""
+    cfg = scenario_config(method, scenario, seed, overrides or {})
+    env = CrowdNavEnv(cfg, batch_size=1, phase="test")
+    policy = AttentionRecorder(method.make(env))
+    td = env.reset(episodes=[episode])
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        return env.rollout(cfg.max_steps, policy, auto_reset=False, tensordict=td)

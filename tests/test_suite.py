@@ -1,0 +1,69 @@
+"""The evaluation suite over trained runs: same worlds for every method, every scenario in the tables."""
+
+import json
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from astg_rl.envs.config import load_env_config
+from astg_rl.eval.cli import main as eval_main
+from astg_rl.eval.published import published
+from astg_rl.eval.suite import PAPER_SUITE, baseline_method, evaluate, record_episode, trained_method
+from astg_rl.eval.tables import grouped_table
+from astg_rl.learning.train import CONFIG_DIR, train
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("runs") / "astg-smoke"
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        cfg = compose("train", overrides=["experiment=smoke", "model=astg", f"run_dir={run_dir}", "eval.episodes=0"])
+    train(cfg, run_dir)
+    return run_dir
+
+
+def test_two_methods_see_the_same_test_world(trained_run):
+    base = load_env_config("train_mix")
+    a = record_episode(trained_method(str(trained_run)), PAPER_SUITE[6], 5, seed=0)
+    b = record_episode(baseline_method("orca", base), PAPER_SUITE[6], 5, seed=0)
+    for key in [("humans", "state"), ("humans", "goal"), ("robot", "state")]:
+        assert torch.equal(a.get(key)[:, 0], b.get(key)[:, 0]), key
+    assert ("attention", "social") in a.keys(True)  # the trained model's attention, for renders
+    assert ("attention", "social") not in b.keys(True)
+
+
+def test_results_are_reproducible_bit_for_bit(trained_run):
+    methods = [trained_method(str(trained_run))]
+    first = evaluate(methods, [PAPER_SUITE[0]], episodes=6, batch=3, seed=0)
+    again = evaluate(methods, [PAPER_SUITE[0]], episodes=6, batch=6, seed=0)
+    assert first == again
+
+
+def test_the_cli_evaluates_a_trained_run_on_every_scenario(trained_run, tmp_path, capsys):
+    out = tmp_path / "eval"
+    assert eval_main([str(trained_run), "--episodes", "2", "--batch", "2", "--out", str(out), "--no-progress",
+                      "--render", "1", "--render-scenario", "CO"]) == 0
+    printed = capsys.readouterr().out
+    data = json.loads((out / "metrics.json").read_text())
+    assert set(data["results"]) == {"astg-smoke", "orca", "straight"}
+    labels = [s.label for s in PAPER_SUITE]
+    for method in data["results"].values():
+        assert list(method) == labels
+    table1, table2 = (out / "table1.md").read_text(), (out / "table2.md").read_text()
+    for label in ["5", "10", "15", "5+2", "5+4", "5+8"]:
+        assert f"Disc. {label} " in table1 and f"t_weighted.nav {label} " in table1
+    for label in ["DS", "RO", "CO"]:
+        assert f"t_succ.nav {label} " in table2
+    assert "| astg-smoke |" in printed
+    for name in ["episode1_CO.png", "episode1_CO_astg-smoke.gif", "episode1_CO_orca.gif"]:
+        assert (out / name).stat().st_size > 1000, name
+
+
+def test_published_numbers_are_the_specs():
+    paper = published()
+    assert paper["ASTG (paper)"]["5"] == {"discomfort": 0.01, "t_succ": 11.40, "t_weighted": 11.45}
+    assert paper["SARL (paper)"]["CO"]["t_weighted"] == 13.21
+    assert paper["RGL (paper)"]["5+8"]["discomfort"] == 0.57
+    table = grouped_table(paper, ["DS", "RO", "CO"])
+    assert "| SG-DQN (paper) | 0.07 | 0.07 | 0.06 | 10.96 |" in table
