@@ -199,3 +199,13 @@ def test_demonstrations_have_monte_carlo_values_and_do_not_depend_on_the_batch()
         assert first.get("step_count").item() == 0
         assert records["event"][ep].item() in (EVENT_SUCCESS, EVENT_COLLISION)
         assert first.get("value_target").item() == pytest.approx(records["discounted_return"][ep].item(), abs=1e-5)
+
+
+def test_epsilon_is_a_buffer_so_worker_copies_receive_it(world):
+    env, _ = world
+    actor = LookaheadActor(make_model("rgl"), env.actions, env.params, GAMMA_BAR, epsilon=0.5)
+    actor.epsilon = 0.25
+    assert actor.state_dict()["_epsilon"].item() == pytest.approx(0.25)
+    twin = LookaheadActor(make_model("rgl"), env.actions, env.params, GAMMA_BAR, epsilon=0.5)
+    twin.load_state_dict(actor.state_dict())
+    assert twin.epsilon == pytest.approx(0.25)

@@ -56,8 +56,17 @@ class LookaheadActor(TensorDictModuleBase):
         self.discount = discount
         self.planner = planner
         self.top_k = min(top_k, actions.shape[0])
-        self.epsilon = epsilon
+        # a buffer, so that collectors' weight updates carry the schedule to worker copies
+        self.register_buffer("_epsilon", torch.tensor(float(epsilon)))
         self.generator = torch.Generator().manual_seed(seed)
+
+    @property
+    def epsilon(self) -> float:
+        return float(self._epsilon)
+
+    @epsilon.setter
+    def epsilon(self, value: float) -> None:
+        self._epsilon.fill_(float(value))
 
     @torch.no_grad()
     def scores(self, td: TensorDictBase) -> torch.Tensor:

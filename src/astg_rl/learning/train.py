@@ -243,7 +243,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
     target_copy = TargetCopy(loss, int(alg.target_update_episodes))
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(int(alg.buffer_size)), batch_size=int(alg.batch_size))
     log = RunLogger(run_dir, cfg, resume_state=None if state is None else state.get("logger"))
-    counters = {"episodes": 0, "rounds": 0, "updates": 0, "il_done": False}
+    counters = {"episodes": 0, "rounds": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
     best: dict[str, float] | None = None
 
     if state is not None:  # resume: every piece of state the next round depends on
@@ -281,7 +281,6 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
                disable=not cfg.progress, leave=False)
     next_checkpoint = (counters["episodes"] // int(cfg.checkpoint_every_episodes) + 1) * int(cfg.checkpoint_every_episodes)
     next_val = (counters["episodes"] // int(alg.val_every_episodes) + 1) * int(alg.val_every_episodes)
-    collect_s = update_s = 0.0
     iterator = iter(collector)
     autocast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=bool(cfg.bf16))
 
@@ -294,7 +293,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
         start = time.perf_counter()
         with autocast:
             data = next(iterator)
-        collect_s += time.perf_counter() - start
+        counters["collect_s"] += time.perf_counter() - start
         data = data.reshape(-1)
         buffer.extend(data.select(*REPLAY_KEYS).clone())
         finished = data.get(("next", "done")).squeeze(-1)
@@ -314,7 +313,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
                 counters["updates"] += 1
             counters["episodes"] += 1
             target_copy.step(counters["episodes"])
-        update_s += time.perf_counter() - start
+        counters["update_s"] += time.perf_counter() - start
         counters["rounds"] += 1
         bar.update(n_new)
 
@@ -323,7 +322,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
             "train/loss": sum(losses) / max(len(losses), 1),
             "train/success": _rate(events, EVENT_SUCCESS), "train/collision": _rate(events, EVENT_COLLISION),
             "train/timeout": _rate(events, EVENT_TIMEOUT), "train/buffer": len(buffer),
-            "time/collect_s": collect_s, "time/update_s": update_s,
+            "time/collect_s": counters["collect_s"], "time/update_s": counters["update_s"],
         }, step=counters["episodes"])
 
         if counters["episodes"] >= next_val or counters["episodes"] >= total:
@@ -343,7 +342,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
 
     # -- final evaluation with the best checkpoint
     summary: dict[str, Any] = {"run_dir": str(run_dir), "episodes": counters["episodes"], "best_val": best,
-                               "time": {"collect_s": collect_s, "update_s": update_s}}
+                               "time": {"collect_s": counters["collect_s"], "update_s": counters["update_s"]}}
     if int(cfg.eval.episodes) > 0:
         if (run_dir / "best.pt").exists():
             model.load_state_dict(load_checkpoint(run_dir / "best.pt", expect=cfg)["model"])
