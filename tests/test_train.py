@@ -147,3 +147,21 @@ def test_ray_backend_without_ray_says_so(tmp_path):
                          text=True, timeout=120)
     assert out.returncode == 2, out.stderr[-1500:]
     assert "collector.backend: ray needs Ray installed" in out.stderr.splitlines()[-1]
+
+
+def test_multirun_sweep_writes_one_folder_per_combination(tmp_path):
+    out = subprocess.run([*TRAIN, "-m", "experiment=smoke", "model=rgl", "seed=0,1", "eval.episodes=0",
+                          "algorithm.rl_episodes=4", f"hydra.sweep.dir={tmp_path}"], env=ENV, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    runs = sorted(p.name for p in tmp_path.iterdir() if (p / "summary.json").exists())
+    assert runs == ["0-rgl-s0", "1-rgl-s1"]
+    seeds = [load_checkpoint(tmp_path / r / "last.pt")["config"]["seed"] for r in runs]
+    assert seeds == [0, 1]
+
+
+def test_bf16_autocast_switch_runs(tmp_path):
+    run_dir = tmp_path / "bf16"
+    summary = train(compose_cfg("model=astg", "bf16=true", "algorithm.rl_episodes=4", "eval.episodes=0",
+                                f"run_dir={run_dir}"), run_dir)
+    assert summary["episodes"] == 4
