@@ -261,6 +261,21 @@ def _deep_update(target: dict[str, Any], source: Mapping[str, Any]) -> None:
             target[key] = value
 
 
+def nest_dotted(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """{"robot.radius": 0.4, "n_dynamic": 10} -> {"robot": {"radius": 0.4}, "n_dynamic": 10}."""
+    nested: dict[str, Any] = {}
+    for dotted, value in overrides.items():
+        node = nested
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"env.{dotted}: {part!r} is both a key and a group of keys")
+            node = child
+        node[leaf] = value
+    return nested
+
+
 def env_config_names() -> list[str]:
     """Names of the env configs shipped in ``configs/env``."""
     return sorted(p.stem for p in (CONFIG_DIR / "env").glob("*.yaml"))
@@ -277,13 +292,5 @@ def load_env_config(name_or_path: str = "default", overrides: Mapping[str, Any] 
             raise ConfigError(f"env: unknown env config {name_or_path!r}; known: {env_config_names()}")
         path = CONFIG_DIR / "env" / f"{name_or_path}.yaml"
     data = read_yaml(path)
-    for dotted, value in (overrides or {}).items():
-        node = data
-        *parents, leaf = dotted.split(".")
-        for part in parents:
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise ConfigError(f"env.{dotted}: {part!r} is not a group of keys")
-            node = child
-        node[leaf] = value
+    _deep_update(data, nest_dotted(overrides or {}))
     return EnvConfig.from_dict(data)

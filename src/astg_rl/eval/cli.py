@@ -22,7 +22,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from astg_rl.envs.config import ConfigError, load_env_config
+from astg_rl.envs.config import ConfigError, load_env_config, nest_dotted
 from astg_rl.envs.render import render_gif, render_png
 from astg_rl.envs.scenarios import PlacementError
 from astg_rl.eval.plots import plot_curves, plot_outcomes
@@ -45,17 +45,6 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
             raise ConfigError(f"--set {item!r}: expected key=value")
         out[key.strip()] = yaml.safe_load(value)
     return out
-
-
-def _nested(overrides: dict[str, object]) -> dict[str, object]:
-    nested: dict[str, object] = {}
-    for dotted, value in overrides.items():
-        node = nested
-        *parents, leaf = dotted.split(".")
-        for part in parents:
-            node = node.setdefault(part, {})  # type: ignore[assignment]
-        node[leaf] = value  # type: ignore[index]
-    return nested
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -90,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.batch < 1:
             raise ConfigError(f"--batch: must be >= 1, got {args.batch}")
         scenarios = select_scenarios(args.scenarios)
-        overrides = _nested(parse_overrides(args.set))
+        overrides = nest_dotted(parse_overrides(args.set))
         base = load_env_config(args.env)
         methods = [trained_method(run) for run in args.runs]
         methods += [baseline_method(name, base, args.safety_space) for name in args.baselines]
