@@ -71,11 +71,12 @@ def test_sgdqn_planner_keeps_the_top_k_by_q(world):
     top = q.topk(10, -1).indices
     assert (torch.isfinite(scores).sum(-1) == 10).all()
     assert all(action[b] in top[b] for b in range(5))
-    # the refined score of a kept action is (r̂ + γ̄V(ŝ') + Q) / 2
+    # the refined score of a kept action is (r̂ + γ̄V(ŝ') + Q) / 2 with V(ŝ') = max_a Q(ŝ', a)
     b, a = 0, int(top[0, 0])
     one = lookahead(td[b:b + 1], env.actions[a:a + 1], env.params)
     with torch.no_grad():
-        expected = (one.get("reward").squeeze() + GAMMA_BAR * model(one).get("state_value").squeeze() + q[b, a]) / 2
+        v_next = model(one).get("action_value").max()
+        expected = (one.get("reward").squeeze() + GAMMA_BAR * v_next + q[b, a]) / 2
     assert scores[b, a].item() == pytest.approx(expected.item(), abs=1e-5)
 
 
@@ -131,18 +132,18 @@ def test_target_copy_every_n_episodes(world):
     assert not copier.step(episodes=99) and copier.step(episodes=100)
 
 
-def test_deep_v_loss_is_the_mse_and_trains(world):
+def test_deep_v_loss_is_the_mse_to_the_td_target_and_trains(world):
     env, td = world
     torch.manual_seed(0)
     model = make_model("sarl")
-    loss = DeepVLoss(model, GAMMA_BAR, target_key="value_target")
-    batch = td.clone().set("value_target", torch.full((5, 1), 0.7))
+    loss = DeepVLoss(model, GAMMA_BAR)
+    batch = _transitions(env, td, [False, True, False, False, True], [False] * 5)
     opt = torch.optim.Adam(loss.online_parameters(), lr=1e-2)
     first = loss(batch).get("loss_value").item()
     with torch.no_grad():
         v = model(td.clone()).get("state_value")
-    assert first == pytest.approx(((v - 0.7) ** 2).mean().item(), rel=1e-5)
-    for _ in range(50):
+    assert first == pytest.approx(((v - loss.td_target(batch)) ** 2).mean().item(), rel=1e-5)
+    for _ in range(50):  # the target network stays put, so this is plain regression
         opt.zero_grad()
         loss(batch).get("loss_value").backward()
         opt.step()

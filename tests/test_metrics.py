@@ -70,3 +70,28 @@ def test_the_same_test_worlds_whatever_the_batch():
     a, b = run(5), run(12)
     for key in a:
         assert torch.equal(a[key], b[key]), key
+
+
+def test_a_turn_through_a_stop_counts_as_path_irregularity():
+    from tensordict import TensorDict
+
+    from astg_rl.eval.metrics import EpisodeTracker
+
+    tracker = EpisodeTracker(1, 0.97, 0.25)
+    velocities = [(0.0, 0.0), (1.0, 0.0), (0.0, 0.0), (0.0, 1.0)]  # +x, stop, +y
+    pos = torch.zeros(2)
+    for t in range(1, len(velocities)):
+        v_old, v_new = torch.tensor(velocities[t - 1]), torch.tensor(velocities[t])
+        new_pos = pos + v_new * 0.25
+        done = t == len(velocities) - 1
+        td = TensorDict({
+            ("robot", "state"): torch.cat([pos, v_old, torch.zeros(5)]).unsqueeze(0),
+            "step_count": torch.tensor([[t - 1]]),
+            "next": {("robot", "state"): torch.cat([new_pos, v_new, torch.zeros(5)]).unsqueeze(0),
+                     "reward": torch.zeros(1, 1), "done": torch.tensor([[done]]), "step_count": torch.tensor([[t]]),
+                     ("info", "d_min"): torch.ones(1, 1), ("info", "discomfort"): torch.zeros(1, 1, dtype=torch.bool),
+                     ("info", "episode"): torch.zeros(1, dtype=torch.long), ("info", "event"): torch.ones(1, dtype=torch.long)},
+        }, batch_size=[1])
+        records = tracker.update(td)
+        pos = new_pos
+    assert records["heading_change"].item() == pytest.approx(math.pi / 2)

@@ -25,8 +25,8 @@ def trained_run(tmp_path_factory):
 
 def test_two_methods_see_the_same_test_world(trained_run):
     base = load_env_config("train_mix")
-    a = record_episode(trained_method(str(trained_run)), PAPER_SUITE[6], 5, seed=0)
-    b = record_episode(baseline_method("orca", base), PAPER_SUITE[6], 5, seed=0)
+    a = record_episode(trained_method(str(trained_run)), base, PAPER_SUITE[6], 5, seed=0)
+    b = record_episode(baseline_method("orca"), base, PAPER_SUITE[6], 5, seed=0)
     for key in [("humans", "state"), ("humans", "goal"), ("robot", "state")]:
         assert torch.equal(a.get(key)[:, 0], b.get(key)[:, 0]), key
     assert ("attention", "social") in a.keys(True)  # the trained model's attention, for renders
@@ -34,10 +34,18 @@ def test_two_methods_see_the_same_test_world(trained_run):
 
 
 def test_results_are_reproducible_bit_for_bit(trained_run):
-    methods = [trained_method(str(trained_run))]
-    first = evaluate(methods, [PAPER_SUITE[0]], episodes=6, batch=3, seed=0)
-    again = evaluate(methods, [PAPER_SUITE[0]], episodes=6, batch=6, seed=0)
+    methods, base = [trained_method(str(trained_run))], load_env_config("train_mix")
+    first = evaluate(methods, base, [PAPER_SUITE[0]], episodes=6, batch=3, seed=0)
+    again = evaluate(methods, base, [PAPER_SUITE[0]], episodes=6, batch=6, seed=0)
     assert first == again
+
+
+def test_a_run_from_other_world_physics_is_refused(trained_run):
+    from astg_rl.envs.config import ConfigError
+
+    base = load_env_config("train_mix", {"robot.radius": 0.4})
+    with pytest.raises(ConfigError, match="trained with env.robot"):
+        evaluate([trained_method(str(trained_run))], base, [PAPER_SUITE[0]], episodes=2, batch=2, seed=0)
 
 
 def test_the_cli_evaluates_a_trained_run_on_every_scenario(trained_run, tmp_path, capsys):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from typing import Any, Callable
@@ -27,11 +28,22 @@ def atomic_write(path: str, write: Callable[[str], None]) -> str:
     return path
 
 
+def _strict(value: Any) -> Any:
+    """NaN and ±inf (no success to average, no human to be near) become null: strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v) for v in value]
+    return value
+
+
 def write_json(path: str, data: Any) -> str:
-    """Writes ``data`` as indented JSON, atomically."""
+    """Writes ``data`` as indented, strict JSON (non-finite numbers as null), atomically."""
 
     def dump(tmp: str) -> None:
         with open(tmp, "w") as f:
-            json.dump(data, f, indent=2)
+            json.dump(_strict(data), f, indent=2, allow_nan=False)
 
     return atomic_write(path, dump)

@@ -22,7 +22,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from astg_rl.envs.config import ConfigError, load_env_config, nest_dotted
+from astg_rl.envs.config import ConfigError, load_env_config
 from astg_rl.envs.render import render_gif, render_png
 from astg_rl.envs.scenarios import PlacementError
 from astg_rl.eval.plots import plot_curves, plot_outcomes
@@ -57,9 +57,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=1000, help="test episodes per scenario")
     parser.add_argument("--batch", type=int, default=100, help="worlds stepped in parallel")
     parser.add_argument("--seed", type=int, default=0, help="seed of the test worlds (the same for every method)")
-    parser.add_argument("--env", default="train_mix", help="base env config of the baselines (robot, humans, Δt)")
+    parser.add_argument("--env", default="train_mix",
+                        help="base env of every method (robot, humans, Δt, ...); the suite sets scenario and crowd")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override an env key for every method and scenario (repeatable)")
+                        help="override a key of the base env, e.g. robot.radius=0.4 (repeatable)")
     parser.add_argument("--safety-space", type=float, default=0.0, help="ORCA robot safety space (m)")
     parser.add_argument("--published", action="store_true", help="show the paper's numbers (SPEC §5) alongside")
     parser.add_argument("--out", default=None, help="output folder (default results/eval-<time>)")
@@ -78,11 +79,12 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--episodes: must be >= 1, got {args.episodes}")
         if args.batch < 1:
             raise ConfigError(f"--batch: must be >= 1, got {args.batch}")
+        if args.render is not None and args.render < 0:
+            raise ConfigError(f"--render: must be a test episode >= 0, got {args.render}")
         scenarios = select_scenarios(args.scenarios)
-        overrides = nest_dotted(parse_overrides(args.set))
-        base = load_env_config(args.env)
+        base = load_env_config(args.env, parse_overrides(args.set))
         methods = [trained_method(run) for run in args.runs]
-        methods += [baseline_method(name, base, args.safety_space) for name in args.baselines]
+        methods += [baseline_method(name, args.safety_space) for name in args.baselines]
         if not methods:
             raise ConfigError("nothing to evaluate: give run folders or --baselines")
         names = [m.name for m in methods]
@@ -92,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.render is not None:
             render_label = select_scenarios([args.render_scenario])[0]
         start = time.perf_counter()
-        results = evaluate(methods, scenarios, args.episodes, args.batch, args.seed, overrides,
+        results = evaluate(methods, base, scenarios, args.episodes, args.batch, args.seed,
                            progress=not args.no_progress)
         wall = time.perf_counter() - start
     except (ConfigError, PlacementError, CheckpointError) as err:
@@ -128,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     plot_outcomes(results, labels, str(out / "outcomes.png"))
     plot_curves(shown, str(out / "curves.png"))
     if render_label is not None:
-        rollouts = {m.name: record_episode(m, render_label, args.render, args.seed, overrides) for m in methods}
+        rollouts = {m.name: record_episode(m, base, render_label, args.render, args.seed) for m in methods}
         stem = out / f"episode{args.render}_{render_label.label.replace('+', 'p')}"
         render_png(rollouts, f"{stem}.png")
         for name, rollout in rollouts.items():

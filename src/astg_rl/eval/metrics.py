@@ -24,7 +24,7 @@ class EpisodeTracker:
 
     ``discount`` is γ̄ = γ^{Δt·v_pref}; the discounted return is Σ_t γ̄^t r_t (CrowdNav's total reward).
     Social metrics: steps whose closest body gap is below ``personal_space``; the summed absolute
-    change of heading between consecutive moving steps (rad); and the robot's jerk
+    change of heading between moving steps, across any stops in between (rad); and the robot's jerk
     ‖(a_t − a_{t−1})/Δt‖ with a_t = (v_t − v_{t−1})/Δt, v_0 = 0, summed over the steps that have it.
     """
 
@@ -39,6 +39,7 @@ class EpisodeTracker:
         self.jerk = torch.zeros(num_worlds, dtype=torch.float64)
         self.jerk_steps = torch.zeros(num_worlds, dtype=torch.int64)
         self.prev_acc = torch.zeros(num_worlds, 2, dtype=torch.float64)
+        self.last_dir = torch.zeros(num_worlds, 2, dtype=torch.float64)  # last moving velocity (0: none yet)
 
     def update(self, td: TensorDictBase) -> dict[str, torch.Tensor]:
         """Consumes a stepped tensordict [B] (with "next"); returns records {field: [F]} of the F
@@ -53,9 +54,12 @@ class EpisodeTracker:
         self.path += moved.double().norm(dim=-1)
         self.personal += (nxt.get(("info", "d_min")).squeeze(-1) < self.personal_space).long()
         v_prev, v_new = td.get(("robot", "state"))[:, 2:4].double(), nxt.get(("robot", "state"))[:, 2:4].double()
-        turning = (v_prev.norm(dim=-1) > 1e-6) & (v_new.norm(dim=-1) > 1e-6)
-        angle = torch.atan2(v_prev[:, 0] * v_new[:, 1] - v_prev[:, 1] * v_new[:, 0], (v_prev * v_new).sum(-1))
+        moving = v_new.norm(dim=-1) > 1e-6
+        turning = moving & (self.last_dir.norm(dim=-1) > 0)  # a turn made through a stop still counts
+        d = self.last_dir
+        angle = torch.atan2(d[:, 0] * v_new[:, 1] - d[:, 1] * v_new[:, 0], (d * v_new).sum(-1))
         self.heading += torch.where(turning, angle.abs(), torch.zeros_like(angle))
+        self.last_dir = torch.where(moving.unsqueeze(-1), v_new, self.last_dir)
         acc = (v_new - v_prev) / self.time_step
         has_jerk = step >= 1  # a_{t-1} exists from the second step on
         self.jerk += torch.where(has_jerk, ((acc - self.prev_acc) / self.time_step).norm(dim=-1), torch.zeros_like(angle))
@@ -79,6 +83,7 @@ class EpisodeTracker:
         self.heading[done], self.jerk[done], self.jerk_steps[done] = 0.0, 0.0, 0
         self.min_sep[done] = math.inf
         self.prev_acc[done] = 0.0
+        self.last_dir[done] = 0.0
         return records
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Callable
 
 import torch
 from omegaconf import OmegaConf
@@ -62,19 +62,29 @@ def select_scenarios(labels: list[str] | None) -> list[SuiteScenario]:
 
 @dataclass
 class Method:
-    """A named policy factory: ``make(env)`` gives a policy for that env; ``env_cfg`` is its base config."""
+    """A named policy factory: ``make(env)`` gives a policy for that env.
+
+    ``env_cfg`` is the env the method was trained in (None for baselines): the suite evaluates every
+    method in one base env, taking from it only what the model's inputs depend on (MODEL_ENV_KEYS),
+    and refuses a run whose world physics differ from the base (the worlds would not be the same).
+    """
 
     name: str
-    env_cfg: EnvConfig
+    env_cfg: EnvConfig | None
     action_mode: str
     make: Callable[[CrowdNavEnv], TensorDictModuleBase]
     source: str  # where it came from (checkpoint path or "baseline")
 
 
-def baseline_method(name: str, base: EnvConfig, safety_space: float = 0.0) -> Method:
+MODEL_ENV_KEYS = ("history", "n_speeds", "n_headings")  # taken from a trained run's env
+WORLD_ENV_KEYS = ("time_step", "time_limit", "circle_radius", "discomfort_dist", "robot", "human", "orca",
+                  "reward", "placement")  # must match the suite's base env
+
+
+def baseline_method(name: str, safety_space: float = 0.0) -> Method:
     if name not in BASELINES:
         raise ConfigError(f"--baselines: unknown baseline {name!r}; known: {sorted(BASELINES)}")
-    return Method(name, base, "continuous", lambda env: make_baseline(name, env.cfg, safety_space=safety_space),
+    return Method(name, None, "continuous", lambda env: make_baseline(name, env.cfg, safety_space=safety_space),
                   "baseline")
 
 
@@ -105,22 +115,37 @@ def trained_method(path: str, name: str | None = None) -> Method:
     return Method(label, base, "discrete", make, str(ckpt))
 
 
-def scenario_config(method: Method, scenario: SuiteScenario, seed: int, overrides: dict[str, Any]) -> EnvConfig:
-    data = dataclasses.asdict(method.env_cfg)
+def check_world(method: Method, base: EnvConfig) -> None:
+    """Raises ConfigError if a trained run's world physics differ from the suite's base env."""
+    if method.env_cfg is None:
+        return
+    have, want = dataclasses.asdict(method.env_cfg), dataclasses.asdict(base)
+    for key in WORLD_ENV_KEYS:
+        if have[key] != want[key]:
+            raise ConfigError(f"run {method.name!r}: trained with env.{key} {have[key]!r}, the suite uses "
+                              f"{want[key]!r}; pass --env/--set so that every method meets the same worlds")
+
+
+def scenario_config(method: Method, base: EnvConfig, scenario: SuiteScenario, seed: int) -> EnvConfig:
+    """The env of one method on one suite scenario: the base env, the scenario, the common seed."""
+    data = dataclasses.asdict(base)
+    if method.env_cfg is not None:
+        data.update({k: getattr(method.env_cfg, k) for k in MODEL_ENV_KEYS})
     data.update(scenario=scenario.scenario, n_dynamic=scenario.n_dynamic, n_static=scenario.n_static,
                 seed=seed, action_mode=method.action_mode)
-    return EnvConfig.from_dict(data, **overrides)
+    return EnvConfig.from_dict(data)
 
 
-def evaluate(methods: list[Method], scenarios: list[SuiteScenario], episodes: int, batch: int, seed: int,
-             overrides: dict[str, Any] | None = None, progress: bool = False, gamma: float = 0.9,
-             ) -> dict[str, dict[str, dict[str, float]]]:
+def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenario], episodes: int, batch: int,
+             seed: int, progress: bool = False, gamma: float = 0.9) -> dict[str, dict[str, dict[str, float]]]:
     """{method: {scenario label: metrics}} on test episodes 0..episodes−1 of every scenario."""
+    for method in methods:
+        check_world(method, base)
     results: dict[str, dict[str, dict[str, float]]] = {}
     for method in methods:
         results[method.name] = {}
         for scenario in scenarios:
-            cfg = scenario_config(method, scenario, seed, overrides or {})
+            cfg = scenario_config(method, base, scenario, seed)
             env = CrowdNavEnv(cfg, batch_size=min(batch, episodes), phase="test")
             policy = method.make(env)
             with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
@@ -150,10 +175,10 @@ class AttentionRecorder(TensorDictModuleBase):
         return td
 
 
-def record_episode(method: Method, scenario: SuiteScenario, episode: int, seed: int,
-                   overrides: dict[str, Any] | None = None) -> TensorDictBase:
+def record_episode(method: Method, base: EnvConfig, scenario: SuiteScenario, episode: int, seed: int) -> TensorDictBase:
     """One test episode of one method as a rollout [1, T] (with attention weights when available)."""
-    cfg = scenario_config(method, scenario, seed, overrides or {})
+    check_world(method, base)
+    cfg = scenario_config(method, base, scenario, seed)
     env = CrowdNavEnv(cfg, batch_size=1, phase="test")
     policy = AttentionRecorder(method.make(env))
     td = env.reset(episodes=[episode])

@@ -15,6 +15,9 @@ COLUMNS = (
     ("discounted_return", "return", "{:.3f}"),
     ("min_separation", "min sep.", "{:.2f}"),
     ("path_length", "path", "{:.2f}"),
+    ("personal_space", "personal space", "{:.2f}"),
+    ("path_irregularity", "irregularity (rad/m)", "{:.2f}"),
+    ("jerk", "jerk (m/s³)", "{:.1f}"),
 )
 
 

@@ -22,9 +22,9 @@ class RunLogger:
         self.path = Path(run_dir) / "log.csv"
         self.start = time.time()
         self.wandb_id = None if resume_state is None else resume_state.get("wandb_id")
-        if resume_state is not None and self.path.exists():
+        if self.path.exists():  # a fresh run starts the file anew; a resumed one cuts it to its checkpoint
             with open(self.path, "r+b") as f:
-                f.truncate(int(resume_state["csv_bytes"]))
+                f.truncate(0 if resume_state is None else int(resume_state["csv_bytes"]))
         new = not self.path.exists() or self.path.stat().st_size == 0
         self._file = open(self.path, "a", newline="")
         self._csv = csv.writer(self._file)

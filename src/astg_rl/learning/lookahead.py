@@ -10,6 +10,8 @@ under ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (or with ``epsilon
 
 from __future__ import annotations
 
+import os
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -37,8 +39,11 @@ class LookaheadActor(TensorDictModuleBase):
         params: the env's :class:`StepParams` (same reward code as the simulator).
         discount: γ̄ = γ^{Δt·v_pref}.
         planner: "value" (SARL/RGL/ASTG) or "q_topk" (SG-DQN: keep the top ``top_k`` actions by Q and
-            score them by (r̂ + γ̄·V(ŝ') + Q) / 2).
-        seed: seed of the exploration generator (its state is part of a checkpoint).
+            score them by (r̂ + γ̄·V(ŝ') + Q) / 2, with V(ŝ') = max_a Q(ŝ', a) as in SG-D3QN's planner
+            and its double-DQN target).
+        seed: seed of the exploration generator (its state is part of a checkpoint). A copy running in
+            another process (a collector worker) reseeds it from that process's torch seed, so workers
+            do not explore in lockstep.
     """
 
     in_keys = [("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask"),
@@ -59,6 +64,7 @@ class LookaheadActor(TensorDictModuleBase):
         # a buffer, so that collectors' weight updates carry the schedule to worker copies
         self.register_buffer("_epsilon", torch.tensor(float(epsilon)))
         self.generator = torch.Generator().manual_seed(seed)
+        self._pid = os.getpid()
 
     @property
     def epsilon(self) -> float:
@@ -78,11 +84,14 @@ class LookaheadActor(TensorDictModuleBase):
         q = self.value_net(td.clone(False)).get("action_value")  # [B, A]
         top = q.topk(self.top_k, dim=-1).indices  # [B, k]
         candidates = lookahead(td, self.actions[top], self.params)  # [B, k]
-        value = self.value_net(candidates).get("state_value").squeeze(-1)
+        value = self.value_net(candidates).get("action_value").max(dim=-1).values
         refined = (candidates.get("reward").squeeze(-1) + self.discount * value + q.gather(-1, top)) / 2
         return torch.full_like(q, float("-inf")).scatter(-1, top, refined)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
+        if os.getpid() != self._pid:  # a worker's copy: its own exploration stream
+            self.generator.manual_seed(torch.initial_seed())
+            self._pid = os.getpid()
         scores = self.scores(td)
         action = scores.argmax(dim=-1)
         if self.epsilon > 0 and exploration_type() in (None, ExplorationType.RANDOM):

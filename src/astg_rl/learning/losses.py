@@ -2,8 +2,7 @@
 
 * :class:`DeepVLoss` — Deep V-learning: y = r + γ̄·V_target(s')·(1 − terminated), computed at sampling
   time with the target network; MSE against V(s). A truncated (timed-out) transition keeps its
-  bootstrap. With ``target_key`` set it instead regresses V(s) onto a stored target (imitation's
-  Monte-Carlo returns).
+  bootstrap.
 * :class:`DoubleDQNLoss` — SG-DQN: y = r + γ̄·Q_target(s', argmax_a Q(s', a))·(1 − terminated); MSE on
   Q(s, a).
 
@@ -42,11 +41,7 @@ class _TargetLoss(LossModule):
 
 
 class DeepVLoss(_TargetLoss):
-    """MSE between V(s) and the TD(0) target (or a stored target at ``target_key``)."""
-
-    def __init__(self, value_network: TensorDictModuleBase, discount: float, target_key=None):
-        super().__init__(value_network, discount)
-        self.target_key = target_key
+    """MSE between V(s) and the TD(0) target."""
 
     @torch.no_grad()
     def td_target(self, batch: TensorDictBase) -> torch.Tensor:
@@ -56,7 +51,7 @@ class DeepVLoss(_TargetLoss):
         return batch.get(("next", "reward")) + self.discount * next_value * not_terminal
 
     def forward(self, batch: TensorDictBase) -> TensorDict:
-        target = batch.get(self.target_key) if self.target_key is not None else self.td_target(batch)
+        target = self.td_target(batch)
         value = self.value_network(batch.clone(False)).get("state_value")
         return TensorDict({"loss_value": torch.nn.functional.mse_loss(value, target)}, batch_size=[])
 

@@ -17,14 +17,12 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
-from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
@@ -83,11 +81,8 @@ def make_actor(cfg: DictConfig, model, env: CrowdNavEnv, discount: float) -> Loo
 
 
 def make_loss(cfg: DictConfig, model, discount: float):
-    if cfg.algorithm.loss == "deep_v":
-        return DeepVLoss(model, discount)
-    if cfg.algorithm.loss == "double_dqn":
-        return DoubleDQNLoss(model, discount)
-    raise ConfigError(f"algorithm.loss: must be 'deep_v' or 'double_dqn', got {cfg.algorithm.loss!r}")
+    """The algorithm's loss (``validate_config`` has checked its name)."""
+    return (DeepVLoss if cfg.algorithm.loss == "deep_v" else DoubleDQNLoss)(model, discount)
 
 
 def make_collector(cfg: DictConfig, env_cfg: EnvConfig, actor: LookaheadActor):
@@ -109,13 +104,11 @@ def make_collector(cfg: DictConfig, env_cfg: EnvConfig, actor: LookaheadActor):
         cls = MultiSyncCollector if backend == "multisync" else MultiAsyncCollector
         workers = int(cfg.collector.workers)
         collector = cls([make_env] * workers, actor, **common)
-    elif backend == "ray":
+    else:  # ray (validate_config has checked the name and that Ray is installed)
         from torchrl.collectors.distributed import RayCollector
 
         collector = RayCollector([make_env] * int(cfg.collector.workers), actor, frames_per_batch=frames,
                                  total_frames=-1, reset_at_each_iter=True)
-    else:
-        raise ConfigError(f"collector.backend: must be sync, multisync, multiasync or ray, got {backend!r}")
     collector.set_seed(int(cfg.seed))
     return collector
 
@@ -147,13 +140,19 @@ def validate_config(cfg: DictConfig) -> None:
 
         if importlib.util.find_spec("ray") is None:
             raise ConfigError("collector.backend: ray needs Ray installed (pip install ray)")
-    for key in ("env_batch", "checkpoint_every_episodes"):
-        if int(cfg[key]) < 1:
-            raise ConfigError(f"{key}: must be >= 1, got {cfg[key]}")
-    for key in ("rl_episodes", "batch_size", "updates_per_episode", "buffer_size", "target_update_episodes",
-                "val_every_episodes", "val_episodes"):
-        if int(cfg.algorithm[key]) < 1:
-            raise ConfigError(f"algorithm.{key}: must be >= 1, got {cfg.algorithm[key]}")
+    at_least = {"env_batch": 1, "checkpoint_every_episodes": 1, "eval.batch": 1, "eval.episodes": 0,
+                "collector.workers": 1, "algorithm.rl_episodes": 1, "algorithm.batch_size": 1,
+                "algorithm.updates_per_episode": 1, "algorithm.buffer_size": 1, "algorithm.target_update_episodes": 1,
+                "algorithm.val_every_episodes": 1, "algorithm.val_episodes": 1, "algorithm.top_k": 1,
+                "algorithm.il_episodes": 0, "algorithm.il_epochs": 0, "algorithm.epsilon_decay_episodes": 0}
+    for key, low in at_least.items():
+        value = OmegaConf.select(cfg, key)
+        if not isinstance(value, int) or isinstance(value, bool) or value < low:
+            raise ConfigError(f"{key}: must be an integer >= {low}, got {value!r}")
+    for key in ("algorithm.epsilon_start", "algorithm.epsilon_end"):
+        value = OmegaConf.select(cfg, key)
+        if not isinstance(value, (int, float)) or not 0.0 <= float(value) <= 1.0:
+            raise ConfigError(f"{key}: must lie in [0, 1], got {value!r}")
 
 
 def prepare_run(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[DictConfig, dict | None]:
@@ -189,7 +188,7 @@ def imitation(cfg: DictConfig, env_cfg: EnvConfig, loss, discount: float, log: R
     data = collect_demonstrations(env_cfg, int(alg.il_episodes), discount, batch_size=int(cfg.env_batch),
                                   safety_space=float(alg.il_safety_space), phase="imitation")
     collect_s = time.perf_counter() - start
-    fit = DeepVLoss(loss.value_network, discount, target_key=VALUE_TARGET)  # same online network
+    net = loss.value_network
     optim = torch.optim.Adam(loss.online_parameters(), lr=float(alg.il_lr), fused=True)
     gen = torch.Generator().manual_seed(int(cfg.seed))
     batch = int(alg.batch_size)
@@ -197,7 +196,8 @@ def imitation(cfg: DictConfig, env_cfg: EnvConfig, loss, discount: float, log: R
         order = torch.randperm(data.shape[0], generator=gen)
         total = 0.0
         for i in range(0, data.shape[0], batch):
-            value = fit(data[order[i:i + batch]]).get("loss_value")
+            part = data[order[i:i + batch]]
+            value = torch.nn.functional.mse_loss(net(part.clone(False)).get("state_value"), part.get(VALUE_TARGET))
             optim.zero_grad()
             value.backward()
             optim.step()
@@ -208,10 +208,16 @@ def imitation(cfg: DictConfig, env_cfg: EnvConfig, loss, discount: float, log: R
              "train/il_transitions": data.shape[0]}, step=0)
 
 
+def eval_env_config(cfg: DictConfig, env_cfg: EnvConfig) -> EnvConfig:
+    """The env of validation and test: the training env with the fixed ``eval.seed``, so that runs
+    of any training seed are validated and tested on the same worlds."""
+    return EnvConfig.from_dict({**env_cfg.to_dict(), "seed": int(cfg.eval.seed)})
+
+
 def validate(cfg: DictConfig, env_cfg: EnvConfig, actor: LookaheadActor) -> dict[str, float]:
     """Deterministic episodes on the fixed validation worlds."""
     n = int(cfg.algorithm.val_episodes)
-    env = CrowdNavEnv(env_cfg, batch_size=min(n, int(cfg.eval.batch)), phase="val")
+    env = CrowdNavEnv(eval_env_config(cfg, env_cfg), batch_size=min(n, int(cfg.eval.batch)), phase="val")
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         records = run_episodes(env, actor, n, phase="val", gamma=float(cfg.algorithm.gamma))
     return summarize(records, env_cfg.time_step, env_cfg.time_limit)
@@ -236,6 +242,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
 
     # -- components
     model = make_value_net(cfg)
+    weights = getattr(model, "_orig_mod", model)  # torch.compile wraps the module; checkpoints hold the plain one
     probe_env = CrowdNavEnv(env_cfg, batch_size=1)
     actor = make_actor(cfg, model, probe_env, discount)
     loss = make_loss(cfg, model, discount)
@@ -243,11 +250,11 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
     target_copy = TargetCopy(loss, int(alg.target_update_episodes))
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(int(alg.buffer_size)), batch_size=int(alg.batch_size))
     log = RunLogger(run_dir, cfg, resume_state=None if state is None else state.get("logger"))
-    counters = {"episodes": 0, "rounds": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
+    counters = {"episodes": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
     best: dict[str, float] | None = None
 
     if state is not None:  # resume: every piece of state the next round depends on
-        model.load_state_dict(state["model"])
+        weights.load_state_dict(state["model"])
         loss.load_state_dict(state["loss"])
         optim.load_state_dict(state["optim"])
         target_copy.load_state_dict(state["target_copy"])
@@ -259,7 +266,7 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
 
     def checkpoint(env_counters: dict[str, int] | None) -> None:
         save_checkpoint(run_dir / "last.pt", {
-            "config": OmegaConf.to_container(cfg, resolve=True), "model": model.state_dict(),
+            "config": OmegaConf.to_container(cfg, resolve=True), "model": weights.state_dict(),
             "loss": loss.state_dict(), "optim": optim.state_dict(), "target_copy": target_copy.state_dict(),
             "buffer": buffer.state_dict() if len(buffer) else None, "counters": counters, "best": best,
             "torch_rng": torch.get_rng_state(), "actor_rng": actor.generator.get_state(),
@@ -279,8 +286,11 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
     total = int(alg.rl_episodes)
     bar = tqdm(total=total, initial=min(counters["episodes"], total), desc="RL episodes",
                disable=not cfg.progress, leave=False)
-    next_checkpoint = (counters["episodes"] // int(cfg.checkpoint_every_episodes) + 1) * int(cfg.checkpoint_every_episodes)
-    next_val = (counters["episodes"] // int(alg.val_every_episodes) + 1) * int(alg.val_every_episodes)
+    def next_multiple(every: int) -> int:  # the same schedule whether the run was resumed or not
+        return (counters["episodes"] // every + 1) * every
+
+    next_checkpoint = next_multiple(int(cfg.checkpoint_every_episodes))
+    next_val = next_multiple(int(alg.val_every_episodes))
     iterator = iter(collector)
     autocast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=bool(cfg.bf16))
 
@@ -314,7 +324,6 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
             counters["episodes"] += 1
             target_copy.step(counters["episodes"])
         counters["update_s"] += time.perf_counter() - start
-        counters["rounds"] += 1
         bar.update(n_new)
 
         log.log({
@@ -331,12 +340,12 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
             if better(metrics, best):
                 best = {**metrics, "episode": counters["episodes"]}
                 save_checkpoint(run_dir / "best.pt", {"config": OmegaConf.to_container(cfg, resolve=True),
-                                                      "model": model.state_dict(), "best": best})
-            next_val += int(alg.val_every_episodes)
+                                                      "model": weights.state_dict(), "best": best})
+            next_val = next_multiple(int(alg.val_every_episodes))
         if counters["episodes"] >= next_checkpoint or counters["episodes"] >= total:
             env_counters = collector.env.episode_counters if cfg.collector.backend == "sync" else None
             checkpoint(env_counters)
-            next_checkpoint += int(cfg.checkpoint_every_episodes)
+            next_checkpoint = next_multiple(int(cfg.checkpoint_every_episodes))
     bar.close()
     collector.shutdown()
 
@@ -345,8 +354,9 @@ def train(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None) ->
                                "time": {"collect_s": counters["collect_s"], "update_s": counters["update_s"]}}
     if int(cfg.eval.episodes) > 0:
         if (run_dir / "best.pt").exists():
-            model.load_state_dict(load_checkpoint(run_dir / "best.pt", expect=cfg)["model"])
-        env = CrowdNavEnv(env_cfg, batch_size=min(int(cfg.eval.episodes), int(cfg.eval.batch)), phase="test")
+            weights.load_state_dict(load_checkpoint(run_dir / "best.pt", expect=cfg)["model"])
+        env = CrowdNavEnv(eval_env_config(cfg, env_cfg), batch_size=min(int(cfg.eval.episodes), int(cfg.eval.batch)),
+                          phase="test")
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             records = run_episodes(env, actor, int(cfg.eval.episodes), phase="test", gamma=float(alg.gamma))
         test = summarize(records, env_cfg.time_step, env_cfg.time_limit)
