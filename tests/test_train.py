@@ -165,3 +165,11 @@ def test_bf16_autocast_switch_runs(tmp_path):
     summary = train(compose_cfg("model=astg", "bf16=true", "algorithm.rl_episodes=4", "eval.episodes=0",
                                 f"run_dir={run_dir}"), run_dir)
     assert summary["episodes"] == 4
+
+
+def test_wandb_logger_path_runs_disabled(tmp_path):
+    run_dir = tmp_path / "wb"
+    summary = train(compose_cfg("model=rgl", "logger=wandb", "logger.mode=disabled", "algorithm.rl_episodes=4",
+                                "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
+    assert summary["episodes"] == 4 and "train/loss" in logged_keys(run_dir)
+    assert not (run_dir / "wandb").exists()

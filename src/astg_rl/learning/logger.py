@@ -2,8 +2,8 @@
 
 Rows are long-format ``step,key,value,wall_s``; keys follow ``train/…``, ``eval/…``, ``time/…``.
 A resumed run truncates the CSV to where its checkpoint was taken, so no row is counted twice, and
-reattaches to the same wandb run id. wandb is offline unless ``logger.mode=online`` and is never
-started with ``mode=disabled``.
+reattaches to the same wandb run id. wandb is offline unless ``logger.mode=online``; with
+``mode=disabled`` (tests, CI) it is a no-op that touches neither disk nor network.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ class RunLogger:
             self._csv.writerow(["step", "key", "value", "wall_s"])
             self._file.flush()
         self._wandb = None
-        if cfg.logger.backend == "wandb" and cfg.logger.mode != "disabled":
+        if cfg.logger.backend == "wandb":  # mode "disabled" gives wandb's no-op run (tests, CI)
             import wandb
 
             self._wandb = wandb.init(project=cfg.logger.project, mode=cfg.logger.mode, dir=str(run_dir),
