@@ -3,6 +3,7 @@
     astg-bench-models                          # every model, n in {5, 10, 15}
     astg-bench-models --models astg sarl --humans 5
     astg-bench-models --params                 # parameter counts
+    astg-bench-models --compile --models astg --humans 5   # eager vs torch.compile training step
 
 Lookahead: 64 worlds x 81 candidate actions, propagated with the env's lookahead and scored by the
 model (no grad); the figure is the model's forward only, the propagation is printed beside it.
@@ -55,9 +56,11 @@ def bench_lookahead(name: str, n: int, repeats: int) -> tuple[float, float]:
     return forward_ms, propagate_ms
 
 
-def bench_train_step(name: str, n: int, repeats: int) -> float:
+def bench_train_step(name: str, n: int, repeats: int, compile: bool = False) -> float:
     _, td, nxt = _states(n, 100)
     model = make_model(name)
+    if compile:
+        model = torch.compile(model)
     target = copy.deepcopy(model)
     optim = torch.optim.Adam(model.parameters(), lr=1e-3, fused=True)
     reward = torch.zeros(100, 1)
@@ -80,11 +83,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--humans", type=int, nargs="+", default=[5, 10, 15])
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--params", action="store_true", help="print the parameter counts only")
+    parser.add_argument("--compile", action="store_true",
+                        help="time the training step only, eager against torch.compile (slow to start)")
     args = parser.parse_args(argv)
     if args.params:
         print("| model | parameters |\n|---|---|")
         for name in args.models:
             print(f"| {name} | {parameter_count(make_model(name)):,} |")
+        return 0
+    if args.compile:
+        print("| model | n | train step eager (ms) | train step compiled (ms) |\n|---|---|---|---|")
+        for name in args.models:
+            for n in args.humans:
+                eager = bench_train_step(name, n, args.repeats)
+                compiled = bench_train_step(name, n, args.repeats, compile=True)
+                print(f"| {name} | {n} | {eager:.1f} | {compiled:.1f} |")
         return 0
     print(f"one thread, torch {torch.__version__}; ms per call\n")
     head = " | ".join(f"lookahead n={n}" for n in args.humans) + " | " + " | ".join(f"train n={n}" for n in args.humans)
