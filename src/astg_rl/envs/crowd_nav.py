@@ -19,7 +19,7 @@ phase.
 | ("info", "phase"), ("info", "episode") | [B] | which fixed world the env is running |
 | "action" | [B] or [B, 2] | index into the 81 actions, or (vx, vy) in continuous mode |
 
-Episode i of a phase ("train", "val", "test") is a fixed world whatever B is and in whatever order
+Episode i of a phase ("train", "val", "test", "imitation") is a fixed world whatever B is and in whatever order
 worlds reset: each reset world takes the next index of the current phase's counter
 (:meth:`set_phase`), or the indices given as ``env.reset(td, episodes=...)``.
 """
