@@ -257,3 +257,24 @@ def test_a_new_registered_layer_is_usable_by_name(states):
         assert value(make_model("astg", spatial_layer="mean"), td).shape == (4, 1)
     finally:
         GRAPH_LAYERS.pop("mean")
+
+
+def test_the_no_grad_gru_path_matches_nn_gru():
+    from astg_rl.models.astg import gru_last_hidden
+
+    torch.manual_seed(0)
+    gru = torch.nn.GRU(32, 32, batch_first=True)
+    x = torch.randn(50, 4, 32)
+    with torch.no_grad():
+        assert torch.allclose(gru_last_hidden(gru, x), gru(x)[1][-1], atol=1e-6)
+
+
+def test_astg_values_agree_with_and_without_grad(states):
+    env, td = states
+    torch.manual_seed(0)
+    model = make_model("astg")
+    candidates = lookahead(td, env.actions, env.params)
+    with_grad = model(candidates.clone()).get("state_value")
+    with torch.no_grad():
+        without = model(candidates.clone()).get("state_value")
+    assert torch.allclose(with_grad, without, atol=1e-5)

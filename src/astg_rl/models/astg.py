@@ -81,13 +81,31 @@ class TemporalGraph(TensorDictModuleBase):
         lead, frames = g.shape[:-2], g.shape[-2]
         flat = g.reshape(-1, frames, g.shape[-1])
         if flat.shape[0] > 0:
-            h = self.gru(flat)[1][-1].reshape(*lead, -1)
+            last = self.gru(flat)[1][-1] if torch.is_grad_enabled() else gru_last_hidden(self.gru, flat)
+            h = last.reshape(*lead, -1)
         else:  # no humans at all
             h = g.new_zeros(*lead, self.gru.hidden_size)
         h_tilde, weights = self.layer(h, human_adjacency(mask))
         td.set(TEMPORAL, h + h_tilde)
         td.set(("attention", "temporal"), weights)
         return td
+
+
+def gru_last_hidden(gru: nn.GRU, x: torch.Tensor) -> torch.Tensor:
+    """The last hidden state of a one-layer ``nn.GRU`` on x [M, T, D], unrolled by hand.
+
+    The same function as ``gru(x)[1][-1]`` (to float rounding), with its weights; about 1.5× faster
+    than the fused kernel for the large no-grad batches of the lookahead (26k sequences at 5 humans),
+    slower with autograd, so TemporalGraph uses it only without grad.
+    """
+    gates_in = nn.functional.linear(x, gru.weight_ih_l0, gru.bias_ih_l0)  # [M, T, 3H]
+    h = x.new_zeros(x.shape[0], gru.hidden_size)
+    for t in range(x.shape[1]):
+        i_r, i_z, i_n = gates_in[:, t].chunk(3, dim=-1)
+        h_r, h_z, h_n = nn.functional.linear(h, gru.weight_hh_l0, gru.bias_hh_l0).chunk(3, dim=-1)
+        r, z = torch.sigmoid(i_r + h_r), torch.sigmoid(i_z + h_z)
+        h = (1 - z) * torch.tanh(i_n + r * h_n) + z * h
+    return h
 
 
 class SocialAttention(TensorDictModuleBase):
