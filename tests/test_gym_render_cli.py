@@ -11,7 +11,7 @@ from gymnasium.utils.env_checker import check_env
 import astg_rl  # noqa: F401  (registers astg_rl/CrowdNav-v0)
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.render import render_gif, render_png
-from astg_rl.eval.cli import main as eval_main
+from astg_rl.cli.eval import main as eval_main
 from astg_rl.policies import make_baseline
 
 
@@ -79,10 +79,28 @@ def test_eval_cli_bad_input_is_one_line(capsys):
     assert "no such file" in capsys.readouterr().err
 
 
-def test_render_cli_writes_png_and_gifs(tmp_path):
-    from astg_rl.eval.render_cli import main as render_main
-
-    assert render_main(["--env", "concave5", "--episode", "2", "--out", str(tmp_path)]) == 0
+def test_render_only_writes_png_and_gifs_of_the_baselines(tmp_path, capsys):
+    """A baseline-only render needs no evaluation: no tables, just the PNG and one GIF per method."""
+    assert eval_main(["--render", "2", "--render-scenario", "CO", "--render-only", "--out", str(tmp_path)]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["concave5_test2.png", "concave5_test2_orca.gif", "concave5_test2_straight.gif"]
+    assert names == ["episode2_CO.png", "episode2_CO_orca.gif", "episode2_CO_straight.gif"]
     assert all((tmp_path / n).stat().st_size > 1000 for n in names)
+    assert "Table I" not in capsys.readouterr().out
+    assert eval_main(["--render-only"]) == 2
+    assert "--render-only: give the episode" in capsys.readouterr().err
+
+
+def test_render_time_marks_follow_the_env_time_step(tmp_path, monkeypatch):
+    """Under --set time_step=0.5 the renders count 0.5 s per step (they used to assume 0.25 s)."""
+    import astg_rl.cli.eval as cli
+    from astg_rl.envs.render import Episode
+
+    seen = {}
+    monkeypatch.setattr(cli, "render_png", lambda rollouts, path, *a, **k: seen.update(rollouts))
+    monkeypatch.setattr(cli, "render_gif", lambda *a, **k: None)
+    assert eval_main(["--render", "0", "--render-only", "--baselines", "straight", "--set", "time_step=0.5",
+                      "--out", str(tmp_path)]) == 0
+    episode = Episode(seen["straight"])
+    assert episode.time_step == pytest.approx(0.5)
+    # straight to the goal 8 m away at 1 m/s (or into a human): the title's duration is steps × 0.5 s
+    assert episode.steps * episode.time_step == pytest.approx(float(seen["straight"].get(("next", "time"))[0, -1]))

@@ -8,7 +8,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.dynamics import lookahead
-from astg_rl.learning.lookahead import LookaheadActor, linear_epsilon
+from astg_rl.learning.algorithms import linear_epsilon
+from astg_rl.policies.lookahead import LookaheadActor
 from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss, TargetCopy
 from astg_rl.models import make_model
 

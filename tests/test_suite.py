@@ -7,17 +7,18 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from astg_rl.envs.config import load_env_config
-from astg_rl.eval.cli import main as eval_main
+from astg_rl.cli.eval import main as eval_main
 from astg_rl.eval.published import published
 from astg_rl.eval.suite import PAPER_SUITE, baseline_method, evaluate, record_episode, trained_method
 from astg_rl.eval.tables import grouped_table
-from astg_rl.learning.train import CONFIG_DIR, train
+from astg_rl.config import CONFIG_DIR
+from astg_rl.learning.train import train
 
 
 @pytest.fixture(scope="module")
 def trained_run(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("runs") / "astg-smoke"
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
         cfg = compose("train", overrides=["experiment=smoke", "model=astg", f"run_dir={run_dir}", "eval.episodes=0"])
     train(cfg, run_dir)
     return run_dir

@@ -12,15 +12,16 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from astg_rl.learning.checkpoint import CheckpointError, load_checkpoint
-from astg_rl.learning.train import CONFIG_DIR, train
+from astg_rl.checkpoint import CheckpointError, load_checkpoint
+from astg_rl.config import CONFIG_DIR
+from astg_rl.learning.train import train
 
-TRAIN = [sys.executable, "-c", "from astg_rl.learning.train import main; main()"]
+TRAIN = [sys.executable, "-c", "from astg_rl.cli.train import main; main()"]
 ENV = {**os.environ, "WANDB_MODE": "disabled", "HYDRA_FULL_ERROR": "0"}
 
 
 def compose_cfg(*overrides):
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
         return compose("train", overrides=["experiment=smoke", *overrides], return_hydra_config=False)
 
 

@@ -2,7 +2,8 @@
 
 Every number of SPEC §1 is a default here; nothing in the simulator hard-codes them. A config is
 built from keyword arguments, a nested dict or a YAML file (``configs/env/*.yaml``); a wrong key or
-value raises :class:`ConfigError` with a one-line message that names the key.
+value raises :class:`~astg_rl.config.ConfigError` with a one-line message that names the key. The
+mechanics (typed building, YAML with ``defaults:``, dotted overrides) live in :mod:`astg_rl.config`.
 """
 
 from __future__ import annotations
@@ -11,12 +12,24 @@ import copy
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Mapping
 
+from astg_rl.config import (
+    ConfigError,
+    build_dataclass,
+    check_int_at_least,
+    check_non_negative,
+    check_positive,
+    deep_update,
+    is_number,
+    load_group_yaml,
+    nest_dotted,
+    shipped_names,
+)
+from astg_rl.envs.scenarios import SCENARIOS
 
-class ConfigError(ValueError):
-    """A config key or value is invalid; the message names the key."""
+__all__ = ["AgentConfig", "ConfigError", "EnvConfig", "ORCAConfig", "PlacementConfig", "RewardConfig",
+           "RobotConfig", "env_config_names", "load_env_config"]
 
 
 @dataclass
@@ -104,6 +117,15 @@ class EnvConfig:
         return int(math.ceil(self.time_limit / self.time_step - 1e-9))
 
     @property
+    def action_count(self) -> int:
+        """Discrete actions: the stop plus n_speeds × n_headings velocities (SPEC §1.5)."""
+        return 1 + self.n_speeds * self.n_headings
+
+    def step_discount(self, gamma: float) -> float:
+        """γ̄ = γ^{Δt·v_pref}: the discount of one step for a discount ``gamma`` per second at v_pref."""
+        return gamma ** (self.time_step * self.robot.v_pref)
+
+    @property
     def robot_start(self) -> tuple[float, float]:
         return tuple(self.robot.start) if self.robot.start is not None else (0.0, -self.circle_radius)
 
@@ -116,7 +138,7 @@ class EnvConfig:
     def from_dict(cls, data: Mapping[str, Any] | None = None, **overrides: Any) -> "EnvConfig":
         """Builds a validated config from a nested mapping (e.g. parsed YAML) plus overrides."""
         merged = copy.deepcopy(dict(data or {}))
-        _deep_update(merged, overrides)  # robot={"radius": 0.4} keeps the other robot keys
+        deep_update(merged, overrides)  # robot={"radius": 0.4} keeps the other robot keys
         cfg = build_dataclass(cls, merged, prefix="env")
         cfg.validate()
         return cfg
@@ -126,23 +148,21 @@ class EnvConfig:
 
     def validate(self) -> None:
         """Raises :class:`ConfigError` naming the first invalid key."""
-        from astg_rl.envs.scenarios import SCENARIOS
-
         if self.scenario not in SCENARIOS:
             raise ConfigError(
                 f"env.scenario: unknown scenario {self.scenario!r}; known: {sorted(SCENARIOS)}"
             )
-        _positive("env.time_step", self.time_step)
-        _positive("env.time_limit", self.time_limit)
-        _positive("env.circle_radius", self.circle_radius)
-        _non_negative("env.discomfort_dist", self.discomfort_dist)
-        _int_at_least("env.history", self.history, 1)
-        _int_at_least("env.n_speeds", self.n_speeds, 1)
-        _int_at_least("env.n_headings", self.n_headings, 1)
+        check_positive("env.time_step", self.time_step)
+        check_positive("env.time_limit", self.time_limit)
+        check_positive("env.circle_radius", self.circle_radius)
+        check_non_negative("env.discomfort_dist", self.discomfort_dist)
+        check_int_at_least("env.history", self.history, 1)
+        check_int_at_least("env.n_speeds", self.n_speeds, 1)
+        check_int_at_least("env.n_headings", self.n_headings, 1)
         if self.n_dynamic is not None:
-            _int_at_least("env.n_dynamic", self.n_dynamic, 0)
+            check_int_at_least("env.n_dynamic", self.n_dynamic, 0)
         if self.n_static is not None:
-            _int_at_least("env.n_static", self.n_static, 0)
+            check_int_at_least("env.n_static", self.n_static, 0)
         if self.action_mode not in ("discrete", "continuous"):
             raise ConfigError(
                 f"env.action_mode: must be 'discrete' or 'continuous', got {self.action_mode!r}"
@@ -150,135 +170,36 @@ class EnvConfig:
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise ConfigError(f"env.seed: must be a non-negative integer, got {self.seed!r}")
         for name, agent in (("robot", self.robot), ("human", self.human)):
-            _positive(f"env.{name}.radius", agent.radius)
-            _positive(f"env.{name}.v_pref", agent.v_pref)
+            check_positive(f"env.{name}.radius", agent.radius)
+            check_positive(f"env.{name}.v_pref", agent.v_pref)
         for key in ("start", "goal"):
             value = getattr(self.robot, key)
-            if value is not None and (len(value) != 2 or not all(_is_number(v) for v in value)):
+            if value is not None and (len(value) != 2 or not all(is_number(v) for v in value)):
                 raise ConfigError(f"env.robot.{key}: must be a pair of numbers, got {value!r}")
-        _positive("env.orca.neighbor_dist", self.orca.neighbor_dist)
-        _int_at_least("env.orca.max_neighbors", self.orca.max_neighbors, 1)
-        _positive("env.orca.time_horizon", self.orca.time_horizon)
-        _positive("env.orca.time_horizon_obst", self.orca.time_horizon_obst)
-        _non_negative("env.orca.radius_margin", self.orca.radius_margin)
+        check_positive("env.orca.neighbor_dist", self.orca.neighbor_dist)
+        check_int_at_least("env.orca.max_neighbors", self.orca.max_neighbors, 1)
+        check_positive("env.orca.time_horizon", self.orca.time_horizon)
+        check_positive("env.orca.time_horizon_obst", self.orca.time_horizon_obst)
+        check_non_negative("env.orca.radius_margin", self.orca.radius_margin)
         for key in ("success", "collision", "discomfort_scale", "timeout"):
-            if not _is_number(getattr(self.reward, key)):
+            if not is_number(getattr(self.reward, key)):
                 raise ConfigError(f"env.reward.{key}: must be a number")
         p = self.placement
-        _non_negative("env.placement.start_noise", p.start_noise)
-        _non_negative("env.placement.clearance", p.clearance)
-        _positive("env.placement.static_disk_radius", p.static_disk_radius)
-        _non_negative("env.placement.group_disk_radius", p.group_disk_radius)
-        _non_negative("env.placement.jitter", p.jitter)
-        _positive("env.placement.row_spacing", p.row_spacing)
-        _positive("env.placement.row_gap", p.row_gap)
-        _positive("env.placement.concave_radius", p.concave_radius)
-        _int_at_least("env.placement.max_tries", p.max_tries, 1)
+        check_non_negative("env.placement.start_noise", p.start_noise)
+        check_non_negative("env.placement.clearance", p.clearance)
+        check_positive("env.placement.static_disk_radius", p.static_disk_radius)
+        check_non_negative("env.placement.group_disk_radius", p.group_disk_radius)
+        check_non_negative("env.placement.jitter", p.jitter)
+        check_positive("env.placement.row_spacing", p.row_spacing)
+        check_positive("env.placement.row_gap", p.row_gap)
+        check_positive("env.placement.concave_radius", p.concave_radius)
+        check_int_at_least("env.placement.max_tries", p.max_tries, 1)
         SCENARIOS[self.scenario].check_counts(self)
-
-
-# -------------------------------------------------------------------- helpers
-def require(td, key, where: str):
-    """``td.get(key)``, or a KeyError naming the missing key (tensordict returns None otherwise)."""
-    value = td.get(key, None)
-    if value is None:
-        raise KeyError(f"{where}: missing key {key!r} in the tensordict")
-    return value
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _positive(key: str, value: Any) -> None:
-    if not _is_number(value) or value <= 0:
-        raise ConfigError(f"{key}: must be a positive number, got {value!r}")
-
-
-def _non_negative(key: str, value: Any) -> None:
-    if not _is_number(value) or value < 0:
-        raise ConfigError(f"{key}: must be a non-negative number, got {value!r}")
-
-
-def _int_at_least(key: str, value: Any, low: int) -> None:
-    if not isinstance(value, int) or isinstance(value, bool) or value < low:
-        raise ConfigError(f"{key}: must be an integer >= {low}, got {value!r}")
-
-
-def build_dataclass(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
-    """Instantiates dataclass ``cls`` from ``data``, recursing into nested dataclass fields; an unknown
-    key raises :class:`ConfigError` naming ``prefix.key``. Lists become tuples."""
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{prefix}: expected a mapping, got {type(data).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = [k for k in data if k not in fields]
-    if unknown:
-        raise ConfigError(f"{prefix}.{unknown[0]}: unknown key; known keys: {sorted(fields)}")
-    kwargs = {}
-    for name, value in data.items():
-        default = fields[name].default_factory  # type: ignore[misc]
-        if default is not dataclasses.MISSING and dataclasses.is_dataclass(default):
-            if isinstance(value, default):
-                kwargs[name] = value
-            else:
-                kwargs[name] = build_dataclass(default, value, f"{prefix}.{name}")
-        else:
-            if isinstance(value, list):
-                value = tuple(value)
-            kwargs[name] = value
-    return cls(**kwargs)
-
-
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
-
-
-def read_yaml(path: Path) -> dict[str, Any]:
-    """Reads one env YAML, merging the files of its ``defaults`` list (same folder) under it."""
-    import yaml
-
-    if not path.is_file():
-        raise ConfigError(f"env config: no such file {str(path)!r}")
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as err:
-        raise ConfigError(f"env config {path.name}: not valid YAML ({str(err).splitlines()[0]})") from None
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"env config {path.name}: expected a mapping of env keys")
-    merged: dict[str, Any] = {}
-    for base in data.pop("defaults", []) or []:
-        if base == "_self_":
-            continue
-        _deep_update(merged, read_yaml(path.parent / f"{base}.yaml"))
-    _deep_update(merged, data)
-    return merged
-
-
-def _deep_update(target: dict[str, Any], source: Mapping[str, Any]) -> None:
-    for key, value in source.items():
-        if isinstance(value, Mapping) and isinstance(target.get(key), dict):
-            _deep_update(target[key], value)
-        else:
-            target[key] = value
-
-
-def nest_dotted(overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """{"robot.radius": 0.4, "n_dynamic": 10} -> {"robot": {"radius": 0.4}, "n_dynamic": 10}."""
-    nested: dict[str, Any] = {}
-    for dotted, value in overrides.items():
-        node = nested
-        *parents, leaf = dotted.split(".")
-        for part in parents:
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise ConfigError(f"env.{dotted}: {part!r} is both a key and a group of keys")
-            node = child
-        node[leaf] = value
-    return nested
 
 
 def env_config_names() -> list[str]:
     """Names of the env configs shipped in ``configs/env``."""
-    return sorted(p.stem for p in (CONFIG_DIR / "env").glob("*.yaml"))
+    return shipped_names("env")
 
 
 def load_env_config(name_or_path: str = "default", overrides: Mapping[str, Any] | None = None) -> EnvConfig:
@@ -286,11 +207,6 @@ def load_env_config(name_or_path: str = "default", overrides: Mapping[str, Any] 
 
     ``overrides`` maps dotted keys to values, e.g. ``{"n_dynamic": 10, "robot.radius": 0.4}``.
     """
-    path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        if name_or_path not in env_config_names():
-            raise ConfigError(f"env: unknown env config {name_or_path!r}; known: {env_config_names()}")
-        path = CONFIG_DIR / "env" / f"{name_or_path}.yaml"
-    data = read_yaml(path)
-    _deep_update(data, nest_dotted(overrides or {}))
+    data = load_group_yaml("env", name_or_path)
+    deep_update(data, nest_dotted(overrides or {}))
     return EnvConfig.from_dict(data)

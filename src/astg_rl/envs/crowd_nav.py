@@ -35,7 +35,8 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from astg_rl.envs.config import ConfigError, EnvConfig, require
+from astg_rl.config import ConfigError
+from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.dynamics import (
     StepParams,
     action_velocities,
@@ -47,6 +48,7 @@ from astg_rl.envs.dynamics import (
 )
 from astg_rl.envs.orca import HumanCrowd
 from astg_rl.envs.scenarios import PHASES, SCENARIOS, sample_world
+from astg_rl.tdutils import require
 
 STATE_KEYS = (
     ("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "goal"),
@@ -54,7 +56,10 @@ STATE_KEYS = (
     ("info", "event"), ("info", "d_min"), ("info", "discomfort"), ("info", "human_contacts"),
     ("info", "phase"), ("info", "episode"),
 )
-
+# What a policy may read of the state (the humans' goals and the info entries are the simulator's):
+# the inputs of the lookahead actor, the entries of imitation data and of the replay buffer.
+OBSERVATION_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask"),
+                    ("humans", "static"), "step_count")
 
 PLACEMENT_CHECK_EPISODES = 20  # episodes per phase sampled at construction
 

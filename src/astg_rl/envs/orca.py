@@ -14,7 +14,8 @@ import numpy as np
 import pyrvo
 import torch
 
-from astg_rl.envs.config import ConfigError, EnvConfig, ORCAConfig
+from astg_rl.config import ConfigError
+from astg_rl.envs.config import EnvConfig, ORCAConfig
 from astg_rl.envs.dynamics import preferred_velocity
 
 

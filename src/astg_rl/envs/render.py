@@ -26,9 +26,13 @@ from astg_rl.io import atomic_write  # noqa: E402
 
 
 class Episode:
-    """One world's episode as NumPy arrays: robot [T+1, 9], humans [T+1, N, 5], static [N]."""
+    """One world's episode as NumPy arrays: robot [T+1, 9], humans [T+1, N, 5], static [N].
 
-    def __init__(self, rollout: TensorDictBase, time_step: float):
+    ``time_step`` defaults to the rollout's own Δt (its "time" entries), so the time marks are right
+    under any env config.
+    """
+
+    def __init__(self, rollout: TensorDictBase, time_step: float | None = None):
         if rollout.batch_dims == 2:
             if rollout.batch_size[0] != 1:
                 raise ValueError(f"render: expected one world, got a rollout of batch {list(rollout.batch_size)}")
@@ -38,6 +42,8 @@ class Episode:
         done = rollout.get(("next", "done")).reshape(-1)
         last = int(done.nonzero()[0]) + 1 if done.any() else done.numel()
         rollout = rollout[:last]
+        if time_step is None:
+            time_step = float(rollout.get(("next", "time"))[0] - rollout.get("time")[0])
         self.time_step = time_step
         self.robot = torch.cat([rollout.get(("robot", "state")), rollout.get(("next", "robot", "state"))[-1:]]).numpy()
         self.humans = torch.cat([rollout.get(("humans", "state")), rollout.get(("next", "humans", "state"))[-1:]]).numpy()
@@ -93,7 +99,7 @@ def _draw_trajectories(ax, ep: Episode, mark_every: float) -> None:
         ax.text(ep.robot[t, 0], ep.robot[t, 1], f"{t * ep.time_step:.0f}", fontsize=7, ha="center", va="center")
 
 
-def render_png(rollouts: TensorDictBase | Mapping[str, TensorDictBase], path: str, time_step: float = 0.25,
+def render_png(rollouts: TensorDictBase | Mapping[str, TensorDictBase], path: str, time_step: float | None = None,
                mark_every: float = 1.0) -> str:
     """Trajectories with time marks every ``mark_every`` seconds; one panel per rollout, side by side."""
     if isinstance(rollouts, TensorDictBase):
@@ -109,7 +115,7 @@ def render_png(rollouts: TensorDictBase | Mapping[str, TensorDictBase], path: st
     return path
 
 
-def render_gif(rollout: TensorDictBase, path: str, time_step: float = 0.25, fps: int = 8,
+def render_gif(rollout: TensorDictBase, path: str, time_step: float | None = None, fps: int = 8,
                title: str | None = None) -> str:
     """An animation of the episode, one frame per step, written as a GIF with Pillow."""
     ep = Episode(rollout, time_step)

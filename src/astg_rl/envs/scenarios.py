@@ -12,9 +12,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from astg_rl.envs.config import ConfigError, EnvConfig
+from astg_rl.config import ConfigError
+
+if TYPE_CHECKING:  # the env config validates scenario names against this registry, so no runtime import
+    from astg_rl.envs.config import EnvConfig
 
 
 class PlacementError(RuntimeError):

@@ -1,13 +1,18 @@
-"""Running a policy on fixed episodes of a batched env and collecting per-episode records."""
+"""Running a policy on fixed episodes of a batched env: per-episode records, and their summary."""
 
 from __future__ import annotations
 
+from typing import Callable
+
 import torch
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
+from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import CrowdNavEnv
-from astg_rl.eval.metrics import RECORD_FIELDS, EpisodeTracker
+from astg_rl.eval.metrics import RECORD_FIELDS, EpisodeTracker, summarize
 
 
 @torch.no_grad()
@@ -24,7 +29,7 @@ def run_episodes(env: CrowdNavEnv, policy, num_episodes: int, phase: str = "test
         raise ValueError(f"num_episodes: must be >= 1, got {num_episodes}")
     cfg = env.cfg
     env.set_phase(phase, first_episode)
-    tracker = EpisodeTracker(env.num_worlds, gamma ** (cfg.time_step * cfg.robot.v_pref), cfg.time_step)
+    tracker = EpisodeTracker(env.num_worlds, cfg.step_discount(gamma), cfg.time_step)
     last = first_episode + num_episodes
     chunks: list[dict[str, torch.Tensor]] = []
     found = 0
@@ -43,3 +48,18 @@ def run_episodes(env: CrowdNavEnv, policy, num_episodes: int, phase: str = "test
     merged = {k: torch.cat([c[k] for c in chunks]) for k in RECORD_FIELDS}
     order = merged["episode"].argsort()
     return {k: v[order] for k, v in merged.items()}
+
+
+def evaluate_policy(cfg: EnvConfig, make_policy: Callable[[CrowdNavEnv], TensorDictModuleBase], num_episodes: int,
+                    phase: str = "test", batch: int = 100, gamma: float = 0.9,
+                    progress: bool = False) -> dict[str, float]:
+    """The SPEC §4 metrics of a deterministic policy on episodes 0..num_episodes−1 of ``phase``.
+
+    ``make_policy(env)`` gives the policy for the batched env built here (``min(batch, num_episodes)``
+    worlds); exploration is off. This is what validation, the final test and the suite all run.
+    """
+    env = CrowdNavEnv(cfg, batch_size=min(batch, num_episodes), phase=phase)
+    policy = make_policy(env)
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        records = run_episodes(env, policy, num_episodes, phase=phase, gamma=gamma, progress=progress)
+    return summarize(records, cfg.time_step, cfg.time_limit)

@@ -13,19 +13,18 @@ from pathlib import Path
 from typing import Callable
 
 import torch
-from omegaconf import OmegaConf
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from astg_rl.envs.config import ConfigError, EnvConfig
+from astg_rl.checkpoint import load_checkpoint
+from astg_rl.config import ConfigError
+from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import CrowdNavEnv
-from astg_rl.eval.metrics import summarize
-from astg_rl.eval.rollout import run_episodes
-from astg_rl.learning.checkpoint import load_checkpoint
-from astg_rl.learning.lookahead import LookaheadActor
+from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.models.factory import make_model
 from astg_rl.policies.baselines import BASELINES, make_baseline
+from astg_rl.policies.lookahead import LookaheadActor
 
 
 @dataclass(frozen=True)
@@ -98,19 +97,16 @@ def trained_method(path: str, name: str | None = None) -> Method:
     else:
         ckpt = p
     state = load_checkpoint(ckpt)
-    cfg = OmegaConf.create(state["config"])
-    env_data = OmegaConf.to_container(cfg.env, resolve=True)
-    base = EnvConfig.from_dict(env_data)
-    model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
-    alg = cfg.algorithm
+    cfg = state["config"]
+    base = EnvConfig.from_dict(cfg["env"])
+    model_cfg, alg = cfg["model"], cfg["algorithm"]
     label = name or (p.name if p.is_dir() else f"{model_cfg['name']}:{p.stem}")
 
     def make(env: CrowdNavEnv) -> LookaheadActor:
-        model = make_model(model_cfg)
+        model = make_model(model_cfg, action_count=env.cfg.action_count)
         model.load_state_dict(state["model"])
         model.eval()
-        discount = float(alg.gamma) ** (env.cfg.time_step * env.cfg.robot.v_pref)
-        return LookaheadActor(model, env.actions, env.params, discount, planner=alg.planner, top_k=alg.top_k)
+        return LookaheadActor.for_env(model, env, float(alg["gamma"]), planner=alg["planner"], top_k=alg["top_k"])
 
     return Method(label, base, "discrete", make, str(ckpt))
 
@@ -146,11 +142,8 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
         results[method.name] = {}
         for scenario in scenarios:
             cfg = scenario_config(method, base, scenario, seed)
-            env = CrowdNavEnv(cfg, batch_size=min(batch, episodes), phase="test")
-            policy = method.make(env)
-            with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-                records = run_episodes(env, policy, episodes, phase="test", gamma=gamma, progress=progress)
-            results[method.name][scenario.label] = summarize(records, cfg.time_step, cfg.time_limit)
+            results[method.name][scenario.label] = evaluate_policy(cfg, method.make, episodes, "test", batch, gamma,
+                                                                   progress)
     return results
 
 

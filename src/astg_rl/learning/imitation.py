@@ -1,25 +1,26 @@
-"""Imitation data (SPEC §2): ORCA-robot demonstrations with Monte-Carlo value targets.
+"""Imitation (SPEC §2): ORCA-robot demonstrations with Monte-Carlo value targets, and the fit of V to them.
 
 The demonstrator drives a continuous-action copy of the env in B worlds at once; each finished
 episode contributes its states with V(s_t) = Σ_{k≥t} γ̄^{k−t} r_k. As in CrowdNav, only episodes
 that end in success or collision are kept (a timeout's return says little about its states).
+:func:`fit_imitation` then fits the value network to those targets by MSE.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Callable
 
 import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import step_mdp
 
 from astg_rl.envs.config import EnvConfig
-from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS
 from astg_rl.policies.baselines import make_baseline
 
-STATE_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask"),
-              ("humans", "static"), "step_count")
+STATE_KEYS = OBSERVATION_KEYS  # what a demonstration keeps of each state
 VALUE_TARGET = "value_target"  # [N, 1]
 
 
@@ -73,3 +74,27 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
             if len(kept) == num_episodes:
                 break
     return torch.cat(kept)
+
+
+def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_size: int, seed: int,
+                  on_epoch: Callable[[int, float], None] | None = None) -> None:
+    """Fits ``value_net``'s "state_value" to the demonstrations' "value_target" (MSE, Adam).
+
+    The batches of each epoch are a permutation drawn from a generator seeded with ``seed``, so the fit
+    is reproducible; ``on_epoch(epoch, mean_loss)`` is called after every epoch (1-based).
+    """
+    optim = torch.optim.Adam(value_net.parameters(), lr=lr, fused=True)
+    gen = torch.Generator().manual_seed(seed)
+    n = data.shape[0]
+    for epoch in range(epochs):
+        order = torch.randperm(n, generator=gen)
+        total = 0.0
+        for i in range(0, n, batch_size):
+            part = data[order[i:i + batch_size]]
+            loss = torch.nn.functional.mse_loss(value_net(part.clone(False)).get("state_value"), part.get(VALUE_TARGET))
+            optim.zero_grad()
+            loss.backward()
+            optim.step()
+            total += loss.item() * min(batch_size, n - i)
+        if on_epoch is not None:
+            on_epoch(epoch + 1, total / n)

@@ -12,13 +12,14 @@ import csv
 import math
 import time
 from pathlib import Path
-from typing import Any
-
-from omegaconf import DictConfig, OmegaConf
+from typing import Any, Mapping
 
 
 class RunLogger:
-    def __init__(self, run_dir: Path, cfg: DictConfig, resume_state: dict | None = None):
+    """Logs metric dicts at a step. ``logger`` is the run's logger section (backend, project, mode);
+    ``config`` the resolved run config that wandb records."""
+
+    def __init__(self, run_dir: Path, logger, config: Mapping[str, Any], resume_state: dict | None = None):
         self.path = Path(run_dir) / "log.csv"
         self.start = time.time()
         self.wandb_id = None if resume_state is None else resume_state.get("wandb_id")
@@ -32,12 +33,11 @@ class RunLogger:
             self._csv.writerow(["step", "key", "value", "wall_s"])
             self._file.flush()
         self._wandb = None
-        if cfg.logger.backend == "wandb":  # mode "disabled" gives wandb's no-op run (tests, CI)
+        if logger.backend == "wandb":  # mode "disabled" gives wandb's no-op run (tests, CI)
             import wandb
 
-            self._wandb = wandb.init(project=cfg.logger.project, mode=cfg.logger.mode, dir=str(run_dir),
-                                     name=Path(run_dir).name, id=self.wandb_id, resume="allow",
-                                     config=OmegaConf.to_container(cfg, resolve=True))
+            self._wandb = wandb.init(project=logger.project, mode=logger.mode, dir=str(run_dir),
+                                     name=Path(run_dir).name, id=self.wandb_id, resume="allow", config=dict(config))
             self.wandb_id = self._wandb.id
 
     def log(self, metrics: dict[str, Any], step: int) -> None:

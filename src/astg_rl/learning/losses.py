@@ -15,6 +15,7 @@ parameters: swapping parameters in and out for every forward cost about 2 ms per
 from __future__ import annotations
 
 import copy
+from typing import Any
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -22,14 +23,19 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.objectives import LossModule
 
 
-class _TargetLoss(LossModule):
-    """A value network and its frozen target copy."""
+class TargetLoss(LossModule):
+    """A value network and its frozen target copy; subclasses write ``forward(batch)`` -> "loss_value"."""
 
     def __init__(self, value_network: TensorDictModuleBase, discount: float):
         super().__init__()
         self.value_network = value_network
         self.target_network = copy.deepcopy(value_network).requires_grad_(False)
         self.discount = discount
+
+    @classmethod
+    def from_config(cls, value_network: TensorDictModuleBase, discount: float, cfg: Any) -> "TargetLoss":
+        """Built by the algorithm registry with the algorithm's config (override to read its keys)."""
+        return cls(value_network, discount)
 
     @torch.no_grad()
     def copy_target(self) -> None:
@@ -40,7 +46,7 @@ class _TargetLoss(LossModule):
         return self.value_network.parameters()
 
 
-class DeepVLoss(_TargetLoss):
+class DeepVLoss(TargetLoss):
     """MSE between V(s) and the TD(0) target."""
 
     @torch.no_grad()
@@ -56,7 +62,7 @@ class DeepVLoss(_TargetLoss):
         return TensorDict({"loss_value": torch.nn.functional.mse_loss(value, target)}, batch_size=[])
 
 
-class DoubleDQNLoss(_TargetLoss):
+class DoubleDQNLoss(TargetLoss):
     """SG-DQN's double-DQN one-step target on the dueling Q-head; MSE on Q(s, a)."""
 
     @torch.no_grad()
@@ -77,7 +83,7 @@ class DoubleDQNLoss(_TargetLoss):
 class TargetCopy:
     """Copies a loss's online weights onto its target every ``every`` collected episodes."""
 
-    def __init__(self, loss: _TargetLoss, every: int):
+    def __init__(self, loss: TargetLoss, every: int):
         if every < 1:
             raise ValueError(f"target update: every must be >= 1 episode, got {every}")
         self.loss = loss

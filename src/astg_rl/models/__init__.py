@@ -1,9 +1,7 @@
 """Value networks as composable TensorDictModules: ASTG and its ablations, SARL, RGL, SG-DQN."""
 
-from astg_rl.models.astg import (
-    CROWD, SPATIAL, STATE_VALUE, TEMPORAL, ASTGConfig, SocialAttention, SpatialGraph, TemporalGraph, ValueHead,
-    make_astg,
-)
+from astg_rl.models.astg import SPATIAL, TEMPORAL, ASTGConfig, SpatialGraph, TemporalGraph, make_astg
+from astg_rl.models.blocks import CROWD, ROBOT_NODE, STATE_VALUE, SocialAttention, ValueHead
 from astg_rl.models.factory import MODELS, load_model_config, make_model, model_config, parameter_count, register_model
 from astg_rl.models.features import RobotCentricFeatures
 from astg_rl.models.layers import GRAPH_LAYERS, GraphLayer, make_graph_layer, register_graph_layer
@@ -12,7 +10,7 @@ from astg_rl.models.sarl import SARLConfig, make_sarl
 from astg_rl.models.sgdqn import ACTION_VALUE, SGDQNConfig, make_sgdqn
 
 __all__ = [
-    "ACTION_VALUE", "ASTGConfig", "CROWD", "GRAPH_LAYERS", "GraphLayer", "MODELS", "RGLConfig", "RobotCentricFeatures",
+    "ACTION_VALUE", "ASTGConfig", "CROWD", "GRAPH_LAYERS", "GraphLayer", "MODELS", "RGLConfig", "ROBOT_NODE", "RobotCentricFeatures",
     "SARLConfig", "SGDQNConfig", "SPATIAL", "STATE_VALUE", "SocialAttention", "SpatialGraph", "TEMPORAL",
     "TemporalGraph", "ValueHead", "load_model_config", "make_astg", "make_graph_layer", "make_model", "make_rgl",
     "make_sarl", "make_sgdqn", "model_config", "parameter_count", "register_graph_layer", "register_model",

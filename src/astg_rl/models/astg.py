@@ -20,15 +20,16 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torch import nn
 
-from astg_rl.envs.config import ConfigError
-from astg_rl.models.common import check_positive_int, check_sizes, human_adjacency, masked_mean, masked_softmax, mlp
-from astg_rl.models.features import HISTORY_FEATURES, HUMAN_FEATURES, MASK, ROBOT_FEATURES, RobotCentricFeatures
+from astg_rl.config import ConfigError, check_positive_int, check_sizes
+from astg_rl.models.blocks import CROWD, SocialAttention, ValueHead
+from astg_rl.models.common import human_adjacency, mlp
+from astg_rl.models.features import (
+    HISTORY_FEATURES, HUMAN_DIM, HUMAN_FEATURES, MASK, ROBOT_DIM, ROBOT_FEATURES, RobotCentricFeatures,
+)
 from astg_rl.models.layers import GraphLayer, make_graph_layer
 
 SPATIAL = ("embeddings", "spatial")  # [..., N, 64]  H_S
 TEMPORAL = ("embeddings", "temporal")  # [..., N, 32]  H_T
-CROWD = ("embeddings", "crowd")  # [..., D]  c
-STATE_VALUE = "state_value"  # [..., 1]
 
 
 class SpatialGraph(TensorDictModuleBase):
@@ -42,7 +43,7 @@ class SpatialGraph(TensorDictModuleBase):
     out_keys = [SPATIAL, ("attention", "spatial")]
 
     def __init__(self, mlp_sizes: Sequence[int] = (128, 64), layer: GraphLayer | None = None,
-                 robot_dim: int = 5, human_dim: int = 7):
+                 robot_dim: int = ROBOT_DIM, human_dim: int = HUMAN_DIM):
         super().__init__()
         self.embed = mlp(robot_dim + human_dim, mlp_sizes, last_activation=True)
         dim = mlp_sizes[-1]
@@ -69,7 +70,7 @@ class TemporalGraph(TensorDictModuleBase):
     out_keys = [TEMPORAL, ("attention", "temporal")]
 
     def __init__(self, mlp_sizes: Sequence[int] = (64, 32), gru_hidden: int = 32, layer: GraphLayer | None = None,
-                 human_dim: int = 7):
+                 human_dim: int = HUMAN_DIM):
         super().__init__()
         self.embed = mlp(human_dim, mlp_sizes, last_activation=True)
         self.gru = nn.GRU(mlp_sizes[-1], gru_hidden, batch_first=True)
@@ -106,49 +107,6 @@ def gru_last_hidden(gru: nn.GRU, x: torch.Tensor) -> torch.Tensor:
         r, z = torch.sigmoid(i_r + h_r), torch.sigmoid(i_z + h_z)
         h = (1 - z) * torch.tanh(i_n + r * h_n) + z * h
     return h
-
-
-class SocialAttention(TensorDictModuleBase):
-    """ST^i = concat of the embeddings; ST^m = mean_i ST^i; w^i = f_α(ST^i, ST^m);
-    c = Σ_i softmax(w)^i V^i with V = ST (ASTG) or the embedding at ``value_key`` (SARL).
-
-    Writes ``out_key`` [..., D_V] and ("attention", "social") [..., N] (masked humans get 0).
-    """
-
-    def __init__(self, embedding_keys: Sequence, embedding_dim: int, mlp_sizes: Sequence[int] = (100, 100),
-                 value_key=None, out_key=CROWD):
-        super().__init__()
-        self.embedding_keys = list(embedding_keys)
-        self.value_key = value_key
-        self.in_keys = self.embedding_keys + ([value_key] if value_key is not None else []) + [MASK]
-        self.out_keys = [out_key, ("attention", "social")]
-        self.out_key = out_key
-        self.score = mlp(2 * embedding_dim, [*mlp_sizes, 1])
-
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
-        mask = td.get(MASK)
-        st = torch.cat([td.get(k) for k in self.embedding_keys], dim=-1)
-        mean = masked_mean(st, mask).unsqueeze(-2).expand_as(st)
-        weights = masked_softmax(self.score(torch.cat([st, mean], dim=-1)).squeeze(-1), mask)
-        values = st if self.value_key is None else td.get(self.value_key)
-        td.set(self.out_key, (weights.unsqueeze(-1) * values).sum(-2))
-        td.set(("attention", "social"), weights)
-        return td
-
-
-class ValueHead(TensorDictModuleBase):
-    """V = MLP(concat of ``in_keys``) -> ``out_key`` [..., 1]."""
-
-    def __init__(self, in_keys: Sequence, in_dim: int, mlp_sizes: Sequence[int] = (150, 100, 100),
-                 out_key=STATE_VALUE):
-        super().__init__()
-        self.in_keys = list(in_keys)
-        self.out_keys = [out_key]
-        self.net = mlp(in_dim, [*mlp_sizes, 1])
-
-    def forward(self, td: TensorDictBase) -> TensorDictBase:
-        td.set(self.out_keys[0], self.net(torch.cat([td.get(k) for k in self.in_keys], dim=-1)))
-        return td
 
 
 # ---------------------------------------------------------------------- config and factory
@@ -197,5 +155,5 @@ def make_astg(cfg: ASTGConfig | None = None) -> TensorDictSequential:
         keys.append(TEMPORAL)
         dim += d
     modules.append(SocialAttention(keys, dim, cfg.attention_mlp))
-    modules.append(ValueHead([ROBOT_FEATURES, CROWD], 5 + dim, cfg.value_mlp))
+    modules.append(ValueHead([ROBOT_FEATURES, CROWD], ROBOT_DIM + dim, cfg.value_mlp))
     return TensorDictSequential(*modules)

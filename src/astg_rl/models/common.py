@@ -1,4 +1,4 @@
-"""Small building blocks shared by the value networks: MLPs, masked softmax and mean."""
+"""Tensor helpers shared by the value networks: MLPs, masked softmax and mean, the human graph."""
 
 from __future__ import annotations
 
@@ -6,23 +6,6 @@ from typing import Sequence
 
 import torch
 from torch import nn
-
-
-def check_sizes(key: str, sizes) -> None:
-    """Raises ConfigError unless ``sizes`` is a non-empty sequence of positive integers."""
-    from astg_rl.envs.config import ConfigError
-
-    ok = isinstance(sizes, (list, tuple)) and len(sizes) > 0 and all(
-        isinstance(s, int) and not isinstance(s, bool) and s > 0 for s in sizes)
-    if not ok:
-        raise ConfigError(f"{key}: must be a non-empty list of positive integers, got {sizes!r}")
-
-
-def check_positive_int(key: str, value) -> None:
-    from astg_rl.envs.config import ConfigError
-
-    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-        raise ConfigError(f"{key}: must be a positive integer, got {value!r}")
 
 
 def mlp(in_dim: int, sizes: Sequence[int], last_activation: bool = False) -> nn.Sequential:

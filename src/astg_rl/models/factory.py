@@ -10,12 +10,13 @@ writes "state_value", and a :func:`register_model` call.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 from tensordict.nn import TensorDictModuleBase
 
-from astg_rl.envs.config import CONFIG_DIR, ConfigError, read_yaml, build_dataclass
+from astg_rl.config import ConfigError, build_dataclass, load_group_yaml
 from astg_rl.models.astg import ASTGConfig, make_astg
 from astg_rl.models.rgl import RGLConfig, make_rgl
 from astg_rl.models.sarl import SARLConfig, make_sarl
@@ -56,23 +57,21 @@ def model_config(name: str | Mapping[str, Any], **overrides: Any) -> tuple[str, 
     return model_name, cfg
 
 
-def make_model(name: str | Mapping[str, Any], **overrides: Any) -> TensorDictModuleBase:
-    """Builds a registered model from its name or config mapping, with keyword overrides."""
+def make_model(name: str | Mapping[str, Any], action_count: int | None = None, **overrides: Any) -> TensorDictModuleBase:
+    """Builds a registered model from its name or config mapping, with keyword overrides.
+
+    ``action_count`` is the env's number of discrete actions; a model with an ``n_actions`` key left
+    at None (SG-DQN's Q-head) takes it from there.
+    """
     model_name, cfg = model_config(name, **overrides)
+    if action_count is not None and getattr(cfg, "n_actions", False) is None:
+        cfg = dataclasses.replace(cfg, n_actions=action_count)
     return MODELS[model_name].build(cfg)
 
 
 def load_model_config(name_or_path: str) -> dict[str, Any]:
     """A model config mapping from ``configs/model/<name>.yaml`` or a YAML path."""
-    from pathlib import Path
-
-    path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        path = CONFIG_DIR / "model" / f"{name_or_path}.yaml"
-        if not path.is_file():
-            known = sorted(p.stem for p in (CONFIG_DIR / "model").glob("*.yaml"))
-            raise ConfigError(f"model: unknown model config {name_or_path!r}; known: {known}")
-    return read_yaml(path)
+    return load_group_yaml("model", name_or_path)
 
 
 def parameter_count(module) -> int:

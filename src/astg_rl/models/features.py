@@ -6,13 +6,21 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from astg_rl.envs.config import require
 from astg_rl.envs.frames import goal_frame, robot_centric_humans, robot_centric_robot, rotate
+from astg_rl.tdutils import require
 
 ROBOT_FEATURES = ("features", "robot")  # [..., 5]  d_g, vx', vy', v_pref, r
 HUMAN_FEATURES = ("features", "humans")  # [..., N, 7]  px', py', vx', vy', r_i, d_i, r_i + r
 HISTORY_FEATURES = ("features", "history")  # [..., N, H, 7]  the window, in the current robot frame
 MASK = ("humans", "mask")  # [..., N]
+
+# Feature widths, named once (the models' first layers are sized by them).
+ROBOT_DIM = 5  # s^r: d_g, vx', vy', v_pref, r
+HUMAN_DIM = 7  # s^i: px', py', vx', vy', r_i, d_i, r_i + r
+HUMAN_STATE_DIM = 5  # the first five of s^i: px', py', vx', vy', r_i (SG-DQN's human input)
+SELF_STATE_DIM = 6  # CrowdNav's self state: d_g, v_pref, θ', r, vx', vy' (SARL, RGL)
+JOINT_STATE_DIM = SELF_STATE_DIM + HUMAN_DIM  # 13: SARL's per-human joint state
+FULL_ROBOT_DIM = 9  # the robot state in the goal frame (SG-DQN's robot input)
 
 
 class RobotCentricFeatures(TensorDictModuleBase):

@@ -16,7 +16,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from astg_rl.envs.config import ConfigError
+from astg_rl.config import ConfigError
 from astg_rl.models.common import masked_softmax, mlp
 
 

@@ -11,21 +11,13 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torch import nn
 
-from astg_rl.envs.config import ConfigError
-from astg_rl.models.astg import ValueHead
-from astg_rl.models.common import check_positive_int, check_sizes, mlp
-from astg_rl.models.features import HUMAN_FEATURES, MASK, ROBOT_FEATURES, RobotCentricFeatures, sarl_self_state
+from astg_rl.config import ConfigError, check_positive_int, check_sizes
+from astg_rl.models.blocks import ROBOT_NODE, ValueHead, crowd_graph_nodes
+from astg_rl.models.common import mlp
+from astg_rl.models.features import (
+    HUMAN_DIM, HUMAN_FEATURES, MASK, ROBOT_FEATURES, SELF_STATE_DIM, RobotCentricFeatures, sarl_self_state,
+)
 from astg_rl.models.layers import GraphConv, RelationMatrix
-
-ROBOT_NODE = ("embeddings", "robot_node")  # [..., D]  the robot's node after the graph layers
-
-
-def crowd_graph_nodes(robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor):
-    """Node features [..., 1 + N, D] (robot first) and the node mask [..., 1 + N]."""
-    nodes = torch.cat([robot.unsqueeze(-2), humans], dim=-2)
-    node_mask = torch.cat([torch.ones((*mask.shape[:-1], 1), dtype=torch.bool), mask], dim=-1)
-    return nodes, node_mask
-
 
 class RelationalGraph(TensorDictModuleBase):
     """Robot 6→64→32 and human 7→64→32 embeddings; H_{l+1} = ReLU(A H_l W_l) + H_l, A from X.
@@ -39,8 +31,8 @@ class RelationalGraph(TensorDictModuleBase):
     def __init__(self, robot_mlp=(64, 32), human_mlp=(64, 32), layers: int = 2):
         super().__init__()
         dim = robot_mlp[-1]
-        self.robot = mlp(6, robot_mlp, last_activation=True)
-        self.human = mlp(7, human_mlp, last_activation=True)
+        self.robot = mlp(SELF_STATE_DIM, robot_mlp, last_activation=True)
+        self.human = mlp(HUMAN_DIM, human_mlp, last_activation=True)
         self.relation = RelationMatrix(dim)
         self.convs = nn.ModuleList([GraphConv(dim, dim) for _ in range(layers)])
 

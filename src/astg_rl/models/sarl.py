@@ -12,9 +12,12 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
-from astg_rl.models.astg import CROWD, SocialAttention, ValueHead
-from astg_rl.models.common import check_sizes, mlp
-from astg_rl.models.features import HUMAN_FEATURES, ROBOT_FEATURES, RobotCentricFeatures, sarl_self_state
+from astg_rl.config import check_sizes
+from astg_rl.models.blocks import CROWD, SocialAttention, ValueHead
+from astg_rl.models.common import mlp
+from astg_rl.models.features import (
+    HUMAN_FEATURES, JOINT_STATE_DIM, ROBOT_FEATURES, SELF_STATE_DIM, RobotCentricFeatures, sarl_self_state,
+)
 
 SELF_STATE = ("features", "self")  # [..., 6]  d_g, v_pref, θ', r, vx', vy'
 PAIRWISE = ("embeddings", "pairwise")  # [..., N, 100]  mlp1 of the 13-d joint state
@@ -29,13 +32,13 @@ class SARLEmbedding(TensorDictModuleBase):
 
     def __init__(self, mlp1=(150, 100), mlp2=(100, 50)):
         super().__init__()
-        self.mlp1 = mlp(13, mlp1, last_activation=True)
+        self.mlp1 = mlp(JOINT_STATE_DIM, mlp1, last_activation=True)
         self.mlp2 = mlp(mlp1[-1], mlp2)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         own = sarl_self_state(td.get(ROBOT_FEATURES))
         humans = td.get(HUMAN_FEATURES)
-        joint = torch.cat([own.unsqueeze(-2).expand(*humans.shape[:-1], 6), humans], dim=-1)
+        joint = torch.cat([own.unsqueeze(-2).expand(*humans.shape[:-1], SELF_STATE_DIM), humans], dim=-1)
         pairwise = self.mlp1(joint)
         td.set(SELF_STATE, own)
         td.set(PAIRWISE, pairwise)
@@ -63,5 +66,5 @@ def make_sarl(cfg: SARLConfig | None = None) -> TensorDictSequential:
         RobotCentricFeatures(history=False),
         SARLEmbedding(cfg.mlp1, cfg.mlp2),
         SocialAttention([PAIRWISE], cfg.mlp1[-1], cfg.attention_mlp, value_key=PAIRWISE_VALUE),
-        ValueHead([SELF_STATE, CROWD], 6 + cfg.mlp2[-1], cfg.value_mlp),
+        ValueHead([SELF_STATE, CROWD], SELF_STATE_DIM + cfg.mlp2[-1], cfg.value_mlp),
     )

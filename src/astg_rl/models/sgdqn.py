@@ -1,5 +1,5 @@
 """SG-DQN (Zhou et al. 2022, SPEC §3): robot and human embeddings, two single-head GAT layers
-evaluated at the robot node, and a dueling head giving 81 Q-values.
+evaluated at the robot node, and a dueling head giving one Q-value per discrete action of the env.
 
 Edges: every node receives from every real node (self loops kept) except that humans do not receive
 from the robot. The robot node's output is X + H1 + H2 with H1 = GAT1(X), H2 = GAT2(H1).
@@ -13,12 +13,14 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
-from astg_rl.envs.config import ConfigError
-from astg_rl.models.astg import STATE_VALUE
-from astg_rl.models.common import check_positive_int, check_sizes, mlp
-from astg_rl.models.features import MASK, RobotCentricFeatures, full_robot_state
+from astg_rl.config import ConfigError, check_positive_int, check_sizes
+from astg_rl.models.blocks import ROBOT_NODE, STATE_VALUE, crowd_graph_nodes
+from astg_rl.models.common import mlp
+from astg_rl.models.features import (
+    FULL_ROBOT_DIM, HUMAN_FEATURES, HUMAN_STATE_DIM, MASK, RobotCentricFeatures, full_robot_state,
+)
+from astg_rl.envs.config import EnvConfig
 from astg_rl.models.layers import make_graph_layer
-from astg_rl.models.rgl import ROBOT_NODE, crowd_graph_nodes
 
 ACTION_VALUE = "action_value"  # [..., A]
 
@@ -30,24 +32,29 @@ def robot_star_adjacency(node_mask: torch.Tensor) -> torch.Tensor:
     return adj
 
 
+def default_action_count() -> int:
+    """Discrete actions of the default env (1 + n_speeds · n_headings), when no env is given."""
+    return EnvConfig().action_count
+
+
 class SocialGraph(TensorDictModuleBase):
     """Robot 9→64→32 and human 5→64→32 embeddings, two graph layers, output at the robot node."""
 
-    in_keys = [("robot", "state"), ("features", "humans"), MASK]
+    in_keys = [("robot", "state"), HUMAN_FEATURES, MASK]
     out_keys = [ROBOT_NODE, ("attention", "graph1"), ("attention", "graph2")]
 
     def __init__(self, robot_mlp=(64, 32), human_mlp=(64, 32), layer: str = "gat", layer_kwargs=None):
         super().__init__()
         dim = robot_mlp[-1]
-        self.robot = mlp(9, robot_mlp, last_activation=True)
-        self.human = mlp(5, human_mlp, last_activation=True)
+        self.robot = mlp(FULL_ROBOT_DIM, robot_mlp, last_activation=True)
+        self.human = mlp(HUMAN_STATE_DIM, human_mlp, last_activation=True)
         kwargs = dict(negative_slope=0.04, attention_hidden=(64,)) if layer == "gat" else {}
         kwargs.update(layer_kwargs or {})
         self.layer1 = make_graph_layer(layer, dim, dim, **kwargs)
         self.layer2 = make_graph_layer(layer, dim, dim, **kwargs)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        humans = td.get(("features", "humans"))[..., 0:5]  # px', py', vx', vy', r
+        humans = td.get(HUMAN_FEATURES)[..., :HUMAN_STATE_DIM]  # px', py', vx', vy', r
         x, node_mask = crowd_graph_nodes(self.robot(full_robot_state(td.get(("robot", "state")))),
                                          self.human(humans), td.get(MASK))
         adj = robot_star_adjacency(node_mask)
@@ -65,8 +72,9 @@ class DuelingHead(TensorDictModuleBase):
     in_keys = [ROBOT_NODE]
     out_keys = [ACTION_VALUE, STATE_VALUE]
 
-    def __init__(self, in_dim: int = 32, trunk=(128, 128), value=(128,), advantage=(128,), n_actions: int = 81):
+    def __init__(self, in_dim: int = 32, trunk=(128, 128), value=(128,), advantage=(128,), n_actions: int | None = None):
         super().__init__()
+        n_actions = default_action_count() if n_actions is None else n_actions
         self.trunk = mlp(in_dim, trunk, last_activation=True)
         self.value = mlp(trunk[-1], [*value, 1])
         self.advantage = mlp(trunk[-1], [*advantage, n_actions])
@@ -89,12 +97,13 @@ class SGDQNConfig:
     trunk_mlp: tuple[int, ...] = (128, 128)  # dueling trunk
     value_mlp: tuple[int, ...] = (128,)  # value stream hidden sizes (-> 1)
     advantage_mlp: tuple[int, ...] = (128,)  # advantage stream hidden sizes (-> n_actions)
-    n_actions: int = 81  # discrete actions (SPEC §1.5)
+    n_actions: int | None = None  # Q-values, one per discrete action; None: the env's action count
 
     def validate(self) -> None:
         for key in ("robot_mlp", "human_mlp", "trunk_mlp", "value_mlp", "advantage_mlp"):
             check_sizes(f"model.{key}", getattr(self, key))
-        check_positive_int("model.n_actions", self.n_actions)
+        if self.n_actions is not None:
+            check_positive_int("model.n_actions", self.n_actions)
         if self.robot_mlp[-1] != self.human_mlp[-1]:
             raise ConfigError("model.human_mlp: its output size must equal robot_mlp's")
 

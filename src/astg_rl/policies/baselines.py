@@ -13,7 +13,8 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from astg_rl.envs.config import ConfigError, EnvConfig
+from astg_rl.config import ConfigError
+from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.orca import ORCARobotPlanner
 
 

@@ -1,10 +1,9 @@
 # Deep V-learning with a one-step lookahead (SPEC §2): SARL's and ASTG's schedule.
-name: deep_v                      # algorithm name
-loss: deep_v                      # deep_v: TD(0) on V with a target net; double_dqn: SG-DQN's Q target
+name: deep_v                      # algorithm registry name (learning/algorithms.py): deep_v or double_dqn
 planner: value                    # value: argmax r + γ̄V(s'); q_topk: SG-DQN's top-k planning
 top_k: 10                         # actions kept by q_topk
 gamma: 0.9                        # discount per second at v_pref; γ̄ = γ^(Δt·v_pref) per step
-imitation: true                   # start with imitation of the ORCA demonstrator (SG-DQN: false)
+imitation: true                   # start with imitation of the ORCA demonstrator
 il_episodes: 3000                 # ORCA demonstrations (success or collision) for imitation
 il_epochs: 50                     # passes over the demonstrations
 il_lr: 0.01                       # Adam learning rate of imitation

@@ -4,11 +4,12 @@
     astg-eval --scenarios 5 RO --episodes 200          # a subset, fewer episodes
     astg-eval runs/astg-... --baselines --published    # no baselines; the paper's numbers alongside
     astg-eval runs/astg-... --render 3 --render-scenario CO   # also render test episode 3 for every method
+    astg-eval --render 3 --render-scenario CO --render-only   # only the render (here: the two baselines)
 
 Writes into ``--out`` (default results/eval-<time>): table1.md and table2.md (the layout of the paper's
 Tables I and II), outcomes.md (success / collision / timeout), metrics.csv and metrics.json (every
-metric of every method × scenario), outcomes.png and curves.png, and the renders. Bad input ends in
-one line naming the problem.
+metric of every method × scenario), outcomes.png and curves.png, and the renders (with
+``--render-only``, just the renders). Bad input ends in one line naming the problem.
 """
 
 from __future__ import annotations
@@ -22,9 +23,10 @@ from pathlib import Path
 import torch
 import yaml
 
-from astg_rl.envs.config import ConfigError, load_env_config
+from astg_rl.cli import one_line_errors
+from astg_rl.config import ConfigError
+from astg_rl.envs.config import load_env_config
 from astg_rl.envs.render import render_gif, render_png
-from astg_rl.envs.scenarios import PlacementError
 from astg_rl.eval.plots import plot_curves, plot_outcomes
 from astg_rl.eval.published import published
 from astg_rl.eval.suite import (
@@ -32,7 +34,6 @@ from astg_rl.eval.suite import (
 )
 from astg_rl.eval.tables import COLUMNS, RATE_METRICS, grouped_table, metrics_table
 from astg_rl.io import atomic_write, write_json
-from astg_rl.learning.checkpoint import CheckpointError
 from astg_rl.policies.baselines import BASELINES
 
 
@@ -67,41 +68,54 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--render", type=int, default=None, metavar="EPISODE",
                         help="also render this test episode for every method")
     parser.add_argument("--render-scenario", default="5", help="suite column of the rendered episode")
+    parser.add_argument("--render-only", action="store_true", help="write the renders only, no evaluation")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
-    args = build_parser().parse_args(argv)
-    try:
-        if args.episodes < 1:
-            raise ConfigError(f"--episodes: must be >= 1, got {args.episodes}")
-        if args.batch < 1:
-            raise ConfigError(f"--batch: must be >= 1, got {args.batch}")
-        if args.render is not None and args.render < 0:
-            raise ConfigError(f"--render: must be a test episode >= 0, got {args.render}")
-        scenarios = select_scenarios(args.scenarios)
-        base = load_env_config(args.env, parse_overrides(args.set))
-        methods = [trained_method(run) for run in args.runs]
-        methods += [baseline_method(name, args.safety_space) for name in args.baselines]
-        if not methods:
-            raise ConfigError("nothing to evaluate: give run folders or --baselines")
-        names = [m.name for m in methods]
-        if len(set(names)) != len(names):
-            raise ConfigError(f"methods: two methods share a name in {names}; rename a run folder")
-        render_label = None
-        if args.render is not None:
-            render_label = select_scenarios([args.render_scenario])[0]
+    return _main(build_parser().parse_args(argv))
+
+
+@one_line_errors("astg-eval")
+def _main(args: argparse.Namespace) -> int:
+    if args.episodes < 1:
+        raise ConfigError(f"--episodes: must be >= 1, got {args.episodes}")
+    if args.batch < 1:
+        raise ConfigError(f"--batch: must be >= 1, got {args.batch}")
+    if args.render is not None and args.render < 0:
+        raise ConfigError(f"--render: must be a test episode >= 0, got {args.render}")
+    if args.render_only and args.render is None:
+        raise ConfigError("--render-only: give the episode to render with --render EPISODE")
+    scenarios = select_scenarios(args.scenarios)
+    base = load_env_config(args.env, parse_overrides(args.set))
+    methods = [trained_method(run) for run in args.runs]
+    methods += [baseline_method(name, args.safety_space) for name in args.baselines]
+    if not methods:
+        raise ConfigError("nothing to evaluate: give run folders or --baselines")
+    names = [m.name for m in methods]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"methods: two methods share a name in {names}; rename a run folder")
+    render_label = None if args.render is None else select_scenarios([args.render_scenario])[0]
+    out = Path(args.out or f"results/eval-{time.strftime('%Y%m%d-%H%M%S')}")
+    if not args.render_only:
         start = time.perf_counter()
         results = evaluate(methods, base, scenarios, args.episodes, args.batch, args.seed,
                            progress=not args.no_progress)
-        wall = time.perf_counter() - start
-    except (ConfigError, PlacementError, CheckpointError) as err:
-        print(f"astg-eval: {err}", file=sys.stderr)
-        return 2
+        write_report(out, methods, scenarios, results, args, time.perf_counter() - start)
+    if render_label is not None:
+        rollouts = {m.name: record_episode(m, base, render_label, args.render, args.seed) for m in methods}
+        stem = out / f"episode{args.render}_{render_label.label.replace('+', 'p')}"
+        render_png(rollouts, f"{stem}.png")  # time marks from each rollout's own Δt
+        for name, rollout in rollouts.items():
+            render_gif(rollout, f"{stem}_{name}.gif", title=name)
+    print(f"\nwritten to {out}/")
+    return 0
 
-    out = Path(args.out or f"results/eval-{time.strftime('%Y%m%d-%H%M%S')}")
+
+def write_report(out: Path, methods, scenarios, results, args: argparse.Namespace, wall: float) -> None:
+    """Prints the tables and writes the tables, metrics and plots into ``out``."""
     labels = [s.label for s in scenarios]
     shown = {**results, **(published() if args.published else {})}
     table1_labels = [s.label for s in scenarios if s.group in ("dynamic", "static")]
@@ -113,8 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     if table2_labels:
         parts.append("Table II layout (5 dynamic + 5 static)\n\n" + grouped_table(shown, table2_labels))
     parts.append("Outcomes\n\n" + grouped_table(results, labels, RATE_METRICS))
-    report = "\n\n".join(parts)
-    print(report)
+    print("\n\n".join(parts))
 
     write_json(str(out / "metrics.json"), {"episodes": args.episodes, "seed": args.seed, "scenarios": labels,
                                            "methods": {m.name: m.source for m in methods}, "results": results})
@@ -129,14 +142,6 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write(str(out / "metrics.csv"), lambda p: _write_csv(p, results))
     plot_outcomes(results, labels, str(out / "outcomes.png"))
     plot_curves(shown, str(out / "curves.png"))
-    if render_label is not None:
-        rollouts = {m.name: record_episode(m, base, render_label, args.render, args.seed) for m in methods}
-        stem = out / f"episode{args.render}_{render_label.label.replace('+', 'p')}"
-        render_png(rollouts, f"{stem}.png")
-        for name, rollout in rollouts.items():
-            render_gif(rollout, f"{stem}_{name}.gif", title=name)
-    print(f"\nwritten to {out}/")
-    return 0
 
 
 def _write_csv(path: str, results) -> None:

@@ -20,11 +20,13 @@ from pathlib import Path
 import torch
 from hydra import compose, initialize_config_dir
 
+from astg_rl.config import CONFIG_DIR
+from astg_rl.learning.train import train
+
 CROWDNAV_SARL_PROTOCOL_H = 9.0
 
 
 def run_one(model: str, episodes: int, env_batch: int, seed: int) -> dict[str, float]:
-    from astg_rl.learning.train import CONFIG_DIR, train
 
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / model
@@ -32,7 +34,7 @@ def run_one(model: str, episodes: int, env_batch: int, seed: int) -> dict[str, f
                      "progress=false", "eval.episodes=0", f"algorithm.il_episodes={episodes}",
                      "algorithm.il_epochs=1", f"algorithm.rl_episodes={episodes}",
                      f"algorithm.val_every_episodes={10 * episodes}", f"checkpoint_every_episodes={10 * episodes}"]
-        with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
             cfg = compose("train", overrides=overrides)
         summary = train(cfg, run_dir)
         with open(run_dir / "log.csv") as f:

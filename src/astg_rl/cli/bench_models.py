@@ -41,8 +41,8 @@ def _states(n: int, batch: int, seed: int = 0):
     td = env.reset()
     gen = torch.Generator().manual_seed(seed)
     for _ in range(3):
-        td = env.step(td.set("action", torch.randint(0, 81, (batch,), generator=gen))).get("next")
-    nxt = env.step(td.clone().set("action", torch.randint(0, 81, (batch,), generator=gen))).get("next")
+        td = env.step(td.set("action", torch.randint(0, env.cfg.action_count, (batch,), generator=gen))).get("next")
+    nxt = env.step(td.clone().set("action", torch.randint(0, env.cfg.action_count, (batch,), generator=gen))).get("next")
     return env, td, nxt
 
 

@@ -1,4 +1,5 @@
-"""Atomic checkpoints with clear errors for corrupt or mismatched files."""
+"""Atomic checkpoints with clear errors for corrupt or mismatched files (training writes them,
+evaluation reads them)."""
 
 from __future__ import annotations
 

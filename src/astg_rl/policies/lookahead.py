@@ -2,8 +2,8 @@
 
 For every world of a batch [B], all A actions are propagated in one call to the env's
 :func:`~astg_rl.envs.dynamics.lookahead` ([B, A, ...]), scored by the value network in one batched
-call, and the greedy action taken; in training, ε-greedy exploration on the schedule of
-:func:`linear_epsilon`. Evaluation is deterministic: exploration happens only under TorchRL's
+call, and the greedy action taken; in training, ε-greedy exploration with the ε the trainer sets
+(its schedule is the algorithm's). Evaluation is deterministic: exploration happens only under TorchRL's
 ``ExplorationType.RANDOM`` (the collectors' default) or with no exploration type set, and is off
 under ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (or with ``epsilon = 0``).
 """
@@ -17,17 +17,11 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 
+from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.dynamics import StepParams, lookahead
 
 SCORES = ("lookahead", "scores")  # [B, A]  r̂ + γ̄·V(s') per action (−inf outside SG-DQN's top k)
-
-
-def linear_epsilon(episode: int, start: float = 0.5, end: float = 0.1, decay_episodes: int = 4000) -> float:
-    """ε of SPEC §2: linear from ``start`` to ``end`` over the first ``decay_episodes`` episodes."""
-    if decay_episodes <= 0:
-        return end
-    frac = min(max(episode, 0) / decay_episodes, 1.0)
-    return start + (end - start) * frac
+PLANNERS = ("value", "q_topk")  # how candidate actions are scored (see LookaheadActor)
 
 
 class LookaheadActor(TensorDictModuleBase):
@@ -46,15 +40,14 @@ class LookaheadActor(TensorDictModuleBase):
             do not explore in lockstep.
     """
 
-    in_keys = [("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask"),
-               ("humans", "static"), "step_count"]
+    in_keys = list(OBSERVATION_KEYS)
     out_keys = ["action", SCORES]
 
     def __init__(self, value_net: TensorDictModuleBase, actions: torch.Tensor, params: StepParams, discount: float,
                  planner: str = "value", top_k: int = 10, epsilon: float = 0.0, seed: int = 0):
         super().__init__()
-        if planner not in ("value", "q_topk"):
-            raise ValueError(f"planner: must be 'value' or 'q_topk', got {planner!r}")
+        if planner not in PLANNERS:
+            raise ValueError(f"planner: must be one of {list(PLANNERS)}, got {planner!r}")
         self.value_net = value_net
         self.register_buffer("actions", actions.clone())
         self.params = params
@@ -65,6 +58,13 @@ class LookaheadActor(TensorDictModuleBase):
         self.register_buffer("_epsilon", torch.tensor(float(epsilon)))
         self.generator = torch.Generator().manual_seed(seed)
         self._pid = os.getpid()
+
+    @classmethod
+    def for_env(cls, value_net: TensorDictModuleBase, env: CrowdNavEnv, gamma: float, planner: str = "value",
+                top_k: int = 10, epsilon: float = 0.0, seed: int = 0) -> "LookaheadActor":
+        """The actor for ``env``'s action table and step rules, with γ̄ = γ^{Δt·v_pref} from its config."""
+        return cls(value_net, env.actions, env.params, env.cfg.step_discount(gamma), planner=planner, top_k=top_k,
+                   epsilon=epsilon, seed=seed)
 
     @property
     def epsilon(self) -> float:

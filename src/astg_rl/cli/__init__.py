@@ -1,0 +1,44 @@
+"""The console entry points, one module each, above every library module (nothing imports them):
+
+| command | module |
+|---|---|
+| ``astg-train`` | :mod:`astg_rl.cli.train` |
+| ``astg-eval`` | :mod:`astg_rl.cli.eval` (also renders) |
+| ``astg-bench-env`` | :mod:`astg_rl.cli.bench_env` |
+| ``astg-bench-models`` | :mod:`astg_rl.cli.bench_models` |
+| ``astg-bench-train`` | :mod:`astg_rl.cli.bench_train` |
+
+A known error (bad config, corrupt checkpoint, a crowd that cannot be placed) ends every command
+with one line ``<command>: <problem>`` on stderr and exit code 2 (:func:`one_line_errors`).
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+from typing import Callable
+
+from astg_rl.checkpoint import CheckpointError
+from astg_rl.config import ConfigError
+from astg_rl.envs.scenarios import PlacementError
+
+KNOWN_ERRORS = (ConfigError, CheckpointError, PlacementError)
+EXIT_BAD_INPUT = 2
+
+
+def one_line_errors(prog: str) -> Callable[[Callable[..., int]], Callable[..., int]]:
+    """Decorates an entry point ``main(...) -> int``: a known error prints ``prog: message`` on stderr
+    and makes it return 2 (the other exit codes are the function's own)."""
+
+    def wrap(main: Callable[..., int]) -> Callable[..., int]:
+        @functools.wraps(main)
+        def guarded(*args, **kwargs) -> int:
+            try:
+                return main(*args, **kwargs)
+            except KNOWN_ERRORS as err:
+                print(f"{prog}: {err}", file=sys.stderr)
+                return EXIT_BAD_INPUT
+
+        return guarded
+
+    return wrap

@@ -1,0 +1,219 @@
+"""Config mechanics shared by every subpackage: the error type, typed dataclass building, YAML loading.
+
+A config section is a dataclass whose fields carry their defaults and a one-line comment; it is
+built from a (nested) mapping with :func:`build_dataclass`, which rejects unknown keys and values of
+the wrong type, naming ``section.key``. Range checks live in each dataclass's ``validate`` and use
+the small ``check_*`` helpers below, so every message has the same shape::
+
+    env.robot.radius: must be a positive number, got -0.3
+
+The shipped YAML files are under :data:`CONFIG_DIR` (``src/astg_rl/configs``, also ``./configs``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+
+
+class ConfigError(ValueError):
+    """A config key or value is invalid; the message names the key."""
+
+
+# -------------------------------------------------------------------- value checks
+def is_number(value: Any) -> bool:
+    """A finite int or float (bools are not numbers here)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def check_positive(key: str, value: Any) -> None:
+    if not is_number(value) or value <= 0:
+        raise ConfigError(f"{key}: must be a positive number, got {value!r}")
+
+
+def check_non_negative(key: str, value: Any) -> None:
+    if not is_number(value) or value < 0:
+        raise ConfigError(f"{key}: must be a non-negative number, got {value!r}")
+
+
+def check_int_at_least(key: str, value: Any, low: int) -> None:
+    if not is_int(value) or value < low:
+        raise ConfigError(f"{key}: must be an integer >= {low}, got {value!r}")
+
+
+def check_positive_int(key: str, value: Any) -> None:
+    if not is_int(value) or value < 1:
+        raise ConfigError(f"{key}: must be a positive integer, got {value!r}")
+
+
+def check_in_unit_interval(key: str, value: Any, open_low: bool = False) -> None:
+    """``value`` in [0, 1] (or (0, 1] with ``open_low``)."""
+    if not is_number(value) or value > 1 or value < 0 or (open_low and value == 0):
+        interval = "(0, 1]" if open_low else "[0, 1]"
+        raise ConfigError(f"{key}: must lie in {interval}, got {value!r}")
+
+
+def check_one_of(key: str, value: Any, known: Sequence[str] | Mapping[str, Any], what: str = "") -> None:
+    if value not in known:
+        names = sorted(known)
+        raise ConfigError(f"{key}: unknown {what + ' ' if what else ''}{value!r}; known: {names}")
+
+
+def check_sizes(key: str, sizes: Any) -> None:
+    """Raises ConfigError unless ``sizes`` is a non-empty sequence of positive integers."""
+    ok = isinstance(sizes, (list, tuple)) and len(sizes) > 0 and all(is_int(s) and s > 0 for s in sizes)
+    if not ok:
+        raise ConfigError(f"{key}: must be a non-empty list of positive integers, got {sizes!r}")
+
+
+# -------------------------------------------------------------------- typed dataclasses
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", str(tp).replace("typing.", ""))
+
+
+def _coerce(key: str, value: Any, tp: Any) -> Any:
+    """``value`` checked against the annotation ``tp`` (int, float, bool, str, dict, tuple[...],
+    ``X | None``); ints become floats where a float is asked for, lists become tuples."""
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        options = typing.get_args(tp)
+        if value is None and type(None) in options:
+            return None
+        errors = []
+        for option in options:
+            if option is type(None):
+                continue
+            try:
+                return _coerce(key, value, option)
+            except ConfigError as err:
+                errors.append(err)
+        raise ConfigError(f"{key}: must be {' or '.join(_type_name(o) for o in options)}, got {value!r}")
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{key}: must be a list, got {value!r}")
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(key, v, args[0]) for v in value)
+        if len(args) != len(value):
+            raise ConfigError(f"{key}: must be a list of {len(args)} values, got {value!r}")
+        return tuple(_coerce(key, v, a) for v, a in zip(value, args))
+    if tp is Any:
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: must be true or false, got {value!r}")
+        return value
+    if tp is int:
+        if not is_int(value):
+            raise ConfigError(f"{key}: must be an integer, got {value!r}")
+        return value
+    if tp is float:
+        if not is_number(value):
+            raise ConfigError(f"{key}: must be a number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: must be a string, got {value!r}")
+        return value
+    if tp is dict or origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{key}: must be a mapping, got {value!r}")
+        return dict(value)
+    return value
+
+
+def build_dataclass(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
+    """Instantiates dataclass ``cls`` from ``data``, recursing into nested dataclass fields.
+
+    An unknown key, or a value that does not match the field's annotation, raises
+    :class:`ConfigError` naming ``prefix.key``. Lists become tuples, ints become floats where the
+    field is a float. Range checks are the dataclass's own ``validate``.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{prefix or 'config'}: expected a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
+    dotted = (lambda name: f"{prefix}.{name}") if prefix else (lambda name: str(name))
+    unknown = [k for k in data if k not in fields]
+    if unknown:
+        raise ConfigError(f"{dotted(unknown[0])}: unknown key; known keys: {sorted(fields)}")
+    kwargs = {}
+    for name, value in data.items():
+        tp = hints[name]
+        if dataclasses.is_dataclass(tp):
+            kwargs[name] = value if isinstance(value, tp) else build_dataclass(tp, value, dotted(name))
+        else:
+            kwargs[name] = _coerce(dotted(name), value, tp)
+    return cls(**kwargs)
+
+
+# -------------------------------------------------------------------- mappings and YAML
+def deep_update(target: dict[str, Any], source: Mapping[str, Any]) -> dict[str, Any]:
+    """Merges ``source`` into ``target`` in place, recursing into nested mappings; returns target."""
+    for key, value in source.items():
+        if isinstance(value, Mapping) and isinstance(target.get(key), dict):
+            deep_update(target[key], value)
+        else:
+            target[key] = value
+    return target
+
+
+def nest_dotted(overrides: Mapping[str, Any], prefix: str = "env") -> dict[str, Any]:
+    """{"robot.radius": 0.4, "n_dynamic": 10} -> {"robot": {"radius": 0.4}, "n_dynamic": 10}."""
+    nested: dict[str, Any] = {}
+    for dotted, value in overrides.items():
+        node = nested
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"{prefix}.{dotted}: {part!r} is both a key and a group of keys")
+            node = child
+        node[leaf] = value
+    return nested
+
+
+def read_yaml(path: Path, what: str = "config") -> dict[str, Any]:
+    """Reads one YAML mapping, merging the files of its ``defaults`` list (same folder) under it."""
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{what}: no such file {str(path)!r}")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{what} {path.name}: not valid YAML ({str(err).splitlines()[0]})") from None
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{what} {path.name}: expected a mapping of keys")
+    merged: dict[str, Any] = {}
+    for base in data.pop("defaults", []) or []:
+        if base == "_self_":
+            continue
+        deep_update(merged, read_yaml(path.parent / f"{base}.yaml", what))
+    return deep_update(merged, data)
+
+
+def shipped_names(group: str) -> list[str]:
+    """Names of the YAML files shipped in ``configs/<group>``."""
+    return sorted(p.stem for p in (CONFIG_DIR / group).glob("*.yaml"))
+
+
+def load_group_yaml(group: str, name_or_path: str) -> dict[str, Any]:
+    """``configs/<group>/<name>.yaml`` by shipped name, or any YAML path, as a merged mapping."""
+    path = Path(name_or_path)
+    if path.suffix not in (".yaml", ".yml"):
+        if name_or_path not in shipped_names(group):
+            raise ConfigError(f"{group}: unknown {group} config {name_or_path!r}; known: {shipped_names(group)}")
+        path = CONFIG_DIR / group / f"{name_or_path}.yaml"
+    return read_yaml(path, f"{group} config")

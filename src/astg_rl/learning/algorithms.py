@@ -1,0 +1,135 @@
+"""Algorithm registry: an algorithm is a config dataclass (its schedule) and a loss class.
+
+    cfg = algorithm_config({"name": "deep_v", "rl_episodes": 200})   # validated, typed
+    loss = make_loss(cfg, model, discount)                           # the registered loss class
+    cfg.epsilon(episode)                                             # its exploration schedule
+
+Registered: ``deep_v`` (Deep V-learning with a one-step lookahead, SPEC §2: SARL, RGL, ASTG) and
+``double_dqn`` (SG-DQN's double-DQN on a dueling Q-head with top-k planning, SPEC §3). The planner
+the actor uses is a key of the config (``planner``), so a checkpoint says how to act with it.
+
+Add an algorithm: a config dataclass (subclass :class:`DeepVConfig` to keep the schedule keys the
+trainer reads, add your own), a loss class (subclass :class:`~astg_rl.learning.losses.TargetLoss`;
+override ``from_config`` to read your keys) and :func:`register_algorithm`; then
+``astg-train algorithm.name=<name>`` (or a YAML in ``configs/algorithm``) trains with it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from torchrl.objectives import LossModule
+
+from astg_rl.config import (
+    ConfigError,
+    build_dataclass,
+    check_in_unit_interval,
+    check_int_at_least,
+    check_non_negative,
+    check_one_of,
+    check_positive,
+)
+from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss, TargetLoss
+from astg_rl.policies.lookahead import PLANNERS
+
+
+@dataclass
+class DeepVConfig:
+    """Deep V-learning with a one-step lookahead (SPEC §2); the defaults are the SPEC's schedule."""
+
+    name: str = "deep_v"  # algorithm registry name
+    planner: str = "value"  # how the actor scores actions: value (argmax r + γ̄V(s')) or q_topk
+    top_k: int = 10  # actions kept by the q_topk planner
+    gamma: float = 0.9  # discount per second at v_pref; γ̄ = γ^(Δt·v_pref) per step
+    imitation: bool = True  # start with imitation of the ORCA demonstrator
+    il_episodes: int = 3000  # ORCA demonstrations (success or collision) for imitation
+    il_epochs: int = 50  # passes over the demonstrations
+    il_lr: float = 0.01  # Adam learning rate of imitation
+    il_safety_space: float = 0.15  # the demonstrator's safety space (m)
+    rl_episodes: int = 10000  # reinforcement-learning episodes
+    lr: float = 0.001  # Adam learning rate of RL
+    batch_size: int = 100  # transitions per update
+    updates_per_episode: int = 100  # updates after each collected episode
+    buffer_size: int = 100000  # replay memory (transitions)
+    target_update_episodes: int = 50  # copy the target network every this many episodes
+    epsilon_start: float = 0.5  # ε-greedy exploration at the first RL episode
+    epsilon_end: float = 0.1  # ... and from epsilon_decay_episodes on
+    epsilon_decay_episodes: int = 4000  # linear decay length (episodes)
+    val_every_episodes: int = 1000  # validate on the fixed validation episodes this often
+    val_episodes: int = 100  # validation episodes
+
+    def validate(self) -> None:
+        check_one_of("algorithm.planner", self.planner, PLANNERS, "planner")
+        check_in_unit_interval("algorithm.gamma", self.gamma, open_low=True)
+        check_positive("algorithm.il_lr", self.il_lr)
+        check_positive("algorithm.lr", self.lr)
+        check_non_negative("algorithm.il_safety_space", self.il_safety_space)
+        for key in ("il_episodes", "il_epochs", "epsilon_decay_episodes"):
+            check_int_at_least(f"algorithm.{key}", getattr(self, key), 0)
+        for key in ("top_k", "rl_episodes", "batch_size", "updates_per_episode", "buffer_size",
+                    "target_update_episodes", "val_every_episodes", "val_episodes"):
+            check_int_at_least(f"algorithm.{key}", getattr(self, key), 1)
+        check_in_unit_interval("algorithm.epsilon_start", self.epsilon_start)
+        check_in_unit_interval("algorithm.epsilon_end", self.epsilon_end)
+
+    @property
+    def imitates(self) -> bool:
+        """Whether the run starts with an imitation phase."""
+        return self.imitation and self.il_episodes > 0
+
+    def epsilon(self, episode: int) -> float:
+        """ε of SPEC §2: linear from ``epsilon_start`` to ``epsilon_end`` over ``epsilon_decay_episodes``."""
+        return linear_epsilon(episode, self.epsilon_start, self.epsilon_end, self.epsilon_decay_episodes)
+
+
+@dataclass
+class DoubleDQNConfig(DeepVConfig):
+    """SG-DQN's schedule (SPEC §3): double-DQN, top-k planning, no imitation, fewer updates."""
+
+    name: str = "double_dqn"  # algorithm registry name
+    planner: str = "q_topk"  # keep the top_k actions by Q, score (r + γ̄ max Q(s') + Q) / 2
+    imitation: bool = False  # no imitation phase
+    updates_per_episode: int = 50  # updates after each collected episode
+    target_update_episodes: int = 500  # copy the target network every this many episodes
+
+
+def linear_epsilon(episode: int, start: float = 0.5, end: float = 0.1, decay_episodes: int = 4000) -> float:
+    """Linear from ``start`` to ``end`` over the first ``decay_episodes`` episodes, then ``end``."""
+    if decay_episodes <= 0:
+        return end
+    frac = min(max(episode, 0) / decay_episodes, 1.0)
+    return start + (end - start) * frac
+
+
+@dataclass
+class AlgorithmEntry:
+    config: type  # dataclass with validate(), epsilon(episode) and the DeepVConfig schedule keys
+    loss: type[TargetLoss]  # built with loss.from_config(value_network, discount, cfg)
+
+
+ALGORITHMS: dict[str, AlgorithmEntry] = {
+    "deep_v": AlgorithmEntry(DeepVConfig, DeepVLoss),
+    "double_dqn": AlgorithmEntry(DoubleDQNConfig, DoubleDQNLoss),
+}
+
+
+def register_algorithm(name: str, config: type, loss: type[TargetLoss]) -> None:
+    """Adds (or replaces) an algorithm; ``config().name`` should be ``name``."""
+    ALGORITHMS[name] = AlgorithmEntry(config, loss)
+
+
+def algorithm_config(data: Mapping[str, Any]) -> Any:
+    """The validated config dataclass of the algorithm named by ``data["name"]``."""
+    data = dict(data)
+    name = data.get("name")
+    if name not in ALGORITHMS:
+        raise ConfigError(f"algorithm.name: unknown algorithm {name!r}; known: {sorted(ALGORITHMS)}")
+    cfg = build_dataclass(ALGORITHMS[name].config, data, prefix="algorithm")
+    cfg.validate()
+    return cfg
+
+
+def make_loss(cfg: Any, value_network, discount: float) -> LossModule:
+    """The loss of the algorithm ``cfg.name`` around ``value_network`` (it holds the target copy)."""
+    return ALGORITHMS[cfg.name].loss.from_config(value_network, discount, cfg)

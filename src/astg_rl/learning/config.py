@@ -1,0 +1,127 @@
+"""The typed config of one training run (``configs/train.yaml`` and its groups).
+
+:func:`train_config` turns the resolved Hydra config (a plain mapping) into a :class:`TrainConfig`:
+the env section becomes an :class:`~astg_rl.envs.config.EnvConfig` (with the run's seed), the model
+section is checked by the model registry, the algorithm section becomes its registered dataclass, and
+every other key is checked here. An unknown key or a bad value raises ConfigError naming it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from omegaconf import OmegaConf
+
+from astg_rl.config import ConfigError, build_dataclass, check_int_at_least, check_one_of
+from astg_rl.envs.config import EnvConfig
+from astg_rl.learning.algorithms import DeepVConfig, algorithm_config
+from astg_rl.models.factory import model_config
+
+def _run_dir_resolver(resume: Any, default: str) -> str:
+    """``run_dir: ${astg_run_dir:${resume},runs/...}`` in train.yaml: the resumed folder, else a new one."""
+    return str(resume) if resume not in (None, "None", "null", "") else default
+
+
+if not OmegaConf.has_resolver("astg_run_dir"):
+    OmegaConf.register_new_resolver("astg_run_dir", _run_dir_resolver)
+
+COLLECTOR_BACKENDS = ("sync", "multisync", "multiasync", "ray")
+LOGGER_BACKENDS = ("csv", "wandb")
+WANDB_MODES = ("offline", "online", "disabled")
+
+
+@dataclass
+class CollectorConfig:
+    backend: str = "sync"  # sync: one process; multisync / multiasync: worker processes; ray: Ray actors
+    workers: int = 2  # worker processes (multisync, multiasync, ray)
+
+    def validate(self) -> None:
+        if self.backend not in COLLECTOR_BACKENDS:
+            raise ConfigError(f"collector.backend: must be sync, multisync, multiasync or ray, got {self.backend!r}")
+        check_int_at_least("collector.workers", self.workers, 1)
+        if self.backend == "ray":
+            import importlib.util
+
+            if importlib.util.find_spec("ray") is None:
+                raise ConfigError("collector.backend: ray needs Ray installed (pip install ray)")
+
+
+@dataclass
+class EvalConfig:
+    episodes: int = 200  # test episodes evaluated with the best checkpoint at the end (0: skip)
+    batch: int = 100  # worlds per evaluation batch
+    seed: int = 0  # seed of the validation and test worlds (the same for every training seed)
+
+    def validate(self) -> None:
+        check_int_at_least("eval.episodes", self.episodes, 0)
+        check_int_at_least("eval.batch", self.batch, 1)
+        check_int_at_least("eval.seed", self.seed, 0)
+
+
+@dataclass
+class LoggerConfig:
+    backend: str = "csv"  # csv, or wandb (which writes the CSV too)
+    project: str = "astg-rl"  # wandb project
+    mode: str = "disabled"  # wandb mode: offline, online or disabled
+
+    def validate(self) -> None:
+        check_one_of("logger.backend", self.backend, LOGGER_BACKENDS, "logger")
+        check_one_of("logger.mode", self.mode, WANDB_MODES, "wandb mode")
+
+
+@dataclass
+class TrainConfig:
+    """Every key of a training run; ``env``, ``model`` and ``algorithm`` are their own sections."""
+
+    seed: int = 0  # seeds the worlds, the networks, exploration and sampling
+    env_batch: int = 16  # worlds collected in parallel per collector
+    threads: int = 1  # torch threads
+    progress: bool = True  # tqdm bar over training episodes
+    checkpoint_every_episodes: int = 100  # write last.pt this often
+    compile: bool = False  # torch.compile the value network
+    bf16: bool = False  # bfloat16 autocast for the value network's forward passes
+    resume: str | None = None  # a run folder to continue
+    run_dir: str | None = None  # the run folder
+    collector: CollectorConfig = field(default_factory=CollectorConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    model: dict = field(default_factory=lambda: {"name": "astg"})  # the model section, checked by the registry
+    algorithm: Any = field(default_factory=DeepVConfig)  # the algorithm's registered config dataclass
+
+    def validate(self) -> None:
+        check_int_at_least("seed", self.seed, 0)
+        check_int_at_least("env_batch", self.env_batch, 1)
+        check_int_at_least("threads", self.threads, 1)
+        check_int_at_least("checkpoint_every_episodes", self.checkpoint_every_episodes, 1)
+        self.collector.validate()
+        self.eval.validate()
+        self.logger.validate()
+
+
+SECTIONS = ("env", "model", "algorithm")  # built by their own registries, not by build_dataclass
+
+
+def train_config(data: Mapping[str, Any]) -> TrainConfig:
+    """A validated :class:`TrainConfig` from the resolved config mapping (e.g. ``config.yaml``)."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"config: expected a mapping of keys, got {type(data).__name__}")
+    data = dict(data)
+    missing = [key for key in SECTIONS if key not in data]
+    if missing:
+        raise ConfigError(f"{missing[0]}: missing section")
+    sections = {key: data.pop(key) for key in SECTIONS}
+    cfg = build_dataclass(TrainConfig, data, prefix="")
+    cfg.validate()
+    if not isinstance(sections["env"], Mapping):
+        raise ConfigError("env: expected a mapping of env keys")
+    cfg.env = EnvConfig.from_dict({**sections["env"], "seed": cfg.seed})
+    if not isinstance(sections["model"], Mapping):
+        raise ConfigError("model: expected a mapping of model keys")
+    model_config(sections["model"])  # raises on a bad key or value
+    cfg.model = dict(sections["model"])
+    if not isinstance(sections["algorithm"], Mapping):
+        raise ConfigError("algorithm: expected a mapping of algorithm keys")
+    cfg.algorithm = algorithm_config(sections["algorithm"])
+    return cfg
