@@ -102,7 +102,7 @@ def test_multisync_collector_with_two_workers(tmp_path):
     ("+model.spatial_layr=gat", "model.spatial_layr: unknown key"),
     ("env.robot.radius=-1", "env.robot.radius: must be a positive number"),
     ("collector.backend=mpi", "collector.backend: must be"),
-    ("algorithm.loss=ppo", "algorithm.loss: must be"),
+    ("algorithm.name=ppo", "algorithm.name: unknown algorithm"),  # the loss is the algorithm's
 ])
 def test_bad_config_fails_in_one_line_and_writes_nothing(override, message, tmp_path):
     run_dir = tmp_path / "bad"

@@ -1,0 +1,85 @@
+"""The algorithm registry: typed configs with one-line errors, and a user-registered algorithm trained end to end."""
+
+from dataclasses import dataclass
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from tensordict import TensorDict
+
+from astg_rl.checkpoint import load_checkpoint
+from astg_rl.config import CONFIG_DIR, ConfigError, read_yaml
+from astg_rl.learning import ALGORITHMS, DeepVConfig, DeepVLoss, algorithm_config, register_algorithm, train
+
+
+def compose_cfg(*overrides):
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        return compose("train", overrides=["experiment=smoke", *overrides])
+
+
+def test_shipped_algorithm_yamls_are_valid_and_match_the_spec_schedules():
+    deep_v = algorithm_config(read_yaml(CONFIG_DIR / "algorithm" / "sarl.yaml"))
+    rgl = algorithm_config(read_yaml(CONFIG_DIR / "algorithm" / "rgl.yaml"))
+    sgdqn = algorithm_config(read_yaml(CONFIG_DIR / "algorithm" / "sgdqn.yaml"))
+    assert (deep_v.name, deep_v.planner, deep_v.il_episodes, deep_v.rl_episodes) == ("deep_v", "value", 3000, 10000)
+    assert (rgl.il_episodes, rgl.target_update_episodes) == (2000, 1000)
+    assert (sgdqn.name, sgdqn.planner, sgdqn.imitation, sgdqn.updates_per_episode) == ("double_dqn", "q_topk", False, 50)
+    assert deep_v.epsilon(0) == 0.5 and deep_v.epsilon(2000) == pytest.approx(0.3) and deep_v.epsilon(9000) == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("override,message", [
+    ({"name": "ppo"}, "algorithm.name: unknown algorithm 'ppo'"),
+    ({"il_episode": 20}, "algorithm.il_episode: unknown key"),
+    ({"gamma": "abc"}, "algorithm.gamma: must be a number"),
+    ({"gamma": 2}, "algorithm.gamma: must lie in (0, 1]"),
+    ({"lr": -1}, "algorithm.lr: must be a positive number"),
+    ({"imitation": "maybe"}, "algorithm.imitation: must be true or false"),
+    ({"planner": "beam"}, "algorithm.planner: unknown planner 'beam'"),
+    ({"rl_episodes": 1.5}, "algorithm.rl_episodes: must be an integer"),
+])
+def test_bad_algorithm_keys_fail_in_one_line(override, message):
+    with pytest.raises(ConfigError) as err:
+        algorithm_config({"name": "deep_v", **override})
+    assert str(err.value).startswith(message) and "\n" not in str(err.value)
+
+
+@dataclass
+class HuberVConfig(DeepVConfig):
+    name: str = "huber_v"  # algorithm registry name
+    huber_delta: float = 1.0  # Huber threshold of the TD error
+
+
+class HuberVLoss(DeepVLoss):
+    """Deep V-learning with a Huber loss instead of the MSE."""
+
+    built_with: list = []
+
+    def __init__(self, value_network, discount, delta):
+        super().__init__(value_network, discount)
+        self.delta = delta
+
+    @classmethod
+    def from_config(cls, value_network, discount, cfg):
+        cls.built_with.append(cfg.huber_delta)
+        return cls(value_network, discount, cfg.huber_delta)
+
+    def forward(self, batch):
+        target = self.td_target(batch)
+        value = self.value_network(batch.clone(False)).get("state_value")
+        return TensorDict({"loss_value": torch.nn.functional.huber_loss(value, target, delta=self.delta)}, [])
+
+
+def test_a_user_registered_algorithm_trains_end_to_end(tmp_path, monkeypatch):
+    monkeypatch.setitem(ALGORITHMS, "huber_v", ALGORITHMS["deep_v"])  # restored after the test
+    register_algorithm("huber_v", HuberVConfig, HuberVLoss)
+    run_dir = tmp_path / "huber"
+    summary = train(compose_cfg("model=sarl", "algorithm.name=huber_v", "+algorithm.huber_delta=0.5",
+                                "algorithm.rl_episodes=4", "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
+    assert summary["episodes"] == 4
+    assert HuberVLoss.built_with == [0.5]
+    saved = load_checkpoint(run_dir / "last.pt")["config"]["algorithm"]
+    assert saved["name"] == "huber_v" and saved["huber_delta"] == 0.5
+    with pytest.raises(ConfigError, match="algorithm.huber_dleta: unknown key"):
+        train(compose_cfg("model=sarl", "algorithm.name=huber_v", "+algorithm.huber_dleta=0.5",
+                          f"run_dir={tmp_path / 'typo'}"), tmp_path / "typo")
+    assert not (tmp_path / "typo").exists()
