@@ -9,7 +9,8 @@ from tensordict import TensorDict
 
 from astg_rl.checkpoint import load_checkpoint
 from astg_rl.config import CONFIG_DIR, ConfigError, read_yaml
-from astg_rl.learning import ALGORITHMS, DeepVConfig, DeepVLoss, algorithm_config, register_algorithm, train
+from astg_rl.learning import ALGORITHMS, DeepVConfig, DeepVLoss, algorithm_config, register_algorithm
+from astg_rl.learning.train import train
 
 
 def compose_cfg(*overrides):

@@ -228,7 +228,7 @@ def test_the_readme_composition_example_runs(states):
     from tensordict.nn import TensorDictSequential
 
     from astg_rl.models import CROWD, SPATIAL, TEMPORAL, RobotCentricFeatures, SocialAttention, TemporalGraph, ValueHead
-    from astg_rl.models.features import ROBOT_FEATURES
+    from astg_rl.models.features import ROBOT_DIM, ROBOT_FEATURES
 
     env, td = states
     astg = TensorDictSequential(
@@ -236,7 +236,7 @@ def test_the_readme_composition_example_runs(states):
         SpatialGraph(layer=make_graph_layer("gatv2", 64, 64)),
         TemporalGraph(),
         SocialAttention([SPATIAL, TEMPORAL], embedding_dim=96),
-        ValueHead([ROBOT_FEATURES, CROWD], in_dim=5 + 96),
+        ValueHead([ROBOT_FEATURES, CROWD], in_dim=ROBOT_DIM + 96),
     )
     assert astg(lookahead(td, env.actions, env.params))["state_value"].shape == (4, 81, 1)
     assert sum(p.numel() for p in astg.parameters()) > 0

@@ -11,7 +11,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from astg_rl.io import atomic_write
 
-FORMAT = 1  # bump when the checkpoint layout changes
+FORMAT = 2  # bump when the checkpoint layout changes (2: typed algorithm section with a registry name)
 MUST_MATCH = ("env", "model", "algorithm", "seed")  # config sections a checkpoint is bound to
 
 

@@ -78,34 +78,48 @@ def check_sizes(key: str, sizes: Any) -> None:
 
 # -------------------------------------------------------------------- typed dataclasses
 def _type_name(tp: Any) -> str:
+    """How an annotation reads in an error message: "an integer", "a list of 2 numbers", "null"."""
+    names = {int: "an integer", float: "a number", bool: "true or false", str: "a string", dict: "a mapping",
+             type(None): "null"}
+    if tp in names:
+        return names[tp]
+    if typing.get_origin(tp) is tuple:
+        args = typing.get_args(tp)
+        plural = {int: "integers", float: "numbers", str: "strings", bool: "booleans"}
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"a list of {plural.get(args[0], _type_name(args[0]))}"
+        if len(set(args)) == 1:
+            return f"a list of {len(args)} {plural.get(args[0], _type_name(args[0]))}"
+        return f"a list of {len(args)} values"
+    if typing.get_origin(tp) is dict:
+        return "a mapping"
     return getattr(tp, "__name__", str(tp).replace("typing.", ""))
 
 
 def _coerce(key: str, value: Any, tp: Any) -> Any:
     """``value`` checked against the annotation ``tp`` (int, float, bool, str, dict, tuple[...],
-    ``X | None``); ints become floats where a float is asked for, lists become tuples."""
+    ``X | None``); ints become floats where a float is asked for, lists become tuples where a tuple is."""
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         options = typing.get_args(tp)
         if value is None and type(None) in options:
             return None
-        errors = []
         for option in options:
             if option is type(None):
                 continue
             try:
                 return _coerce(key, value, option)
-            except ConfigError as err:
-                errors.append(err)
+            except ConfigError:
+                pass
         raise ConfigError(f"{key}: must be {' or '.join(_type_name(o) for o in options)}, got {value!r}")
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key}: must be a list, got {value!r}")
+            raise ConfigError(f"{key}: must be {_type_name(tp)}, got {value!r}")
         args = typing.get_args(tp)
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_coerce(key, v, args[0]) for v in value)
         if len(args) != len(value):
-            raise ConfigError(f"{key}: must be a list of {len(args)} values, got {value!r}")
+            raise ConfigError(f"{key}: must be {_type_name(tp)}, got {value!r}")
         return tuple(_coerce(key, v, a) for v, a in zip(value, args))
     if tp is Any:
         return value
@@ -136,8 +150,8 @@ def build_dataclass(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
     """Instantiates dataclass ``cls`` from ``data``, recursing into nested dataclass fields.
 
     An unknown key, or a value that does not match the field's annotation, raises
-    :class:`ConfigError` naming ``prefix.key``. Lists become tuples, ints become floats where the
-    field is a float. Range checks are the dataclass's own ``validate``.
+    :class:`ConfigError` naming ``prefix.key``. Lists become tuples where the field is a tuple, ints
+    become floats where it is a float. Range checks are the dataclass's own ``validate``.
     """
     if not isinstance(data, Mapping):
         raise ConfigError(f"{prefix or 'config'}: expected a mapping, got {type(data).__name__}")
@@ -168,7 +182,7 @@ def deep_update(target: dict[str, Any], source: Mapping[str, Any]) -> dict[str, 
     return target
 
 
-def nest_dotted(overrides: Mapping[str, Any], prefix: str = "env") -> dict[str, Any]:
+def nest_dotted(overrides: Mapping[str, Any], prefix: str) -> dict[str, Any]:
     """{"robot.radius": 0.4, "n_dynamic": 10} -> {"robot": {"radius": 0.4}, "n_dynamic": 10}."""
     nested: dict[str, Any] = {}
     for dotted, value in overrides.items():

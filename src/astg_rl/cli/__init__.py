@@ -8,7 +8,7 @@
 | ``astg-bench-models`` | :mod:`astg_rl.cli.bench_models` |
 | ``astg-bench-train`` | :mod:`astg_rl.cli.bench_train` |
 
-A known error (bad config, corrupt checkpoint, a crowd that cannot be placed) ends every command
+A known error (bad config, corrupt checkpoint, a crowd that cannot be placed) ends each of them
 with one line ``<command>: <problem>`` on stderr and exit code 2 (:func:`one_line_errors`).
 """
 

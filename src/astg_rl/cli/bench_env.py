@@ -17,7 +17,9 @@ import time
 
 import torch
 
+from astg_rl.cli import one_line_errors
 from astg_rl.envs.crowd_nav import CrowdNavEnv
+
 
 REFERENCE_STEPS_PER_S = {5: 6500.0, 15: 550.0}  # CrowdNav's simulator, same machine, one world
 
@@ -32,16 +34,17 @@ def steps_per_second(batch: int, n: int, seconds: float, seed: int = 0) -> float
     gen = torch.Generator().manual_seed(seed)
     td = env.reset()
     for _ in range(3):  # warm-up
-        _, td = env.step_and_maybe_reset(td.set("action", torch.randint(0, 81, (batch,), generator=gen)))
+        _, td = env.step_and_maybe_reset(td.set("action", torch.randint(0, env.cfg.action_count, (batch,), generator=gen)))
     steps, start = 0, time.perf_counter()
     while True:
-        _, td = env.step_and_maybe_reset(td.set("action", torch.randint(0, 81, (batch,), generator=gen)))
+        _, td = env.step_and_maybe_reset(td.set("action", torch.randint(0, env.cfg.action_count, (batch,), generator=gen)))
         steps += 1
         elapsed = time.perf_counter() - start
         if elapsed >= seconds and steps >= 5:
             return steps * batch / elapsed
 
 
+@one_line_errors("astg-bench-env")
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     parser = argparse.ArgumentParser(prog="astg-bench-env", description=__doc__.split("\n\n")[0])

@@ -20,9 +20,11 @@ import time
 
 import torch
 
+from astg_rl.cli import one_line_errors
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.dynamics import lookahead
 from astg_rl.models.factory import MODELS, make_model, parameter_count
+
 
 CROWDNAV_SARL_TRAIN_STEP_MS = 6.5
 
@@ -76,6 +78,7 @@ def bench_train_step(name: str, n: int, repeats: int, compile: bool = False) -> 
     return _timed(step, repeats)
 
 
+@one_line_errors("astg-bench-models")
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     parser = argparse.ArgumentParser(prog="astg-bench-models", description=__doc__.split("\n\n")[0])

@@ -20,8 +20,11 @@ from pathlib import Path
 import torch
 from hydra import compose, initialize_config_dir
 
+from astg_rl.cli import one_line_errors
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.train import train
+from astg_rl.models.factory import MODELS
+
 
 CROWDNAV_SARL_PROTOCOL_H = 9.0
 
@@ -56,10 +59,11 @@ def run_one(model: str, episodes: int, env_batch: int, seed: int) -> dict[str, f
             "rl_update": rl_update, "full_h": sum(full.values()) / 3600, **{f"full_{k}_h": v / 3600 for k, v in full.items()}}
 
 
+@one_line_errors("astg-bench-train")
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     parser = argparse.ArgumentParser(prog="astg-bench-train", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--models", nargs="+", default=["sarl", "astg"])
+    parser.add_argument("--models", nargs="+", default=["sarl", "astg"], choices=sorted(MODELS))
     parser.add_argument("--episodes", type=int, default=100, help="IL and RL episodes timed per model")
     parser.add_argument("--env-batch", type=int, default=16, help="worlds collected in parallel")
     parser.add_argument("--seed", type=int, default=0)

@@ -69,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="also render this test episode for every method")
     parser.add_argument("--render-scenario", default="5", help="suite column of the rendered episode")
     parser.add_argument("--render-only", action="store_true", help="write the renders only, no evaluation")
+    parser.add_argument("--no-gif", action="store_true", help="render the side-by-side PNG only")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
@@ -108,7 +109,7 @@ def _main(args: argparse.Namespace) -> int:
         rollouts = {m.name: record_episode(m, base, render_label, args.render, args.seed) for m in methods}
         stem = out / f"episode{args.render}_{render_label.label.replace('+', 'p')}"
         render_png(rollouts, f"{stem}.png")  # time marks from each rollout's own Δt
-        for name, rollout in rollouts.items():
+        for name, rollout in ({} if args.no_gif else rollouts).items():
             render_gif(rollout, f"{stem}_{name}.gif", title=name)
     print(f"\nwritten to {out}/")
     return 0

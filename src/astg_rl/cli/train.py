@@ -11,9 +11,8 @@ The run itself is :func:`astg_rl.learning.train.train`; this module is the Hydra
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import sys
+from pathlib import Path
 
 import hydra
 import torch

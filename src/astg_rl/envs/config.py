@@ -208,5 +208,5 @@ def load_env_config(name_or_path: str = "default", overrides: Mapping[str, Any] 
     ``overrides`` maps dotted keys to values, e.g. ``{"n_dynamic": 10, "robot.radius": 0.4}``.
     """
     data = load_group_yaml("env", name_or_path)
-    deep_update(data, nest_dotted(overrides or {}))
+    deep_update(data, nest_dotted(overrides or {}, "env"))
     return EnvConfig.from_dict(data)

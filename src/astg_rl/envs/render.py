@@ -43,6 +43,8 @@ class Episode:
         last = int(done.nonzero()[0]) + 1 if done.any() else done.numel()
         rollout = rollout[:last]
         if time_step is None:
+            if rollout.get("time", None) is None or rollout.get(("next", "time"), None) is None:
+                raise ValueError("render: the rollout has no 'time' entries; pass time_step")
             time_step = float(rollout.get(("next", "time"))[0] - rollout.get("time")[0])
         self.time_step = time_step
         self.robot = torch.cat([rollout.get(("robot", "state")), rollout.get(("next", "robot", "state"))[-1:]]).numpy()

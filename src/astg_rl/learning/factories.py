@@ -38,7 +38,8 @@ def make_loss(cfg: TrainConfig, model):
     return make_algorithm_loss(cfg.algorithm, model, cfg.env.step_discount(cfg.algorithm.gamma))
 
 
-def make_optimizer(cfg: TrainConfig, loss, lr: float) -> torch.optim.Optimizer:
+def make_optimizer(loss, lr: float) -> torch.optim.Optimizer:
+    """Fused Adam over the loss's online parameters."""
     return torch.optim.Adam(loss.online_parameters(), lr=lr, fused=True)
 
 

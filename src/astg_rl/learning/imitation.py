@@ -20,7 +20,6 @@ from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS
 from astg_rl.policies.baselines import make_baseline
 
-STATE_KEYS = OBSERVATION_KEYS  # what a demonstration keeps of each state
 VALUE_TARGET = "value_target"  # [N, 1]
 
 
@@ -41,7 +40,7 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
 
     The worlds are episodes ``first_episode, first_episode + 1, ...`` of ``phase``, run ``batch_size``
     at a time, each to its end (finished worlds idle until the batch is done), so the data do not
-    depend on ``batch_size``. Returns a flat TensorDict [N] of STATE_KEYS, "value_target" and "episode",
+    depend on ``batch_size``. Returns a flat TensorDict [N] of OBSERVATION_KEYS, "value_target" and "episode",
     ordered by episode and time.
     """
     demo_cfg = EnvConfig.from_dict({**dataclasses.asdict(cfg), "action_mode": "continuous"})
@@ -55,7 +54,7 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
         steps, finished = [], torch.zeros(batch_size, dtype=torch.bool)
         while not finished.all():
             stepped = env.step(policy(td))
-            steps.append(stepped.select(*STATE_KEYS, ("info", "episode"), ("next", "reward"), ("next", "done"),
+            steps.append(stepped.select(*OBSERVATION_KEYS, ("info", "episode"), ("next", "reward"), ("next", "done"),
                                         ("next", "info", "event")).clone())
             finished |= stepped.get(("next", "done")).squeeze(-1)
             td = step_mdp(stepped)
@@ -67,7 +66,7 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
             end = int(length[b]) - 1
             if int(chunk.get(("next", "info", "event"))[b, end]) not in (EVENT_SUCCESS, EVENT_COLLISION):
                 continue
-            part = chunk[b, : end + 1].select(*STATE_KEYS).clone()
+            part = chunk[b, : end + 1].select(*OBSERVATION_KEYS).clone()
             part.set(VALUE_TARGET, values[b, : end + 1].unsqueeze(-1))
             part.set("episode", chunk.get(("info", "episode"))[b, : end + 1])
             kept.append(part)

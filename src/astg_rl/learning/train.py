@@ -1,7 +1,7 @@
 """Deep V-learning of a crowd-navigation value network (SPEC §2): one run, top to bottom.
 
-Sections: config and run folder, components, resume, imitation, collector, main loop (collect a
-round, then the updates its finished episodes earn; validate; checkpoint), final test. Collection
+Sections: config and run folder, components (the collector included), resume, imitation, main loop
+(collect a round, then the updates its finished episodes earn; validate; checkpoint), final test. Collection
 runs in rounds: every round resets all worlds and collects env_batch × max_steps steps, so a
 checkpoint taken between rounds holds everything the next round depends on, and a resumed run
 continues exactly as an uninterrupted one. The entry point is ``astg-train`` (:mod:`astg_rl.cli.train`).
@@ -47,12 +47,15 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     weights = getattr(model, "_orig_mod", model)  # torch.compile wraps the module; checkpoints hold the plain one
     actor = make_actor(cfg, model, CrowdNavEnv(cfg.env, batch_size=1))
     loss = make_loss(cfg, model)
-    optim = make_optimizer(cfg, loss, alg.lr)
+    optim = make_optimizer(loss, alg.lr)
     target_copy = make_target_copy(cfg, loss)
     buffer = make_buffer(cfg)
     log = RunLogger(run_dir, cfg.logger, resolved, resume_state=None if state is None else state.get("logger"))
     counters = {"episodes": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
     best: dict[str, float] | None = None
+    # built before any state is restored: building runs the actor once, which draws from its generator
+    collector = make_collector(cfg, actor)
+    sync = cfg.collector.backend == "sync"
 
     # -- resume: every piece of state the next round depends on
     if state is not None:
@@ -65,6 +68,8 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
         counters, best = state["counters"], state["best"]
         torch.set_rng_state(state["torch_rng"])
         actor.generator.set_state(state["actor_rng"])
+        if state.get("env_counters") is not None and sync:
+            collector.env.load_episode_counters(state["env_counters"])
 
     def checkpoint(env_counters: dict[str, int] | None) -> None:
         save_checkpoint(run_dir / LAST, {
@@ -89,11 +94,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
         counters["il_done"] = True
         checkpoint(None)
 
-    # -- collector
-    collector = make_collector(cfg, actor)
-    sync = cfg.collector.backend == "sync"
-    if state is not None and state.get("env_counters") is not None and sync:
-        collector.env.load_episode_counters(state["env_counters"])
+    # -- main loop: one round = collect, then the updates its finished episodes earn
     bar = tqdm(total=alg.rl_episodes, initial=min(counters["episodes"], alg.rl_episodes), desc="RL episodes",
                disable=not cfg.progress, leave=False)
 
@@ -104,8 +105,6 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     next_val = next_multiple(alg.val_every_episodes)
     iterator = iter(collector)
     autocast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16)
-
-    # -- main loop: one round = collect, then the updates its finished episodes earn
     while counters["episodes"] < alg.rl_episodes:
         actor.epsilon = alg.epsilon(counters["episodes"])
         if not sync:

@@ -14,12 +14,12 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
 from astg_rl.config import ConfigError, check_positive_int, check_sizes
+from astg_rl.envs.config import EnvConfig
 from astg_rl.models.blocks import ROBOT_NODE, STATE_VALUE, crowd_graph_nodes
 from astg_rl.models.common import mlp
 from astg_rl.models.features import (
     FULL_ROBOT_DIM, HUMAN_FEATURES, HUMAN_STATE_DIM, MASK, RobotCentricFeatures, full_robot_state,
 )
-from astg_rl.envs.config import EnvConfig
 from astg_rl.models.layers import make_graph_layer
 
 ACTION_VALUE = "action_value"  # [..., A]
