@@ -6,7 +6,7 @@ import torch
 
 from astg_rl.envs.config import ConfigError, EnvConfig
 from astg_rl.envs.crowd_nav import STATE_KEYS, CrowdNavEnv
-from astg_rl.envs.scenarios import PlacementError, sample_world
+from astg_rl.envs.scenarios import PlacementError, draw_world, sample_world
 
 
 def _all_points(cfg, world):
@@ -228,5 +228,41 @@ def test_a_failed_placement_does_not_use_up_episode_indices(monkeypatch):
 
 
 def test_too_dense_crowds_fail_at_construction():
+    # 35 bodies of 0.3 m with 0.2 m clearance do not fit the 4 m circle's 25 m, however often redrawn
+    with pytest.raises(PlacementError, match="whole-world draws"):
+        CrowdNavEnv(batch_size=1, scenario="circle_crossing", n_dynamic=35, placement={"max_tries": 100,
+                                                                                        "max_world_tries": 5})
+
+
+# Worlds whose first draw leaves a human unplaced (15 dynamic humans on the 4 m circle), found with
+# astg-check-worlds: they used to raise PlacementError, killing training and the 15-human column.
+UNLUCKY_15 = [(0, "train", 807), (0, "train", 1103), (0, "train", 2317), (1, "test", 918), (5, "test", 506),
+              (6, "test", 188), (6, "test", 358), (6, "test", 688)]
+
+
+@pytest.mark.parametrize("seed,phase,episode", UNLUCKY_15)
+def test_a_world_that_does_not_fit_at_first_is_drawn_again_from_its_own_stream(seed, phase, episode):
+    cfg = EnvConfig.from_dict({"scenario": "circle_crossing", "n_dynamic": 15, "seed": seed})
+    once = EnvConfig.from_dict({**cfg.to_dict(), "placement": {**cfg.to_dict()["placement"], "max_world_tries": 1}})
     with pytest.raises(PlacementError):
-        CrowdNavEnv(batch_size=1, scenario="circle_crossing", n_dynamic=19)
+        sample_world(once, phase, episode)  # the first draw fails
+    world, draws = draw_world(cfg, phase, episode)
+    assert draws == 2
+    again = sample_world(cfg, phase, episode)  # a function of (seed, phase, episode) only
+    assert np.array_equal(world.dynamic_start, again.dynamic_start)
+    gaps = np.linalg.norm(world.dynamic_start[:, None] - world.dynamic_start[None], axis=-1)
+    assert (gaps[~np.eye(15, dtype=bool)] >= 0.8 - 1e-9).all()
+
+
+def test_worlds_that_fit_at_the_first_draw_are_unchanged_by_redrawing():
+    cfg = EnvConfig.from_dict({"scenario": "circle_crossing", "n_dynamic": 15, "seed": 0})
+    once = EnvConfig.from_dict({**cfg.to_dict(), "placement": {**cfg.to_dict()["placement"], "max_world_tries": 1}})
+    for episode in range(20):
+        assert np.array_equal(sample_world(cfg, "train", episode).dynamic_start,
+                              sample_world(once, "train", episode).dynamic_start)
+
+
+def test_a_15_human_training_run_gets_past_an_unlucky_world():
+    env = CrowdNavEnv(batch_size=4, scenario="circle_crossing", n_dynamic=15, phase="train")
+    env.set_phase("train", 805)
+    assert env.reset().get(("info", "episode")).tolist() == [805, 806, 807, 808]

@@ -7,6 +7,7 @@
 | ``astg-bench-env`` | :mod:`astg_rl.cli.bench_env` |
 | ``astg-bench-models`` | :mod:`astg_rl.cli.bench_models` |
 | ``astg-bench-train`` | :mod:`astg_rl.cli.bench_train` |
+| ``astg-check-worlds`` | :mod:`astg_rl.cli.check_worlds` |
 
 A known error (bad config, corrupt checkpoint, a crowd that cannot be placed) ends each of them
 with one line ``<command>: <problem>`` on stderr and exit code 2 (:func:`one_line_errors`).

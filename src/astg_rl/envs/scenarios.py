@@ -3,7 +3,9 @@
 A scenario turns a NumPy generator into a :class:`World` (dynamic starts and goals, static
 positions). Every scenario has ``n`` circle-crossing dynamic humans; its static humans are placed
 after them with the same clearance test against every start and goal already placed (the robot's
-included). Placement that keeps failing raises :class:`PlacementError` after ``max_tries`` redraws.
+included). A human that cannot be placed within ``max_tries`` draws makes the whole world be drawn
+again from the episode's own stream (:func:`sample_world`); a crowd that never fits raises
+:class:`PlacementError`.
 
 Add a scenario with a subclass of :class:`Scenario` and :func:`register_scenario`.
 """
@@ -269,6 +271,25 @@ def episode_rng(seed: int, phase: str, episode: int) -> np.random.Generator:
 
 
 def sample_world(cfg: EnvConfig, phase: str, episode: int) -> World:
-    """The fixed world of episode ``episode`` of ``phase`` under ``cfg``."""
-    return SCENARIOS[cfg.scenario].sample(episode_rng(cfg.seed, phase, episode), cfg)
+    """The fixed world of episode ``episode`` of ``phase`` under ``cfg``.
+
+    When a human cannot be placed (``placement.max_tries`` draws), the whole world is drawn again from
+    the same episode stream, up to ``placement.max_world_tries`` times (as CrowdNav redraws until a
+    world fits): the world stays a function of (seed, phase, episode), and a world that fits at the
+    first draw is unchanged. A crowd that fails every redraw raises :class:`PlacementError`.
+    """
+    return draw_world(cfg, phase, episode)[0]
+
+
+def draw_world(cfg: EnvConfig, phase: str, episode: int) -> tuple[World, int]:
+    """:func:`sample_world` and the number of whole-world draws it took (1 when the first one fits)."""
+    scenario, rng = SCENARIOS[cfg.scenario], episode_rng(cfg.seed, phase, episode)
+    tries = cfg.placement.max_world_tries
+    for attempt in range(1, tries + 1):
+        try:
+            return scenario.sample(rng, cfg), attempt
+        except PlacementError as err:
+            if attempt == tries:
+                raise PlacementError(f"{err} (episode {episode} of {phase!r}, {tries} whole-world draws)") from None
+    raise AssertionError("unreachable")
 

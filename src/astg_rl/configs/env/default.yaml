@@ -39,4 +39,5 @@ placement:
   row_spacing: 0.7         # centre spacing inside a row of row3and2 (m)
   row_gap: 1.5             # distance between the two rows of row3and2 (m)
   concave_radius: 1.2      # half-circle radius of concave5 (m)
-  max_tries: 1000          # redraws per human or formation before placement fails with an error
+  max_tries: 1000          # redraws per human or formation before the whole world is drawn again
+  max_world_tries: 100     # whole-world draws (same episode stream) before placement fails with an error
