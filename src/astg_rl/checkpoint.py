@@ -3,6 +3,7 @@ evaluation reads them)."""
 
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +32,13 @@ def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -
     if not path.is_file():
         raise CheckpointError(f"checkpoint {str(path)!r}: no such file")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
+        state = torch.load(path, map_location="cpu", weights_only=True)  # plain containers only: no code runs
+    except pickle.UnpicklingError as err:
+        if "weights only" in str(err).lower():
+            raise CheckpointError(f"checkpoint {str(path)!r} holds objects other than tensors and plain containers; "
+                                  f"refused (a checkpoint is loaded with weights_only=True, never as code)") from None
+        raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or not a checkpoint "
+                              f"({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
     except Exception as err:  # torch raises several types for truncated or foreign files
         raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or not a checkpoint "
                               f"({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None

@@ -9,7 +9,8 @@
 | ``astg-bench-train`` | :mod:`astg_rl.cli.bench_train` |
 | ``astg-check-worlds`` | :mod:`astg_rl.cli.check_worlds` |
 
-A known error (bad config, corrupt checkpoint, a crowd that cannot be placed) ends each of them
+A known error (bad config, corrupt checkpoint, a crowd that cannot be placed, a file that cannot be
+written) ends each of them
 with one line ``<command>: <problem>`` on stderr and exit code 2 (:func:`one_line_errors`).
 """
 
@@ -22,8 +23,9 @@ from typing import Callable
 from astg_rl.checkpoint import CheckpointError
 from astg_rl.config import ConfigError
 from astg_rl.envs.scenarios import PlacementError
+from astg_rl.io import WriteError
 
-KNOWN_ERRORS = (ConfigError, CheckpointError, PlacementError)
+KNOWN_ERRORS = (ConfigError, CheckpointError, PlacementError, WriteError)
 EXIT_BAD_INPUT = 2
 
 

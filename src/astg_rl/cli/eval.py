@@ -33,7 +33,7 @@ from astg_rl.eval.suite import (
     SCENARIO_LABELS, baseline_method, evaluate, record_episode, select_scenarios, trained_method,
 )
 from astg_rl.eval.tables import COLUMNS, RATE_METRICS, grouped_table, metrics_table
-from astg_rl.io import atomic_write, write_json
+from astg_rl.io import atomic_write, ensure_writable, write_json
 from astg_rl.policies.baselines import BASELINES
 
 
@@ -100,6 +100,7 @@ def _main(args: argparse.Namespace) -> int:
         raise ConfigError(f"methods: two methods share a name in {names}; rename a run folder")
     render_label = None if args.render is None else select_scenarios([args.render_scenario])[0]
     out = Path(args.out or f"results/eval-{time.strftime('%Y%m%d-%H%M%S')}")
+    ensure_writable(str(out))  # before the evaluation, not after it
     if not args.render_only:
         start = time.perf_counter()
         results = evaluate(methods, base, scenarios, args.episodes, args.batch, args.seed,

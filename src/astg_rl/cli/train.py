@@ -11,12 +11,16 @@ The run itself is :func:`astg_rl.learning.train.train`; this module is the Hydra
 
 from __future__ import annotations
 
+import os
+import re
 import sys
 from pathlib import Path
 
 import hydra
 import torch
+from hydra.errors import HydraException, OverrideParseException
 from omegaconf import DictConfig
+from omegaconf.errors import OmegaConfBaseException
 
 from astg_rl.cli import one_line_errors
 from astg_rl.config import CONFIG_DIR
@@ -42,10 +46,39 @@ def _train(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> int:
     return 0
 
 
+def hydra_error_line(err: BaseException) -> str:
+    """Hydra's (or OmegaConf's) multi-line report of a bad override as one ``key: problem`` line."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    cause = err.__cause__ if err.__cause__ is not None else err.__context__
+    cause_line = next((line.strip() for line in str(cause).splitlines() if line.strip()), "") if cause else ""
+    first = lines[0] if lines else type(err).__name__
+    if isinstance(err, OverrideParseException):
+        return f"{err.override}: not a valid override ({first})"
+    match = re.match(r"Could not override '([^']+)'", first)
+    if match:
+        key = match.group(1)
+        hint = f"; to add a key use +{key}=..." if "not in struct" in cause_line else ""
+        return f"{key}: {cause_line or 'cannot be overridden'}{hint}"
+    match = re.search(r"Could not find '([^']+)'", first)
+    if match:
+        listed = lines[1:lines.index("Config search path:")] if "Config search path:" in lines else lines[1:]
+        options = [line for line in listed if not line.startswith("Available")]
+        return f"{match.group(1).replace('/', '=', 1)}: no such config; available: {', '.join(options)}"
+    return first if cause_line in ("", first) else f"{first} ({cause_line})"
+
+
 def main() -> None:
     """Console entry point (``astg-train``)."""
     torch.set_num_threads(1)
-    _hydra_main()
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # let Hydra's own errors reach us, to report them in one line
+    try:
+        _hydra_main()
+    except (HydraException, OmegaConfBaseException) as err:
+        print(f"astg-train: {hydra_error_line(err)}", file=sys.stderr)
+        sys.exit(2)
+    except OSError as err:  # e.g. Hydra creating a run folder where none can be made
+        print(f"astg-train: {getattr(err, 'filename', None) or 'run_dir'}: {err.strerror or err}", file=sys.stderr)
+        sys.exit(2)
 
 
 if __name__ == "__main__":

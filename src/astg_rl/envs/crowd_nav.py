@@ -71,6 +71,16 @@ def make_env_config(cfg: EnvConfig | Mapping[str, Any] | None = None, **override
     return EnvConfig.from_dict(cfg, **overrides)
 
 
+def episode_indices(episodes: torch.Tensor | Sequence[int]) -> list[int]:
+    """Episode indices as a list of ints, or ConfigError for a negative or non-integral one."""
+    values = torch.as_tensor(episodes).reshape(-1)
+    if values.dtype == torch.bool or (values.dtype.is_floating_point and not torch.equal(values, values.round())):
+        raise ConfigError(f"episodes: must be integer indices, got {values.tolist()}")
+    if values.numel() and int(values.min()) < 0:
+        raise ConfigError(f"episodes: must be >= 0, got {values.tolist()}")
+    return [int(e) for e in values.tolist()]
+
+
 class CrowdNavEnv(EnvBase):
     """Batched CrowdNav simulator as a TorchRL environment.
 
@@ -174,7 +184,7 @@ class CrowdNavEnv(EnvBase):
             start = self._counters[self.phase]
             episodes = list(range(start, start + len(worlds)))
         else:
-            episodes = [int(e) for e in torch.as_tensor(episodes).reshape(-1).tolist()]
+            episodes = episode_indices(episodes)
             if len(episodes) != len(worlds):
                 raise ConfigError(f"episodes: {len(episodes)} indices given for {len(worlds)} worlds to reset")
 
@@ -251,10 +261,13 @@ class CrowdNavEnv(EnvBase):
             if b and (int(action.min()) < 0 or int(action.max()) >= self.actions.shape[0]):
                 raise ConfigError(f"action: indices must lie in 0..{self.actions.shape[0] - 1}, got "
                                   f"{int(action.min())}..{int(action.max())}")
-            return self.actions[action]
+            return self.actions[action.long()]  # any integer dtype (uint8 would otherwise index as a mask)
         if tuple(action.shape) != (b, 2):
             raise ConfigError(f"action: expected velocities of shape [{b}, 2], got {list(action.shape)}")
-        return clip_speed(action.to(torch.float32), self.cfg.robot.v_pref)
+        velocity = action.to(torch.float32)
+        if not torch.isfinite(velocity).all():
+            raise ConfigError(f"action: velocities must be finite numbers, got {velocity[~torch.isfinite(velocity).all(-1)].tolist()}")
+        return clip_speed(velocity, self.cfg.robot.v_pref)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         robot, humans, goal, static, mask, info, step, action = (

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
+from astg_rl.config import ConfigError
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_NAMES
 
@@ -80,7 +81,7 @@ class CrowdNavGymEnv(gymnasium.Env):
         if self._td is None:
             raise RuntimeError("CrowdNavGymEnv.step called before reset")
         if self.env.cfg.action_mode == "discrete":
-            act = torch.tensor([int(action)], dtype=torch.int64)
+            act = torch.tensor([discrete_index(action)], dtype=torch.int64)
         else:
             act = torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, 2)
         td = self._td.clone(False)
@@ -89,6 +90,16 @@ class CrowdNavGymEnv(gymnasium.Env):
         self._td = nxt
         return (self._observation(), float(nxt.get("reward")[0, 0]), bool(nxt.get("terminated")[0, 0]),
                 bool(nxt.get("truncated")[0, 0]), self._info())
+
+
+def discrete_index(action) -> int:
+    """One integer action index (a Python or NumPy int, or an integral float); ConfigError otherwise."""
+    value = np.asarray(action)
+    integral = value.dtype.kind in "iu" or (value.dtype.kind == "f" and np.isfinite(value).all()
+                                            and (value == np.round(value)).all())
+    if value.size != 1 or not integral:
+        raise ConfigError(f"action: expected one integer action index, got {action!r}")
+    return int(value.reshape(-1)[0])
 
 
 def register() -> None:

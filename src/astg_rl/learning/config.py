@@ -117,6 +117,9 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
     if not isinstance(sections["env"], Mapping):
         raise ConfigError("env: expected a mapping of env keys")
     cfg.env = EnvConfig.from_dict({**sections["env"], "seed": cfg.seed})
+    if cfg.env.action_mode != "discrete":
+        raise ConfigError(f"env.action_mode: training needs discrete actions (the lookahead actor scores the "
+                          f"env's action table), got {cfg.env.action_mode!r}")
     if not isinstance(sections["model"], Mapping):
         raise ConfigError("model: expected a mapping of model keys")
     model_config(sections["model"])  # raises on a bad key or value

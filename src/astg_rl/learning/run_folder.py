@@ -1,7 +1,12 @@
-"""The run folder: a fresh run writes its resolved config; a resumed run reads it and its last checkpoint.
+"""The run folder: a fresh run writes its resolved config; a resumed run reads it and its checkpoints.
 
 A run folder describes itself: ``config.yaml`` (the resolved config), ``last.pt`` (everything a
 resume needs), ``best.pt`` (the best validated weights), ``log.csv`` and ``summary.json``.
+
+Nothing is written before everything has been checked: :func:`prepare_run` validates the config, the
+folder and (on resume) every checkpoint without writing; :func:`start_run` writes ``config.yaml``
+once the trainer has built its components. So a bad config, a folder that holds another run or a
+corrupt checkpoint leaves the folder byte for byte as it was.
 """
 
 from __future__ import annotations
@@ -9,42 +14,76 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
+import yaml
 from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
-from astg_rl.checkpoint import load_checkpoint, save_checkpoint
+from astg_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError
-from astg_rl.io import atomic_write
+from astg_rl.io import atomic_write, ensure_writable
 from astg_rl.learning.config import TrainConfig, train_config
 
-LAST, BEST, CONFIG = "last.pt", "best.pt", "config.yaml"
+LAST, BEST, CONFIG, LOG, SUMMARY = "last.pt", "best.pt", "config.yaml", "log.csv", "summary.json"
+RUN_FILES = (CONFIG, LAST, BEST, LOG, SUMMARY)
 
 
 def prepare_run(raw: Mapping[str, Any], run_dir: Path,
                 overrides: list[str]) -> tuple[dict[str, Any], TrainConfig, dict | None]:
-    """(resolved config mapping, typed config, last checkpoint or None) for ``run_dir``.
+    """(resolved config mapping, typed config, last checkpoint or None) for ``run_dir``; writes nothing.
 
-    ``raw`` is the resolved config. A fresh run validates it and writes ``config.yaml``; a resume
-    (``raw["resume"]`` set) takes the config from the folder and loads ``last.pt`` when it exists.
+    ``raw`` is the resolved config. A fresh run validates it and refuses a folder that holds run
+    files; a resume (``raw["resume"]`` set) takes the config from the folder, loads ``last.pt`` when
+    it exists and checks ``best.pt``.
     """
     if raw.get("resume"):
         extra = [o for o in overrides if not o.startswith("resume=")]
         if extra:
             raise ConfigError(f"resume: a resumed run takes its config from its folder; drop {extra}")
-        saved = run_dir / CONFIG
-        if not saved.is_file():
-            raise ConfigError(f"resume: {str(run_dir)!r} is not a run folder (no config.yaml)")
-        resolved = OmegaConf.to_container(OmegaConf.load(saved), resolve=True)
+        resolved = read_config(run_dir)
         cfg = train_config(resolved)
-        last = run_dir / LAST
-        state = load_checkpoint(last, expect=resolved) if last.exists() else None
+        ensure_writable(str(run_dir))
+        state = load_checkpoint(run_dir / LAST, expect=resolved) if (run_dir / LAST).exists() else None
+        if (run_dir / BEST).exists():
+            load_checkpoint(run_dir / BEST, expect=resolved)  # the final test needs it: fail now, not then
         return resolved, cfg, state
     resolved = {**raw, "resume": None}
     cfg = train_config(resolved)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if (run_dir / LAST).exists():
-        raise ConfigError(f"run_dir: {str(run_dir)!r} already holds a run; use resume={run_dir} to continue it")
-    atomic_write(str(run_dir / CONFIG), lambda p: OmegaConf.save(OmegaConf.create(resolved), p))
+    held = [name for name in RUN_FILES if (run_dir / name).exists()]
+    if held:
+        raise ConfigError(f"run_dir: {str(run_dir)!r} already holds a run ({', '.join(held)}); "
+                          f"use resume={run_dir} to continue it, or another run_dir")
+    ensure_writable(str(run_dir))
     return resolved, cfg, None
+
+
+def read_config(run_dir: Path) -> dict[str, Any]:
+    """The resolved config saved in a run folder, or ConfigError saying why it cannot be read."""
+    saved = run_dir / CONFIG
+    if not saved.is_file():
+        raise ConfigError(f"resume: {str(run_dir)!r} is not a run folder (no config.yaml)")
+    try:
+        data = OmegaConf.to_container(OmegaConf.load(saved), resolve=True)
+    except (OmegaConfBaseException, yaml.YAMLError, UnicodeDecodeError) as err:
+        raise ConfigError(f"resume: {str(saved)!r} is not a readable config "
+                          f"({str(err).strip().splitlines()[0][:120]})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"resume: {str(saved)!r} is not a config mapping")
+    return data
+
+
+def start_run(run_dir: Path, resolved: Mapping[str, Any], fresh: bool) -> None:
+    """Writes ``config.yaml`` of a fresh run (the first file of its folder)."""
+    if fresh:
+        atomic_write(str(run_dir / CONFIG), lambda p: OmegaConf.save(OmegaConf.create(dict(resolved)), p))
+
+
+def restore(component, state: Mapping[str, Any], key: str, path: Path) -> None:
+    """``component.load_state_dict(state[key])``, or CheckpointError if the checkpoint does not fit it."""
+    try:
+        component.load_state_dict(state[key])
+    except (KeyError, RuntimeError, ValueError, TypeError) as err:
+        raise CheckpointError(f"checkpoint {str(path)!r}: its {key!r} does not fit this run "
+                              f"({type(err).__name__}: {str(err).strip().splitlines()[0][:120]})") from None
 
 
 def save_best(run_dir: Path, resolved: Mapping[str, Any], weights, best: dict[str, float]) -> None:

@@ -30,14 +30,16 @@ from astg_rl.learning.factories import (
 )
 from astg_rl.learning.imitation import collect_demonstrations, fit_imitation
 from astg_rl.learning.logger import RunLogger
-from astg_rl.learning.run_folder import LAST, load_best_weights, prepare_run, save_best
+from astg_rl.learning.run_folder import LAST, load_best_weights, prepare_run, restore, save_best, start_run
 
 
 def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None = None) -> dict[str, Any]:
     """Runs (or resumes) one training run in ``run_dir``; returns a summary with the test metrics."""
     # -- config and run folder
     raw = OmegaConf.to_container(config, resolve=True) if isinstance(config, DictConfig) else dict(config)
-    resolved, cfg, state = prepare_run(raw, Path(run_dir), overrides or [])
+    run_dir = Path(run_dir)
+    resolved, cfg, state = prepare_run(raw, run_dir, overrides or [])
+    resolved_from_folder = bool(raw.get("resume"))
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     alg = cfg.algorithm
@@ -50,7 +52,6 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     optim = make_optimizer(loss, alg.lr)
     target_copy = make_target_copy(cfg, loss)
     buffer = make_buffer(cfg)
-    log = RunLogger(run_dir, cfg.logger, resolved, resume_state=None if state is None else state.get("logger"))
     counters = {"episodes": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
     best: dict[str, float] | None = None
     # built before any state is restored: building runs the actor once, which draws from its generator
@@ -59,17 +60,19 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
 
     # -- resume: every piece of state the next round depends on
     if state is not None:
-        weights.load_state_dict(state["model"])
-        loss.load_state_dict(state["loss"])
-        optim.load_state_dict(state["optim"])
-        target_copy.load_state_dict(state["target_copy"])
+        last = run_dir / LAST
+        for component, key in ((weights, "model"), (loss, "loss"), (optim, "optim"), (target_copy, "target_copy")):
+            restore(component, state, key, last)
         if state["buffer"] is not None:
-            buffer.load_state_dict(state["buffer"])
+            restore(buffer, state, "buffer", last)
         counters, best = state["counters"], state["best"]
         torch.set_rng_state(state["torch_rng"])
         actor.generator.set_state(state["actor_rng"])
         if state.get("env_counters") is not None and sync:
             collector.env.load_episode_counters(state["env_counters"])
+    # everything is checked: only now is the folder written to (a resumed log.csv is cut to last.pt)
+    start_run(run_dir, resolved, fresh=not resolved_from_folder)
+    log = RunLogger(run_dir, cfg.logger, resolved, resume_state=None if state is None else state.get("logger"))
 
     def checkpoint(env_counters: dict[str, int] | None) -> None:
         save_checkpoint(run_dir / LAST, {
