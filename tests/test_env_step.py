@@ -198,3 +198,51 @@ def test_a_missing_state_key_is_named():
     env, td = _one_human_env()
     with pytest.raises(KeyError, match="humans', 'goal'"):
         env.step(td.exclude(("humans", "goal")).set("action", torch.tensor([0])))
+
+
+# ---------------------------------------------------------------- bad input (one-line ConfigError)
+def test_non_finite_velocities_are_refused():
+    from astg_rl.config import ConfigError
+
+    env = CrowdNavEnv(batch_size=2, action_mode="continuous")
+    td = env.reset()
+    for bad in (float("nan"), float("inf")):
+        td.set("action", torch.tensor([[0.0, 1.0], [bad, 0.0]]))
+        with pytest.raises(ConfigError, match="action: velocities must be finite"):
+            env.step(td.clone())
+
+
+@pytest.mark.parametrize("dtype", [torch.uint8, torch.int32, torch.int16, torch.int64])
+def test_any_integer_dtype_indexes_the_action_table(dtype):
+    env = CrowdNavEnv(batch_size=2)
+    td = env.reset()
+    td.set("action", torch.tensor([3, 0], dtype=dtype))  # uint8 would otherwise select rows as a mask
+    robot = env.step(td.clone()).get(("next", "robot", "state"))
+    assert torch.equal(robot[:, 2:4], env.actions[[3, 0]])
+
+
+@pytest.mark.parametrize("episodes,message", [([-1, 0], "must be >= 0"), ([0.5, 1], "must be integer indices"),
+                                              ([True, False], "must be integer indices")])
+def test_bad_episode_indices_are_refused(episodes, message):
+    from astg_rl.config import ConfigError
+
+    env = CrowdNavEnv(batch_size=2)
+    with pytest.raises(ConfigError, match=f"episodes: {message}"):
+        env.reset(episodes=episodes)
+    assert env.reset(episodes=[2.0, 5]).get(("info", "episode")).tolist() == [2, 5]
+
+
+def test_gymnasium_step_refuses_a_fractional_action():
+    import gymnasium
+    import numpy as np
+
+    import astg_rl  # noqa: F401
+    from astg_rl.config import ConfigError
+
+    env = gymnasium.make("astg_rl/CrowdNav-v0")
+    env.reset(seed=0)
+    for bad in (2.5, [1, 2], "3"):
+        with pytest.raises(ConfigError, match="expected one integer action index"):
+            env.step(bad)
+    env.step(np.int32(2))
+    env.step(2.0)

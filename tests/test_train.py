@@ -69,11 +69,12 @@ def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
     proc = subprocess.Popen([*TRAIN, *args, f"run_dir={broken}"], env=ENV, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
-    while time.time() < deadline:  # kill -9 once RL has started and a checkpoint exists
+    while time.time() < deadline:  # kill -9 mid-RL, after an RL checkpoint (every 4 episodes)
         log = broken / "log.csv"
-        if (broken / "last.pt").exists() and log.exists() and "train/episodes" in log.read_text():
+        rows = [line.split(",") for line in log.read_text().splitlines()[1:]] if log.exists() else []
+        if any(row[1] == "train/episodes" and 6 <= int(row[0]) < 16 for row in rows if len(row) == 4):
             break
-        time.sleep(0.05)
+        time.sleep(0.02)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     killed_at = load_checkpoint(broken / "last.pt")["counters"]["episodes"]

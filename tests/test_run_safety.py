@@ -1,0 +1,186 @@
+"""Runs that never lie: every key checked up front, run folders never damaged, file-system failures
+and untrusted checkpoints reported in one line (issue: keys, folders, file system, checkpoints)."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+import astg_rl.io as io
+from astg_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from astg_rl.cli.eval import main as eval_main
+from astg_rl.config import CONFIG_DIR, ConfigError
+from astg_rl.io import WriteError
+from astg_rl.learning.train import train
+
+TRAIN = [sys.executable, "-c", "from astg_rl.cli.train import main; main()"]
+ENV = {**os.environ, "WANDB_MODE": "disabled"}
+
+
+def compose_cfg(*overrides):
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        return compose("train", overrides=["experiment=smoke", *overrides])
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("done") / "run"
+    train(compose_cfg("model=rgl", "algorithm.rl_episodes=4", f"run_dir={run_dir}"), run_dir)
+    return run_dir
+
+
+# ------------------------------------------------------------------ keys
+@pytest.mark.parametrize("override,message", [
+    ("+algorithm.il_episode=20", "algorithm.il_episode: unknown key"),
+    ("+eval.episode=3", "eval.episode: unknown key"),
+    ("+collector.worker=3", "collector.worker: unknown key"),
+    ("+foo=1", "foo: unknown key"),
+    ("seed=abc", "seed: must be an integer"),
+    ("seed=1.5", "seed: must be an integer"),
+    ("threads=0", "threads: must be an integer >= 1"),
+    ("algorithm.gamma=abc", "algorithm.gamma: must be a number"),
+    ("algorithm.gamma=2", "algorithm.gamma: must lie in (0, 1]"),
+    ("algorithm.lr=-1", "algorithm.lr: must be a positive number"),
+    ("algorithm.il_safety_space=abc", "algorithm.il_safety_space: must be a number"),
+    ("algorithm.imitation=maybe", "algorithm.imitation: must be true or false"),
+    ("eval.seed=abc", "eval.seed: must be an integer"),
+    ("env.action_mode=continuous", "env.action_mode: training needs discrete actions"),
+    ("logger.mode=sometimes", "logger.mode: unknown wandb mode"),
+])
+def test_every_key_is_checked_before_anything_is_written(override, message, tmp_path):
+    run_dir = tmp_path / "run"
+    with pytest.raises(ConfigError) as err:
+        train(compose_cfg("model=sarl", override, f"run_dir={run_dir}"), run_dir)
+    assert str(err.value).startswith(message) and "\n" not in str(err.value)
+    assert not run_dir.exists()
+
+
+@pytest.mark.parametrize("override,message", [
+    ("model.spatial_layr=gat", "astg-train: model.spatial_layr: Key 'spatial_layr' is not in struct"),
+    ("model=astgg", "astg-train: model=astgg: no such config; available: astg,"),
+    ("seed=[", "astg-train: seed=[: not a valid override"),
+])
+def test_hydra_errors_are_one_line(override, message, tmp_path):
+    out = subprocess.run([*TRAIN, "experiment=smoke", f"run_dir={tmp_path / 'run'}", override], env=ENV,
+                         capture_output=True, text=True, timeout=120)
+    lines = [line for line in out.stderr.splitlines() if line.strip() and "Warning" not in line]
+    assert out.returncode == 2 and len(lines) == 1 and lines[0].startswith(message), out.stderr
+    assert not (tmp_path / "run").exists()
+
+
+# ------------------------------------------------------------------ run folders
+def test_a_fresh_run_refuses_a_folder_with_run_files_even_without_last_pt(finished_run, tmp_path):
+    folder = tmp_path / "old"
+    folder.mkdir()
+    for name in ("best.pt", "log.csv", "summary.json"):
+        (folder / name).write_bytes((finished_run / name).read_bytes())
+    before = snapshot(folder)
+    with pytest.raises(ConfigError, match="already holds a run .*best.pt, log.csv, summary.json"):
+        train(compose_cfg("model=rgl", f"run_dir={folder}"), folder)
+    assert snapshot(folder) == before
+
+
+def test_a_failed_resume_leaves_the_folder_byte_for_byte(finished_run, tmp_path):
+    folder = tmp_path / "copy"
+    folder.mkdir()
+    for p in finished_run.iterdir():
+        (folder / p.name).write_bytes(p.read_bytes())
+    best = (folder / "best.pt").read_bytes()
+    (folder / "best.pt").write_bytes(best[: len(best) // 3])  # truncated
+    before = snapshot(folder)
+    with pytest.raises(CheckpointError, match="best.pt.*corrupt"):
+        train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
+    assert snapshot(folder) == before  # log.csv still holds its eval/test rows
+
+
+def test_a_config_that_fails_after_validation_writes_no_config_yaml(tmp_path):
+    from astg_rl.envs.scenarios import PlacementError
+
+    run_dir = tmp_path / "dense"
+    with pytest.raises(PlacementError):  # valid keys, but a crowd that cannot be placed
+        train(compose_cfg("model=rgl", "env.n_dynamic=40", "env.placement.max_world_tries=2",
+                          "env.placement.max_tries=50", f"run_dir={run_dir}"), run_dir)
+    assert not run_dir.exists()
+
+
+def test_a_garbage_config_yaml_is_one_line_on_resume(tmp_path):
+    folder = tmp_path / "garbage"
+    folder.mkdir()
+    (folder / "config.yaml").write_text("seed: [unclosed\n  - : :")
+    out = subprocess.run([*TRAIN, f"resume={folder}"], env=ENV, capture_output=True, text=True, timeout=120)
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert out.returncode == 2 and lines[-1].startswith("astg-train: resume:") and "not a readable config" in lines[-1]
+    (folder / "config.yaml").write_text("- 1\n- 2\n")  # a list, not a mapping
+    with pytest.raises(ConfigError, match="not a config mapping"):
+        train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
+
+
+# ------------------------------------------------------------------ file system
+def test_an_unwritable_run_folder_is_one_line(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    out = subprocess.run([*TRAIN, "experiment=smoke", f"run_dir={blocker / 'run'}"], env=ENV, capture_output=True,
+                         text=True, timeout=120)
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert out.returncode == 2 and len(lines) == 1 and "Not a directory" in lines[0], out.stderr
+    with pytest.raises(WriteError, match="is not writable"):
+        train(compose_cfg("model=rgl", f"run_dir={blocker / 'run'}"), blocker / "run")
+
+
+def test_eval_checks_its_output_folder_before_evaluating(tmp_path, monkeypatch, capsys):
+    import astg_rl.cli.eval as cli
+
+    monkeypatch.setattr(cli, "evaluate", lambda *a, **k: pytest.fail("evaluated before checking --out"))
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert eval_main(["--episodes", "2", "--scenarios", "5", "--out", str(blocker / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("astg-eval:") and "is not writable" in err and "\n" not in err
+
+
+def test_a_full_disk_is_one_line_and_keeps_the_previous_checkpoint(tmp_path, monkeypatch):
+    path = tmp_path / "last.pt"
+    save_checkpoint(path, {"model": {"w": torch.ones(3)}})
+    before = path.read_bytes()
+
+    def full_disk(obj, f, *args, **kwargs):
+        Path(f).write_bytes(b"partial")
+        raise RuntimeError("[enforce fail at inline_container.cc:672] . unexpected pos 64 vs 0")
+
+    monkeypatch.setattr(torch, "save", full_disk)
+    monkeypatch.setattr(io.shutil, "disk_usage", lambda folder: type("Usage", (), {"free": 0})())
+    with pytest.raises(WriteError) as err:
+        save_checkpoint(path, {"model": {"w": torch.zeros(3)}})
+    assert "no space left on device" in str(err.value) and "previous file is intact" in str(err.value)
+    assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["last.pt"]
+
+
+# ------------------------------------------------------------------ untrusted checkpoints
+class _RunsCode:
+    def __init__(self, marker: Path):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (self.marker,))
+
+
+def test_a_checkpoint_that_would_run_code_is_refused(tmp_path):
+    marker, path = tmp_path / "ran", tmp_path / "evil.pt"
+    torch.save({"format": 2, "model": {}, "payload": _RunsCode(marker)}, path)
+    with pytest.raises(CheckpointError, match="objects other than tensors"):
+        load_checkpoint(path)
+    assert not marker.exists()
+
+
+def test_the_checkpoints_a_run_writes_load_with_weights_only(finished_run):
+    for name in ("last.pt", "best.pt"):
+        state = torch.load(finished_run / name, weights_only=True)
+        assert state["format"] == 2 and "model" in state
