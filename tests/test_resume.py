@@ -19,8 +19,9 @@ from astg_rl.learning.train import train
 train_module = sys.modules["astg_rl.learning.train"]
 
 # ε stays high (exploration draws every step), several RL checkpoints and validations, a final test
+# rounds of 4 episodes: RL checkpoints at 12 and 24, validations at 8, 16, 24
 ARGS = ["experiment=smoke", "model=sarl", "algorithm.rl_episodes=24", "algorithm.updates_per_episode=6",
-        "algorithm.epsilon_decay_episodes=1000", "algorithm.val_every_episodes=8", "checkpoint_every_episodes=4",
+        "algorithm.epsilon_decay_episodes=1000", "algorithm.val_every_episodes=8", "checkpoint_every_episodes=12",
         "eval.episodes=4"]
 
 
@@ -67,13 +68,6 @@ def assert_same_tensors(a, b, where=""):
         assert a == b, where
 
 
-def _rows(storage, used):
-    """The first ``used`` rows of every tensor of a (nested) storage state dict."""
-    if isinstance(storage, torch.Tensor):
-        return storage[:used]
-    return {k: _rows(v, used) for k, v in storage.items()}
-
-
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("straight") / "run"
@@ -93,37 +87,31 @@ def crash_when(monkeypatch, name, condition):
     monkeypatch.setattr(train_module, name, wrapped)
 
 
-def _crash_in_round(monkeypatch, n):
-    """Crashes in the n-th collection round, when its data reach the replay buffer (once per round)."""
-    calls = {"n": 0}
+def _crash_at_round_log(monkeypatch, should_crash):
+    """Crashes when a round's train/episodes row is about to be logged (its updates are done, its
+    checkpoint not yet taken), on the first round for which ``should_crash(episodes, rounds_since_12)``."""
+    seen = {"after_12": 0}
 
-    def nth_round():
-        calls["n"] += 1
-        return calls["n"] == n
+    class CrashingLogger(train_module.RunLogger):
+        def log(self, metrics, step):
+            if "train/episodes" in metrics:
+                if step >= 12:
+                    seen["after_12"] += 1
+                if should_crash(step, seen["after_12"]):
+                    raise Crash("log")
+            return super().log(metrics, step)
 
-    original = train_module.make_buffer
-
-    def buffer_that_crashes(cfg):
-        buffer = original(cfg)
-        extend = buffer.extend
-
-        def crashing_extend(data):
-            if nth_round():
-                raise Crash("extend")
-            return extend(data)
-
-        buffer.extend = crashing_extend
-        return buffer
-
-    monkeypatch.setattr(train_module, "make_buffer", buffer_that_crashes)
+    monkeypatch.setattr(train_module, "RunLogger", CrashingLogger)
 
 
 def _after_imitation(monkeypatch):
-    _crash_in_round(monkeypatch, 1)  # the IL checkpoint exists, no RL checkpoint yet
+    # round 1 of RL: its updates are done, the IL checkpoint is the only one
+    _crash_at_round_log(monkeypatch, lambda episodes, after_12: episodes < 12)
 
 
 def _between_rl_checkpoints(monkeypatch):
-    _crash_in_round(monkeypatch, 3)  # rounds of 4 episodes: after the RL checkpoints at 4 and 8
+    # a round after the one that wrote the RL checkpoint at >= 12 episodes, before the one at 24
+    _crash_at_round_log(monkeypatch, lambda episodes, after_12: after_12 == 2)
 
 
 def _during_validation(monkeypatch):
@@ -152,14 +140,44 @@ def test_resume_after_a_crash_ends_exactly_like_the_uninterrupted_run(inject, un
     train(resume_cfg(run_dir), run_dir, [f"resume={run_dir}"])
 
     a, b = load_checkpoint(uninterrupted / "last.pt"), load_checkpoint(run_dir / "last.pt")
-    for key in ("model", "loss", "optim", "target_copy", "counters", "best", "torch_rng", "actor_rng",
-                "env_counters"):
+    for key in ("model", "loss", "optim", "target_copy", "counters", "best", "rng", "actor_rng",
+                "env_counters", "round_log"):
         assert_same_tensors(a[key], b[key], key)
-    stored_a, stored_b = a["buffer"].pop("_storage"), b["buffer"].pop("_storage")
-    assert_same_tensors(a["buffer"], b["buffer"], "buffer")
-    used = stored_a["_len"]  # the storage is allocated at full size; rows past its length are never written
-    assert used == stored_b["_len"] and used > 0
-    assert_same_tensors(_rows(stored_a["_storage"], used), _rows(stored_b["_storage"], used), "buffer rows")
+    assert a["buffer"] is None and b["buffer"] is None  # the compact state: the buffer is rebuilt by replay
     assert_same_tensors(load_checkpoint(uninterrupted / "best.pt")["model"], load_checkpoint(run_dir / "best.pt")["model"])
     assert log_rows(uninterrupted) == log_rows(run_dir)
     assert summary(uninterrupted) == summary(run_dir)
+
+
+def test_the_rebuilt_buffer_equals_the_stored_one(tmp_path):
+    """last.pt with checkpoint_buffer=true holds both the buffer and the replay log: replaying the log
+    into an empty buffer gives the same rows, length and write position (the buffer has wrapped)."""
+    from omegaconf import OmegaConf
+
+    from astg_rl.learning.config import train_config
+    from astg_rl.learning.factories import REPLAY_KEYS, make_buffer, make_collector
+    from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
+
+    run_dir = tmp_path / "full"
+    train(compose_cfg("checkpoint_buffer=true", "algorithm.buffer_size=500", "eval.episodes=0", f"run_dir={run_dir}"),
+          run_dir)
+    state = load_checkpoint(run_dir / "last.pt")
+    cfg = train_config(state["config"])
+    log = RoundLog(cfg.algorithm.buffer_size, cfg.env_batch * cfg.env.max_steps)
+    log.load_state_dict(state["round_log"])
+    assert log.first_round > 0  # older rounds were dropped: the buffer wrapped
+    buffer = make_buffer(cfg)
+    rebuild_buffer(log, buffer, lambda policy: make_collector(cfg, policy), REPLAY_KEYS)
+    rebuilt, stored = buffer.state_dict(), state["buffer"]
+    assert rebuilt["_writer"] == stored["_writer"] and rebuilt["_storage"]["_len"] == stored["_storage"]["_len"] == 500
+    assert_same_tensors(rebuilt["_storage"]["_storage"], stored["_storage"]["_storage"], "rows")
+
+
+def test_the_compact_state_is_small(tmp_path):
+    run_dir = tmp_path / "compact"
+    train(compose_cfg("eval.episodes=0", f"run_dir={run_dir}"), run_dir)
+    full = tmp_path / "full"
+    train(compose_cfg("eval.episodes=0", "checkpoint_buffer=true", f"run_dir={full}"), full)
+    compact_size, full_size = (run_dir / "last.pt").stat().st_size, (full / "last.pt").stat().st_size
+    # SARL's weights, target and Adam moments are ~1.5 MB; this 2000-transition buffer alone ~3 MB
+    assert compact_size < full_size / 2 and compact_size < 5_000_000

@@ -11,7 +11,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 import astg_rl.io as io
-from astg_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from astg_rl.checkpoint import FORMAT, CheckpointError, load_checkpoint, save_checkpoint
 from astg_rl.cli.eval import main as eval_main
 from astg_rl.config import CONFIG_DIR, ConfigError
 from astg_rl.io import WriteError
@@ -183,4 +183,4 @@ def test_a_checkpoint_that_would_run_code_is_refused(tmp_path):
 def test_the_checkpoints_a_run_writes_load_with_weights_only(finished_run):
     for name in ("last.pt", "best.pt"):
         state = torch.load(finished_run / name, weights_only=True)
-        assert state["format"] == 2 and "model" in state
+        assert state["format"] == FORMAT and "model" in state

@@ -80,6 +80,14 @@ def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
     killed_at = load_checkpoint(broken / "last.pt")["counters"]["episodes"]
     assert killed_at < 16, "the run finished before it could be killed"
 
+    # what a session commits: the config, the compact state, the best weights and the log, in a fresh folder
+    committed = tmp_path / "fresh_clone" / "run"
+    committed.mkdir(parents=True)
+    for name in ("config.yaml", "last.pt", "best.pt", "log.csv"):
+        if (broken / name).exists():
+            (committed / name).write_bytes((broken / name).read_bytes())
+    assert (committed / "last.pt").stat().st_size < 5_000_000
+    broken = committed
     resumed = subprocess.run([*TRAIN, f"resume={broken}"], env=ENV, capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     a, b = _final_weights(straight), _final_weights(broken)

@@ -12,7 +12,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from astg_rl.io import atomic_write
 
-FORMAT = 2  # bump when the checkpoint layout changes (2: typed algorithm section with a registry name)
+FORMAT = 3  # bump when the layout changes (2: typed algorithm section; 3: compact state with a replay log)
 MUST_MATCH = ("env", "model", "algorithm", "seed")  # config sections a checkpoint is bound to
 
 

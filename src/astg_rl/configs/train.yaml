@@ -13,6 +13,7 @@ env_batch: 16                     # worlds collected in parallel per collector (
 threads: 1                        # torch threads; one is fastest for these small kernels on small machines
 progress: true                    # tqdm bar over training episodes
 checkpoint_every_episodes: 100    # write run_dir/last.pt this often (also after imitation and at the end)
+checkpoint_buffer: false          # true: last.pt also holds the replay buffer (~150 MB); false: a few MB, rebuilt by replay
 compile: false                    # torch.compile the value network (measure before switching on)
 bf16: false                       # bfloat16 autocast for the value network's forward passes
 collector:

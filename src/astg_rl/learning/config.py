@@ -79,6 +79,7 @@ class TrainConfig:
     threads: int = 1  # torch threads
     progress: bool = True  # tqdm bar over training episodes
     checkpoint_every_episodes: int = 100  # write last.pt this often
+    checkpoint_buffer: bool = False  # also store the replay buffer in last.pt (big); else it is rebuilt on resume
     compile: bool = False  # torch.compile the value network
     bf16: bool = False  # bfloat16 autocast for the value network's forward passes
     resume: str | None = None  # a run folder to continue

@@ -16,6 +16,7 @@ from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
+from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
 from astg_rl.checkpoint import save_checkpoint
@@ -30,6 +31,7 @@ from astg_rl.learning.factories import (
 )
 from astg_rl.learning.imitation import collect_demonstrations, fit_imitation
 from astg_rl.learning.logger import RunLogger
+from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
 from astg_rl.learning.run_folder import LAST, load_best_weights, prepare_run, restore, save_best, start_run
 
 
@@ -52,6 +54,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     optim = make_optimizer(loss, alg.lr)
     target_copy = make_target_copy(cfg, loss)
     buffer = make_buffer(cfg)
+    round_log = RoundLog(alg.buffer_size, cfg.env_batch * cfg.env.max_steps)  # rebuilds the buffer on resume
     counters = {"episodes": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
     best: dict[str, float] | None = None
     # built before any state is restored: building runs the actor once, which draws from its generator
@@ -63,10 +66,13 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
         last = run_dir / LAST
         for component, key in ((weights, "model"), (loss, "loss"), (optim, "optim"), (target_copy, "target_copy")):
             restore(component, state, key, last)
+        restore(round_log, state, "round_log", last)
         if state["buffer"] is not None:
             restore(buffer, state, "buffer", last)
+        else:  # the compact state: replay the logged rounds through the env
+            rebuild_buffer(round_log, buffer, lambda policy: make_collector(cfg, policy), REPLAY_KEYS)
         counters, best = state["counters"], state["best"]
-        torch.set_rng_state(state["torch_rng"])
+        restore(GlobalRNGState(), state, "rng", last)
         actor.generator.set_state(state["actor_rng"])
         if state.get("env_counters") is not None and sync:
             collector.env.load_episode_counters(state["env_counters"])
@@ -74,13 +80,14 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     start_run(run_dir, resolved, fresh=not resolved_from_folder)
     log = RunLogger(run_dir, cfg.logger, resolved, resume_state=None if state is None else state.get("logger"))
 
-    def checkpoint(env_counters: dict[str, int] | None) -> None:
+    def checkpoint(env_counters: dict[str, int] | None) -> None:  # compact unless the buffer must travel
+        keep_buffer = (cfg.checkpoint_buffer or not sync) and len(buffer) > 0
         save_checkpoint(run_dir / LAST, {
             "config": resolved, "model": weights.state_dict(), "loss": loss.state_dict(),
             "optim": optim.state_dict(), "target_copy": target_copy.state_dict(),
-            "buffer": buffer.state_dict() if len(buffer) else None, "counters": counters, "best": best,
-            "torch_rng": torch.get_rng_state(), "actor_rng": actor.generator.get_state(),
-            "env_counters": env_counters, "logger": log.state(),
+            "buffer": buffer.state_dict() if keep_buffer else None, "round_log": round_log.state_dict(),
+            "counters": counters, "best": best, "rng": GlobalRNGState().state_dict(),
+            "actor_rng": actor.generator.get_state(), "env_counters": env_counters, "logger": log.state(),
         })
 
     # -- imitation: fit V to the ORCA demonstrator's Monte-Carlo returns, then copy the target
@@ -113,9 +120,13 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
         if not sync:
             collector.update_policy_weights_()
         start = time.perf_counter()
+        at_start = collector.env.episode_counters if sync else {}
         with autocast:
-            data = next(iterator).reshape(-1)
+            data = next(iterator)
         counters["collect_s"] += time.perf_counter() - start
+        if sync:
+            round_log.record(at_start, data.get("action"))
+        data = data.reshape(-1)
         buffer.extend(data.select(*REPLAY_KEYS).clone())
         finished = data.get(("next", "done")).squeeze(-1)
         events = data.get(("next", "info", "event"))[finished]
