@@ -184,3 +184,60 @@ def test_the_checkpoints_a_run_writes_load_with_weights_only(finished_run):
     for name in ("last.pt", "best.pt"):
         state = torch.load(finished_run / name, weights_only=True)
         assert state["format"] == FORMAT and "model" in state
+
+
+def test_a_failed_job_of_a_sweep_ends_no_other_job(tmp_path):
+    out = subprocess.run([*TRAIN, "-m", "experiment=smoke", "model=rgl", "threads=0,1", "eval.episodes=0",
+                          "algorithm.rl_episodes=4", f"hydra.sweep.dir={tmp_path}"], env=ENV, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 2
+    assert "astg-train: job 0 (" in out.stderr and "threads: must be an integer >= 1" in out.stderr
+    assert (tmp_path / "1-rgl-s0" / "summary.json").exists() and not (tmp_path / "0-rgl-s0").exists()
+
+
+def test_a_users_own_empty_folder_survives_a_bad_config(tmp_path):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    out = subprocess.run([*TRAIN, "experiment=smoke", f"run_dir={mine}", "threads=0"], env=ENV,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and mine.is_dir()
+
+
+def _copy(src: Path, dst: Path) -> Path:
+    dst.mkdir()
+    for p in src.iterdir():
+        (dst / p.name).write_bytes(p.read_bytes())
+    return dst
+
+
+def test_a_checkpoint_part_that_does_not_fit_is_one_line_and_changes_nothing(finished_run, tmp_path):
+    folder = _copy(finished_run, tmp_path / "misfit")
+    state = torch.load(folder / "last.pt", weights_only=True)
+    state["optim"]["param_groups"][0]["params"] = state["optim"]["param_groups"][0]["params"][:-1]
+    save_checkpoint(folder / "last.pt", {k: v for k, v in state.items() if k != "format"})
+    before = snapshot(folder)
+    with pytest.raises(CheckpointError, match="its 'optim' does not fit this run"):
+        train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
+    assert snapshot(folder) == before
+
+
+def test_a_log_older_than_the_checkpoint_is_refused(finished_run, tmp_path):
+    folder = _copy(finished_run, tmp_path / "oldlog")
+    (folder / "log.csv").write_text("step,key,value,wall_s\n")
+    before = snapshot(folder)
+    with pytest.raises(CheckpointError, match="older than the checkpoint"):
+        train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
+    assert snapshot(folder) == before
+
+
+def test_a_wandb_that_cannot_start_is_one_line_and_leaves_the_log(finished_run, tmp_path, monkeypatch):
+    import wandb
+
+    def refuse(**kwargs):
+        raise RuntimeError("could not reach api.wandb.ai\nmore details")
+
+    monkeypatch.setattr(wandb, "init", refuse)
+    run_dir = tmp_path / "wb"
+    with pytest.raises(ConfigError, match=r"logger: wandb could not start \(could not reach api.wandb.ai\)$"):
+        train(compose_cfg("model=rgl", "logger=wandb", "algorithm.rl_episodes=4", f"run_dir={run_dir}"), run_dir)
+    assert not run_dir.exists()  # config.yaml taken back too

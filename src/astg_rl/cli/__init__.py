@@ -29,19 +29,27 @@ KNOWN_ERRORS = (ConfigError, CheckpointError, PlacementError, WriteError)
 EXIT_BAD_INPUT = 2
 
 
-def one_line_errors(prog: str) -> Callable[[Callable[..., int]], Callable[..., int]]:
-    """Decorates an entry point ``main(...) -> int``: a known error prints ``prog: message`` on stderr
-    and makes it return 2 (the other exit codes are the function's own)."""
+def one_line_errors(prog: str, extra: tuple[type[BaseException], ...] = ()
+                    ) -> Callable[[Callable[..., int]], Callable[..., int]]:
+    """Decorates an entry point ``main(...) -> int``: a known error (or one of ``extra``) prints
+    ``prog: message`` on stderr and makes it return 2 (the other exit codes are the function's own)."""
 
     def wrap(main: Callable[..., int]) -> Callable[..., int]:
         @functools.wraps(main)
         def guarded(*args, **kwargs) -> int:
             try:
                 return main(*args, **kwargs)
-            except KNOWN_ERRORS as err:
-                print(f"{prog}: {err}", file=sys.stderr)
+            except (*KNOWN_ERRORS, *extra) as err:
+                print(f"{prog}: {one_line(err)}", file=sys.stderr)
                 return EXIT_BAD_INPUT
 
         return guarded
 
     return wrap
+
+
+def one_line(err: BaseException) -> str:
+    """The message of an error on one line (an OSError as ``path: reason``)."""
+    if isinstance(err, OSError) and err.strerror:
+        return f"{err.filename}: {err.strerror}" if err.filename else err.strerror
+    return " ".join(line.strip() for line in str(err).splitlines() if line.strip()) or type(err).__name__

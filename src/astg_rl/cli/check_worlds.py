@@ -1,7 +1,8 @@
 """``astg-check-worlds``: places every world the paper's suite and training can ask for, and says how.
 
     astg-check-worlds                                   # suite: 9 scenarios x 1000 test episodes, seeds 0-9;
-                                                        # training world: 20 000 train, 5000 imitation, 1000 val
+                                                        # training world, seeds 0-2: 25 000 train, 5000
+                                                        # imitation, 1000 validation, 1000 test episodes
     astg-check-worlds --seeds 0 --episodes 200 --train-episodes 0
 
 For every (scenario, seed) it reports how many worlds needed more than one whole-world draw (a human
@@ -46,11 +47,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=1000, help="test episodes per suite scenario and seed")
     parser.add_argument("--env", default="train_mix", help="base env (the suite's and the training world)")
     parser.add_argument("--train-seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
-    parser.add_argument("--train-episodes", type=int, default=20_000, help="train episodes of the training world")
+    parser.add_argument("--train-episodes", type=int, default=25_000,
+                        help="train episodes of the training world (a round can use up to twice the episodes it "
+                             "finishes: 10 000 RL episodes ask for at most ~20 000 + env_batch worlds)")
     parser.add_argument("--imitation-episodes", type=int, default=5000, help="imitation episodes of the training world")
     parser.add_argument("--val-episodes", type=int, default=1000, help="validation episodes of the training world")
+    parser.add_argument("--test-episodes", type=int, default=1000, help="test episodes of the training world")
     args = parser.parse_args(argv)
-    for key in ("episodes", "train_episodes", "imitation_episodes", "val_episodes"):
+    for key in ("episodes", "train_episodes", "imitation_episodes", "val_episodes", "test_episodes"):
         if getattr(args, key) < 0:
             raise ConfigError(f"--{key.replace('_', '-')}: must be >= 0, got {getattr(args, key)}")
     base = load_env_config(args.env)
@@ -63,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     for seed in args.train_seeds:
         cfg = EnvConfig.from_dict({**base.to_dict(), "seed": seed})
         for phase, n in (("train", args.train_episodes), ("imitation", args.imitation_episodes),
-                         ("val", args.val_episodes)):
+                         ("val", args.val_episodes), ("test", args.test_episodes)):
             jobs.append((f"{args.env} {phase}", cfg, phase, n, seed))
 
     print("| worlds | seed | phase | episodes | redrawn | most draws | unplaceable |\n|---|---|---|---|---|---|---|")

@@ -22,7 +22,7 @@ from hydra.errors import HydraException, OverrideParseException
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
-from astg_rl.cli import one_line_errors
+from astg_rl.cli import one_line, one_line_errors
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.train import train
 
@@ -31,19 +31,32 @@ from astg_rl.learning.train import train
 def _hydra_main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
+    from hydra.types import RunMode
+
     hc = HydraConfig.get()
-    run_dir = Path(hc.runtime.output_dir)
-    code = _train(cfg, run_dir, list(hc.overrides.task))
+    overrides = list(hc.overrides.task)
+    if hc.mode == RunMode.MULTIRUN:  # each job in the folder Hydra made for it; one failed job ends no other
+        run_dir = Path(hc.runtime.output_dir)
+        if _train(cfg, run_dir, overrides, f"astg-train: job {hc.job.num} ({' '.join(overrides)})"):
+            _FAILED_JOBS.append(hc.job.num)
+            if run_dir.is_dir() and not any(run_dir.iterdir()):
+                run_dir.rmdir()
+        return
+    code = _train(cfg, Path(cfg.run_dir), overrides, "astg-train")  # the trainer makes its folder itself
     if code:
-        if run_dir.is_dir() and not any(run_dir.iterdir()):
-            run_dir.rmdir()  # Hydra made the folder; leave nothing behind for a config that never ran
         sys.exit(code)  # SystemExit passes through Hydra
 
 
-@one_line_errors("astg-train")
-def _train(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> int:
-    train(cfg, run_dir, overrides)
-    return 0
+_FAILED_JOBS: list[int] = []
+
+
+def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str) -> int:
+    @one_line_errors(prog, extra=(OSError, OmegaConfBaseException))
+    def run() -> int:
+        train(cfg, run_dir, overrides)
+        return 0
+
+    return run()
 
 
 def hydra_error_line(err: BaseException) -> str:
@@ -73,11 +86,14 @@ def main() -> None:
     os.environ["HYDRA_FULL_ERROR"] = "1"  # let Hydra's own errors reach us, to report them in one line
     try:
         _hydra_main()
+        if _FAILED_JOBS:
+            print(f"astg-train: {len(_FAILED_JOBS)} job(s) of the sweep failed: {_FAILED_JOBS}", file=sys.stderr)
+            sys.exit(2)
     except (HydraException, OmegaConfBaseException) as err:
         print(f"astg-train: {hydra_error_line(err)}", file=sys.stderr)
         sys.exit(2)
-    except OSError as err:  # e.g. Hydra creating a run folder where none can be made
-        print(f"astg-train: {getattr(err, 'filename', None) or 'run_dir'}: {err.strerror or err}", file=sys.stderr)
+    except OSError as err:  # e.g. Hydra creating a sweep folder where none can be made
+        print(f"astg-train: {one_line(err)}", file=sys.stderr)
         sys.exit(2)
 
 

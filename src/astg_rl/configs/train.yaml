@@ -28,7 +28,7 @@ run_dir: ${astg_run_dir:${resume},runs/${model.name}-${env.scenario}-s${seed}-${
 
 hydra:
   run:
-    dir: ${run_dir}
+    dir: .                        # the trainer makes run_dir itself, once everything is checked
   sweep:
     dir: runs/multirun-${now:%Y%m%d-%H%M%S}
     subdir: ${hydra.job.num}-${model.name}-s${seed}

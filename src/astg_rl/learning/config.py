@@ -68,6 +68,11 @@ class LoggerConfig:
     def validate(self) -> None:
         check_one_of("logger.backend", self.backend, LOGGER_BACKENDS, "logger")
         check_one_of("logger.mode", self.mode, WANDB_MODES, "wandb mode")
+        if self.backend == "wandb":
+            import importlib.util
+
+            if importlib.util.find_spec("wandb") is None:
+                raise ConfigError("logger.backend: wandb needs wandb installed (pip install wandb)")
 
 
 @dataclass

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
+from contextlib import contextmanager
+from typing import Iterator
 
 import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from astg_rl.envs.config import EnvConfig
-from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
+from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, PLACEMENT_CHECK_EPISODES, CrowdNavEnv
+from astg_rl.envs.scenarios import sample_world
 from astg_rl.learning.algorithms import make_loss as make_algorithm_loss
 from astg_rl.learning.config import TrainConfig
 from astg_rl.learning.losses import TargetCopy
@@ -87,6 +90,24 @@ class EnvFactory:
     def __call__(self) -> CrowdNavEnv:
         torch.set_num_threads(1)
         return CrowdNavEnv(self.env_cfg, batch_size=self.batch, phase="train")
+
+
+@contextmanager
+def shutting_down(collector) -> Iterator:
+    """Shuts the collector (and its worker processes) down however the block ends."""
+    try:
+        yield collector
+    finally:
+        collector.shutdown()
+
+
+def check_placement(cfg: TrainConfig) -> None:
+    """Places the first worlds of every phase the run uses (imitation, train; validation and test with
+    the eval seed), so that a crowd that does not fit fails before the run starts, not in the middle."""
+    for env_cfg, phases in ((cfg.env, ("imitation", "train")), (eval_env_config(cfg), ("val", "test"))):
+        for phase in phases:
+            for episode in range(PLACEMENT_CHECK_EPISODES):
+                sample_world(env_cfg, phase, episode)
 
 
 def eval_env_config(cfg: TrainConfig) -> EnvConfig:

@@ -14,6 +14,10 @@ import time
 from pathlib import Path
 from typing import Any, Mapping
 
+from astg_rl.checkpoint import CheckpointError
+from astg_rl.config import ConfigError
+from astg_rl.io import WriteError
+
 
 class RunLogger:
     """Logs metric dicts at a step. ``logger`` is the run's logger section (backend, project, mode);
@@ -23,29 +27,36 @@ class RunLogger:
         self.path = Path(run_dir) / "log.csv"
         self.start = time.time()
         self.wandb_id = None if resume_state is None else resume_state.get("wandb_id")
-        if self.path.exists():  # a fresh run starts the file anew; a resumed one cuts it to its checkpoint
-            with open(self.path, "r+b") as f:
-                f.truncate(0 if resume_state is None else int(resume_state["csv_bytes"]))
-        new = not self.path.exists() or self.path.stat().st_size == 0
-        self._file = open(self.path, "a", newline="")
-        self._csv = csv.writer(self._file)
-        if new:
-            self._csv.writerow(["step", "key", "value", "wall_s"])
-            self._file.flush()
         self._wandb = None
-        if logger.backend == "wandb":  # mode "disabled" gives wandb's no-op run (tests, CI)
-            import wandb
-
-            self._wandb = wandb.init(project=logger.project, mode=logger.mode, dir=str(run_dir),
-                                     name=Path(run_dir).name, id=self.wandb_id, resume="allow", config=dict(config))
+        if logger.backend == "wandb":  # first: a wandb that cannot start leaves the CSV as it was
+            self._wandb = _start_wandb(logger, run_dir, self.wandb_id, config)
             self.wandb_id = self._wandb.id
+        cut = 0 if resume_state is None else int(resume_state["csv_bytes"])
+        try:
+            if self.path.exists():  # a fresh run starts the file anew; a resumed one cuts it to its checkpoint
+                if self.path.stat().st_size < cut:
+                    raise CheckpointError(f"{str(self.path)!r} is older than the checkpoint (it ends before the "
+                                          f"{cut} bytes logged by then); commit log.csv with last.pt")
+                with open(self.path, "r+b") as f:
+                    f.truncate(cut)
+            new = not self.path.exists() or self.path.stat().st_size == 0
+            self._file = open(self.path, "a", newline="")
+            self._csv = csv.writer(self._file)
+            if new:
+                self._csv.writerow(["step", "key", "value", "wall_s"])
+                self._file.flush()
+        except OSError as err:
+            raise WriteError(f"{str(self.path)!r} could not be written ({err.strerror or err})") from None
 
     def log(self, metrics: dict[str, Any], step: int) -> None:
         wall = time.time() - self.start
-        for key, value in metrics.items():
-            value = float(value) if value is not None else math.nan
-            self._csv.writerow([step, key, f"{value:.6g}", f"{wall:.1f}"])
-        self._file.flush()
+        try:
+            for key, value in metrics.items():
+                value = float(value) if value is not None else math.nan
+                self._csv.writerow([step, key, f"{value:.6g}", f"{wall:.1f}"])
+            self._file.flush()
+        except OSError as err:
+            raise WriteError(f"{str(self.path)!r} could not be written ({err.strerror or err})") from None
         if self._wandb is not None:
             self._wandb.log(dict(metrics), step=step)
 
@@ -57,3 +68,15 @@ class RunLogger:
         self._file.close()
         if self._wandb is not None:
             self._wandb.finish()
+
+
+def _start_wandb(logger, run_dir: Path, run_id: str | None, config: Mapping[str, Any]):
+    """wandb.init for this run (mode "disabled" gives wandb's no-op run: tests, CI), or ConfigError."""
+    try:
+        import wandb
+
+        return wandb.init(project=logger.project, mode=logger.mode, dir=str(run_dir), name=Path(run_dir).name,
+                          id=run_id, resume="allow", config=dict(config))
+    except Exception as err:  # wandb raises its own types (no network, bad settings)
+        first = str(err).strip().splitlines()[0][:160] if str(err).strip() else type(err).__name__
+        raise ConfigError(f"logger: wandb could not start ({first})") from None

@@ -11,8 +11,9 @@ corrupt checkpoint leaves the folder byte for byte as it was.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterator, Mapping
 
 import yaml
 from omegaconf import OmegaConf
@@ -71,10 +72,21 @@ def read_config(run_dir: Path) -> dict[str, Any]:
     return data
 
 
-def start_run(run_dir: Path, resolved: Mapping[str, Any], fresh: bool) -> None:
-    """Writes ``config.yaml`` of a fresh run (the first file of its folder)."""
+@contextmanager
+def start_run(run_dir: Path, resolved: Mapping[str, Any], fresh: bool) -> Iterator[None]:
+    """Writes ``config.yaml`` of a fresh run (the first file of its folder); if the block fails (the
+    logger cannot start), a fresh run's folder is taken back to what it was."""
+    existed = run_dir.is_dir()
     if fresh:
         atomic_write(str(run_dir / CONFIG), lambda p: OmegaConf.save(OmegaConf.create(dict(resolved)), p))
+    try:
+        yield
+    except BaseException:
+        if fresh:
+            (run_dir / CONFIG).unlink(missing_ok=True)
+            if not existed and run_dir.is_dir() and not any(run_dir.iterdir()):
+                run_dir.rmdir()
+        raise
 
 
 def restore(component, state: Mapping[str, Any], key: str, path: Path) -> None:

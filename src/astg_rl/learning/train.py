@@ -26,8 +26,8 @@ from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.eval.tables import metrics_table
 from astg_rl.io import write_json
 from astg_rl.learning.factories import (
-    REPLAY_KEYS, eval_env_config, make_actor, make_buffer, make_collector, make_loss, make_optimizer,
-    make_target_copy, make_value_net,
+    REPLAY_KEYS, check_placement, eval_env_config, make_actor, make_buffer, make_collector, make_loss,
+    make_optimizer, make_target_copy, make_value_net, shutting_down,
 )
 from astg_rl.learning.imitation import collect_demonstrations, fit_imitation
 from astg_rl.learning.logger import RunLogger
@@ -54,122 +54,122 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     optim = make_optimizer(loss, alg.lr)
     target_copy = make_target_copy(cfg, loss)
     buffer = make_buffer(cfg)
+    check_placement(cfg)  # every phase's first worlds, so that a crowd that does not fit fails now
     round_log = RoundLog(alg.buffer_size, cfg.env_batch * cfg.env.max_steps)  # rebuilds the buffer on resume
     counters = {"episodes": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
     best: dict[str, float] | None = None
     # built before any state is restored: building runs the actor once, which draws from its generator
     collector = make_collector(cfg, actor)
     sync = cfg.collector.backend == "sync"
+    with shutting_down(collector):  # worker processes end whatever happens
+        # -- resume: every piece of state the next round depends on
+        if state is not None:
+            last = run_dir / LAST
+            for component, key in ((weights, "model"), (loss, "loss"), (optim, "optim"),
+                                   (target_copy, "target_copy"), (round_log, "round_log")):
+                restore(component, state, key, last)
+            if state["buffer"] is not None:
+                restore(buffer, state, "buffer", last)
+            else:  # the compact state: replay the logged rounds through the env
+                rebuild_buffer(round_log, buffer, lambda policy: make_collector(cfg, policy), REPLAY_KEYS)
+            counters, best = state["counters"], state["best"]
+            restore(GlobalRNGState(), state, "rng", last)
+            actor.generator.set_state(state["actor_rng"])
+            if state.get("env_counters") is not None and sync:
+                collector.env.load_episode_counters(state["env_counters"])
+        # everything is checked: only now is the folder written to (a resumed log.csv is cut to last.pt)
+        with start_run(run_dir, resolved, fresh=not resolved_from_folder):  # undone if the logger fails
+            log = RunLogger(run_dir, cfg.logger, resolved, resume_state=None if state is None else state.get("logger"))
 
-    # -- resume: every piece of state the next round depends on
-    if state is not None:
-        last = run_dir / LAST
-        for component, key in ((weights, "model"), (loss, "loss"), (optim, "optim"), (target_copy, "target_copy")):
-            restore(component, state, key, last)
-        restore(round_log, state, "round_log", last)
-        if state["buffer"] is not None:
-            restore(buffer, state, "buffer", last)
-        else:  # the compact state: replay the logged rounds through the env
-            rebuild_buffer(round_log, buffer, lambda policy: make_collector(cfg, policy), REPLAY_KEYS)
-        counters, best = state["counters"], state["best"]
-        restore(GlobalRNGState(), state, "rng", last)
-        actor.generator.set_state(state["actor_rng"])
-        if state.get("env_counters") is not None and sync:
-            collector.env.load_episode_counters(state["env_counters"])
-    # everything is checked: only now is the folder written to (a resumed log.csv is cut to last.pt)
-    start_run(run_dir, resolved, fresh=not resolved_from_folder)
-    log = RunLogger(run_dir, cfg.logger, resolved, resume_state=None if state is None else state.get("logger"))
+        def checkpoint(env_counters: dict[str, int] | None) -> None:  # compact unless the buffer must travel
+            keep_buffer = (cfg.checkpoint_buffer or not sync) and len(buffer) > 0
+            save_checkpoint(run_dir / LAST, {
+                "config": resolved, "model": weights.state_dict(), "loss": loss.state_dict(),
+                "optim": optim.state_dict(), "target_copy": target_copy.state_dict(),
+                "buffer": buffer.state_dict() if keep_buffer else None, "round_log": round_log.state_dict(),
+                "counters": counters, "best": best, "rng": GlobalRNGState().state_dict(),
+                "actor_rng": actor.generator.get_state(), "env_counters": env_counters, "logger": log.state(),
+            })
 
-    def checkpoint(env_counters: dict[str, int] | None) -> None:  # compact unless the buffer must travel
-        keep_buffer = (cfg.checkpoint_buffer or not sync) and len(buffer) > 0
-        save_checkpoint(run_dir / LAST, {
-            "config": resolved, "model": weights.state_dict(), "loss": loss.state_dict(),
-            "optim": optim.state_dict(), "target_copy": target_copy.state_dict(),
-            "buffer": buffer.state_dict() if keep_buffer else None, "round_log": round_log.state_dict(),
-            "counters": counters, "best": best, "rng": GlobalRNGState().state_dict(),
-            "actor_rng": actor.generator.get_state(), "env_counters": env_counters, "logger": log.state(),
-        })
+        # -- imitation: fit V to the ORCA demonstrator's Monte-Carlo returns, then copy the target
+        if alg.imitates and not counters["il_done"]:
+            start = time.perf_counter()
+            data = collect_demonstrations(cfg.env, alg.il_episodes, loss.discount, batch_size=cfg.env_batch,
+                                          safety_space=alg.il_safety_space, phase="imitation")
+            collect_s = time.perf_counter() - start
+            fit_imitation(loss.value_network, data, alg.il_epochs, alg.il_lr, alg.batch_size, cfg.seed,
+                          on_epoch=lambda epoch, mse: log.log({"train/il_loss": mse, "train/il_epoch": epoch}, step=0))
+            loss.copy_target()
+            log.log({"time/il_collect_s": collect_s, "time/il_total_s": time.perf_counter() - start,
+                     "train/il_transitions": data.shape[0]}, step=0)
+            counters["il_done"] = True
+            checkpoint(None)
 
-    # -- imitation: fit V to the ORCA demonstrator's Monte-Carlo returns, then copy the target
-    if alg.imitates and not counters["il_done"]:
-        start = time.perf_counter()
-        data = collect_demonstrations(cfg.env, alg.il_episodes, loss.discount, batch_size=cfg.env_batch,
-                                      safety_space=alg.il_safety_space, phase="imitation")
-        collect_s = time.perf_counter() - start
-        fit_imitation(loss.value_network, data, alg.il_epochs, alg.il_lr, alg.batch_size, cfg.seed,
-                      on_epoch=lambda epoch, mse: log.log({"train/il_loss": mse, "train/il_epoch": epoch}, step=0))
-        loss.copy_target()
-        log.log({"time/il_collect_s": collect_s, "time/il_total_s": time.perf_counter() - start,
-                 "train/il_transitions": data.shape[0]}, step=0)
-        counters["il_done"] = True
-        checkpoint(None)
+        # -- main loop: one round = collect, then the updates its finished episodes earn
+        bar = tqdm(total=alg.rl_episodes, initial=min(counters["episodes"], alg.rl_episodes), desc="RL episodes",
+                   disable=not cfg.progress, leave=False)
 
-    # -- main loop: one round = collect, then the updates its finished episodes earn
-    bar = tqdm(total=alg.rl_episodes, initial=min(counters["episodes"], alg.rl_episodes), desc="RL episodes",
-               disable=not cfg.progress, leave=False)
+        def next_multiple(every: int) -> int:  # the same schedule whether the run was resumed or not
+            return (counters["episodes"] // every + 1) * every
 
-    def next_multiple(every: int) -> int:  # the same schedule whether the run was resumed or not
-        return (counters["episodes"] // every + 1) * every
+        next_checkpoint = next_multiple(cfg.checkpoint_every_episodes)
+        next_val = next_multiple(alg.val_every_episodes)
+        iterator = iter(collector)
+        autocast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16)
+        while counters["episodes"] < alg.rl_episodes:
+            actor.epsilon = alg.epsilon(counters["episodes"])
+            if not sync:
+                collector.update_policy_weights_()
+            start = time.perf_counter()
+            at_start = collector.env.episode_counters if sync else {}
+            with autocast:
+                data = next(iterator)
+            counters["collect_s"] += time.perf_counter() - start
+            if sync:
+                round_log.record(at_start, data.get("action"))
+            data = data.reshape(-1)
+            buffer.extend(data.select(*REPLAY_KEYS).clone())
+            finished = data.get(("next", "done")).squeeze(-1)
+            events = data.get(("next", "info", "event"))[finished]
+            n_new = min(int(finished.sum()), alg.rl_episodes - counters["episodes"])
 
-    next_checkpoint = next_multiple(cfg.checkpoint_every_episodes)
-    next_val = next_multiple(alg.val_every_episodes)
-    iterator = iter(collector)
-    autocast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16)
-    while counters["episodes"] < alg.rl_episodes:
-        actor.epsilon = alg.epsilon(counters["episodes"])
-        if not sync:
-            collector.update_policy_weights_()
-        start = time.perf_counter()
-        at_start = collector.env.episode_counters if sync else {}
-        with autocast:
-            data = next(iterator)
-        counters["collect_s"] += time.perf_counter() - start
-        if sync:
-            round_log.record(at_start, data.get("action"))
-        data = data.reshape(-1)
-        buffer.extend(data.select(*REPLAY_KEYS).clone())
-        finished = data.get(("next", "done")).squeeze(-1)
-        events = data.get(("next", "info", "event"))[finished]
-        n_new = min(int(finished.sum()), alg.rl_episodes - counters["episodes"])
+            start = time.perf_counter()
+            losses = []
+            for _ in range(n_new):
+                for _ in range(alg.updates_per_episode):
+                    with autocast:
+                        value = loss(buffer.sample()).get("loss_value")
+                    optim.zero_grad()
+                    value.backward()
+                    optim.step()
+                    losses.append(value.item())
+                    counters["updates"] += 1
+                counters["episodes"] += 1
+                target_copy.step(counters["episodes"])
+            counters["update_s"] += time.perf_counter() - start
+            bar.update(n_new)
+            log.log({
+                "train/episodes": counters["episodes"], "train/epsilon": actor.epsilon,
+                "train/loss": sum(losses) / max(len(losses), 1),
+                "train/success": _rate(events, EVENT_SUCCESS), "train/collision": _rate(events, EVENT_COLLISION),
+                "train/timeout": _rate(events, EVENT_TIMEOUT), "train/buffer": len(buffer),
+                "time/collect_s": counters["collect_s"], "time/update_s": counters["update_s"],
+            }, step=counters["episodes"])
 
-        start = time.perf_counter()
-        losses = []
-        for _ in range(n_new):
-            for _ in range(alg.updates_per_episode):
-                with autocast:
-                    value = loss(buffer.sample()).get("loss_value")
-                optim.zero_grad()
-                value.backward()
-                optim.step()
-                losses.append(value.item())
-                counters["updates"] += 1
-            counters["episodes"] += 1
-            target_copy.step(counters["episodes"])
-        counters["update_s"] += time.perf_counter() - start
-        bar.update(n_new)
-        log.log({
-            "train/episodes": counters["episodes"], "train/epsilon": actor.epsilon,
-            "train/loss": sum(losses) / max(len(losses), 1),
-            "train/success": _rate(events, EVENT_SUCCESS), "train/collision": _rate(events, EVENT_COLLISION),
-            "train/timeout": _rate(events, EVENT_TIMEOUT), "train/buffer": len(buffer),
-            "time/collect_s": counters["collect_s"], "time/update_s": counters["update_s"],
-        }, step=counters["episodes"])
-
-        last_round = counters["episodes"] >= alg.rl_episodes
-        if counters["episodes"] >= next_val or last_round:  # validation; best.pt by (success, return)
-            metrics = evaluate_policy(eval_env_config(cfg), lambda env: actor, alg.val_episodes, "val",
-                                      cfg.eval.batch, alg.gamma)
-            log.log({f"eval/val_{k}": v for k, v in metrics.items()}, step=counters["episodes"])
-            if best is None or (metrics["success"], metrics["discounted_return"]) > (best["success"],
-                                                                                     best["discounted_return"]):
-                best = {**metrics, "episode": counters["episodes"]}
-                save_best(run_dir, resolved, weights, best)
-            next_val = next_multiple(alg.val_every_episodes)
-        if counters["episodes"] >= next_checkpoint or last_round:
-            checkpoint(collector.env.episode_counters if sync else None)
-            next_checkpoint = next_multiple(cfg.checkpoint_every_episodes)
-    bar.close()
-    collector.shutdown()
+            last_round = counters["episodes"] >= alg.rl_episodes
+            if counters["episodes"] >= next_val or last_round:  # validation; best.pt by (success, return)
+                metrics = evaluate_policy(eval_env_config(cfg), lambda env: actor, alg.val_episodes, "val",
+                                          cfg.eval.batch, alg.gamma)
+                log.log({f"eval/val_{k}": v for k, v in metrics.items()}, step=counters["episodes"])
+                if best is None or (metrics["success"], metrics["discounted_return"]) > (best["success"],
+                                                                                         best["discounted_return"]):
+                    best = {**metrics, "episode": counters["episodes"]}
+                    save_best(run_dir, resolved, weights, best)
+                next_val = next_multiple(alg.val_every_episodes)
+            if counters["episodes"] >= next_checkpoint or last_round:
+                checkpoint(collector.env.episode_counters if sync else None)
+                next_checkpoint = next_multiple(cfg.checkpoint_every_episodes)
+        bar.close()
 
     # -- final test of the best checkpoint
     summary: dict[str, Any] = {"run_dir": str(run_dir), "episodes": counters["episodes"], "best_val": best,
