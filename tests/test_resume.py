@@ -155,8 +155,9 @@ def test_the_rebuilt_buffer_equals_the_stored_one(tmp_path):
     from omegaconf import OmegaConf
 
     from astg_rl.learning.config import train_config
-    from astg_rl.learning.factories import REPLAY_KEYS, make_buffer, make_collector
+    from astg_rl.learning.factories import REPLAY_KEYS, make_buffer, make_collector, make_loss, make_value_net
     from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
+    from astg_rl.learning.target_cache import TargetCache
 
     run_dir = tmp_path / "full"
     train(compose_cfg("checkpoint_buffer=true", "algorithm.buffer_size=500", "eval.episodes=0", f"run_dir={run_dir}"),
@@ -168,6 +169,9 @@ def test_the_rebuilt_buffer_equals_the_stored_one(tmp_path):
     assert log.first_round > 0  # older rounds were dropped: the buffer wrapped
     buffer = make_buffer(cfg)
     rebuild_buffer(log, buffer, lambda policy: make_collector(cfg, policy), REPLAY_KEYS)
+    loss = make_loss(cfg, make_value_net(cfg))
+    loss.load_state_dict(state["loss"])
+    TargetCache(loss).refresh(buffer)  # the cached target outputs come back bit for bit too
     rebuilt, stored = buffer.state_dict(), state["buffer"]
     assert rebuilt["_writer"] == stored["_writer"] and rebuilt["_storage"]["_len"] == stored["_storage"]["_len"] == 500
     assert_same_tensors(rebuilt["_storage"]["_storage"], stored["_storage"]["_storage"], "rows")

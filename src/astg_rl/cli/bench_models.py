@@ -4,6 +4,7 @@
     astg-bench-models --models astg sarl --humans 5
     astg-bench-models --params                 # parameter counts
     astg-bench-models --compile --models astg --humans 5   # eager vs torch.compile training step
+    astg-bench-models --updates --humans 5     # the real update: target per batch vs cached per target copy
 
 Lookahead: 64 worlds x 81 candidate actions, propagated with the env's lookahead and scored by the
 model (no grad); the figure is the model's forward only, the propagation is printed beside it.
@@ -23,6 +24,8 @@ import torch
 from astg_rl.cli import one_line_errors
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.dynamics import lookahead
+from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss
+from astg_rl.learning.target_cache import TargetCache
 from astg_rl.models.factory import MODELS, make_model, parameter_count
 
 
@@ -58,6 +61,30 @@ def bench_lookahead(name: str, n: int, repeats: int) -> tuple[float, float]:
     return forward_ms, propagate_ms
 
 
+def bench_update(name: str, n: int, repeats: int, cached: bool) -> float:
+    """One update of the real loss (Deep V, or double DQN for SG-DQN) on a batch of 100 transitions:
+    the target network's output at s' computed on the batch, or taken from the buffer's cache."""
+    _, td, nxt = _states(n, 100)
+    model = make_model(name)
+    loss = (DoubleDQNLoss if name == "sgdqn" else DeepVLoss)(model, 0.97)
+    optim = torch.optim.Adam(loss.online_parameters(), lr=1e-3, fused=True)
+    batch = td.clone()
+    batch.set("next", nxt.clone())
+    batch.set(("next", "reward"), torch.zeros(100, 1))
+    batch.set(("next", "terminated"), torch.zeros(100, 1, dtype=torch.bool))
+    batch.set("action", torch.zeros(100, dtype=torch.int64))
+    if cached:
+        TargetCache(loss).annotate(batch)
+
+    def step():
+        value = loss(batch).get("loss_value")
+        optim.zero_grad()
+        value.backward()
+        optim.step()
+
+    return _timed(step, repeats)
+
+
 def bench_train_step(name: str, n: int, repeats: int, compile: bool = False) -> float:
     _, td, nxt = _states(n, 100)
     model = make_model(name)
@@ -86,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--humans", type=int, nargs="+", default=[5, 10, 15])
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--params", action="store_true", help="print the parameter counts only")
+    parser.add_argument("--updates", action="store_true",
+                        help="time the real loss's update with the target computed per batch vs cached")
     parser.add_argument("--compile", action="store_true",
                         help="time the training step only, eager against torch.compile (slow to start)")
     args = parser.parse_args(argv)
@@ -93,6 +122,14 @@ def main(argv: list[str] | None = None) -> int:
         print("| model | parameters |\n|---|---|")
         for name in args.models:
             print(f"| {name} | {parameter_count(make_model(name)):,} |")
+        return 0
+    if args.updates:
+        print("| model | n | update, target on the batch (ms) | update, cached target (ms) | ratio |\n|---|---|---|---|---|")
+        for name in args.models:
+            for n in args.humans:
+                per_batch = bench_update(name, n, args.repeats, cached=False)
+                cached = bench_update(name, n, args.repeats, cached=True)
+                print(f"| {name} | {n} | {per_batch:.1f} | {cached:.1f} | {cached / per_batch:.2f} |", flush=True)
         return 0
     if args.compile:
         print("| model | n | train step eager (ms) | train step compiled (ms) |\n|---|---|---|---|")

@@ -6,6 +6,10 @@
 * :class:`DoubleDQNLoss` — SG-DQN: y = r + γ̄·Q_target(s', argmax_a Q(s', a))·(1 − terminated); MSE on
   Q(s, a).
 
+Between two target copies the target network is constant, so its output at s' is computed once per
+copy for the whole buffer and for new transitions as they are stored (:mod:`astg_rl.learning.target_cache`),
+not on every sampled batch; a batch without the cached entry computes it on the spot (same value).
+
 The target is a frozen deep copy (``target_network``) rather than TorchRL's functional target
 parameters: swapping parameters in and out for every forward cost about 2 ms per update here.
 :class:`TargetCopy` copies the online weights onto it every N *episodes*, as the SPEC schedules it
@@ -21,6 +25,9 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.objectives import LossModule
+
+
+TARGET_OUTPUT = ("next", "target_output")  # the cached target-network output at s' (see TargetLoss.target_outputs)
 
 
 class TargetLoss(LossModule):
@@ -45,6 +52,17 @@ class TargetLoss(LossModule):
     def online_parameters(self):
         return self.value_network.parameters()
 
+    @torch.no_grad()
+    def target_outputs(self, next_states: TensorDictBase) -> torch.Tensor:
+        """What the TD target needs of the target network at s' (cached per target copy by
+        :class:`~astg_rl.learning.target_cache.TargetCache`): V_target(s') [N, 1] here."""
+        return self.target_network(next_states.clone(False)).get("state_value")
+
+    def cached_target(self, batch: TensorDictBase) -> torch.Tensor:
+        """The cached :meth:`target_outputs` of a sampled batch, or computed now when absent."""
+        cached = batch.get(TARGET_OUTPUT, None)
+        return cached if cached is not None else self.target_outputs(batch.get("next"))
+
 
 class DeepVLoss(TargetLoss):
     """MSE between V(s) and the TD(0) target."""
@@ -52,7 +70,7 @@ class DeepVLoss(TargetLoss):
     @torch.no_grad()
     def td_target(self, batch: TensorDictBase) -> torch.Tensor:
         """r + γ̄·V_target(s')·(1 − terminated): [N, 1]."""
-        next_value = self.target_network(batch.get("next").clone(False)).get("state_value")
+        next_value = self.cached_target(batch)
         not_terminal = (~batch.get(("next", "terminated"))).to(next_value.dtype)
         return batch.get(("next", "reward")) + self.discount * next_value * not_terminal
 
@@ -66,10 +84,15 @@ class DoubleDQNLoss(TargetLoss):
     """SG-DQN's double-DQN one-step target on the dueling Q-head; MSE on Q(s, a)."""
 
     @torch.no_grad()
+    def target_outputs(self, next_states: TensorDictBase) -> torch.Tensor:
+        """Q_target(s', ·) [N, A]: the double-DQN target picks from it with the online argmax."""
+        return self.target_network(next_states.clone(False)).get("action_value")
+
+    @torch.no_grad()
     def td_target(self, batch: TensorDictBase) -> torch.Tensor:
         nxt = batch.get("next")
         best = self.value_network(nxt.clone(False)).get("action_value").argmax(-1, keepdim=True)
-        q_next = self.target_network(nxt.clone(False)).get("action_value").gather(-1, best)
+        q_next = self.cached_target(batch).gather(-1, best)
         not_terminal = (~batch.get(("next", "terminated"))).to(q_next.dtype)
         return batch.get(("next", "reward")) + self.discount * q_next * not_terminal
 

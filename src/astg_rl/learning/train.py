@@ -32,6 +32,7 @@ from astg_rl.learning.factories import (
 from astg_rl.learning.imitation import collect_demonstrations, fit_imitation
 from astg_rl.learning.logger import RunLogger
 from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
+from astg_rl.learning.target_cache import TargetCache
 from astg_rl.learning.run_folder import LAST, load_best_weights, prepare_run, restore, save_best, start_run
 
 
@@ -56,6 +57,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     buffer = make_buffer(cfg)
     check_placement(cfg)  # every phase's first worlds, so that a crowd that does not fit fails now
     round_log = RoundLog(alg.buffer_size, cfg.env_batch * cfg.env.max_steps)  # rebuilds the buffer on resume
+    cache = TargetCache(loss)  # the target network's output at s', per target copy
     counters = {"episodes": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
     best: dict[str, float] | None = None
     # built before any state is restored: building runs the actor once, which draws from its generator
@@ -72,6 +74,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
                 restore(buffer, state, "buffer", last)
             else:  # the compact state: replay the logged rounds through the env
                 rebuild_buffer(round_log, buffer, lambda policy: make_collector(cfg, policy), REPLAY_KEYS)
+            cache.refresh(buffer)
             counters, best = state["counters"], state["best"]
             restore(GlobalRNGState(), state, "rng", last)
             actor.generator.set_state(state["actor_rng"])
@@ -128,7 +131,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
             if sync:
                 round_log.record(at_start, data.get("action"))
             data = data.reshape(-1)
-            buffer.extend(data.select(*REPLAY_KEYS).clone())
+            buffer.extend(cache.annotate(data.select(*REPLAY_KEYS).clone()))
             finished = data.get(("next", "done")).squeeze(-1)
             events = data.get(("next", "info", "event"))[finished]
             n_new = min(int(finished.sum()), alg.rl_episodes - counters["episodes"])
@@ -145,7 +148,8 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
                     losses.append(value.item())
                     counters["updates"] += 1
                 counters["episodes"] += 1
-                target_copy.step(counters["episodes"])
+                if target_copy.step(counters["episodes"]):
+                    cache.refresh(buffer)
             counters["update_s"] += time.perf_counter() - start
             bar.update(n_new)
             log.log({
