@@ -41,6 +41,15 @@ def test_results_are_reproducible_bit_for_bit(trained_run):
     assert first == again
 
 
+def test_worker_processes_give_the_single_process_results(trained_run):
+    methods = [trained_method(str(trained_run)), baseline_method("orca"), baseline_method("straight", 0.1)]
+    base, scenarios = load_env_config("train_mix"), [PAPER_SUITE[0], PAPER_SUITE[7]]
+    one = evaluate(methods, base, scenarios, episodes=4, batch=2, seed=0, workers=1)
+    two = evaluate(methods, base, scenarios, episodes=4, batch=2, seed=0, workers=2)
+    assert json.dumps(one) == json.dumps(two)  # NaN-aware: a metric with nothing to average is NaN
+    assert list(two) == ["astg-smoke", "orca", "straight"]
+
+
 def test_a_run_from_other_world_physics_is_refused(trained_run):
     from astg_rl.envs.config import ConfigError
 
@@ -52,6 +61,7 @@ def test_a_run_from_other_world_physics_is_refused(trained_run):
 def test_the_cli_evaluates_a_trained_run_on_every_scenario(trained_run, tmp_path, capsys):
     out = tmp_path / "eval"
     assert eval_main([str(trained_run), "--episodes", "2", "--batch", "2", "--out", str(out), "--no-progress",
+                      "--workers", "1",
                       "--render", "1", "--render-scenario", "CO"]) == 0
     printed = capsys.readouterr().out
     data = json.loads((out / "metrics.json").read_text())

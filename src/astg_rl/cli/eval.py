@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import sys
 import time
 from pathlib import Path
@@ -71,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--render-only", action="store_true", help="write the renders only, no evaluation")
     parser.add_argument("--no-gif", action="store_true", help="render the side-by-side PNG only")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                        help="processes for the (method, scenario) jobs, one thread each (default: the cores)")
     return parser
 
 
@@ -85,6 +88,8 @@ def _main(args: argparse.Namespace) -> int:
         raise ConfigError(f"--episodes: must be >= 1, got {args.episodes}")
     if args.batch < 1:
         raise ConfigError(f"--batch: must be >= 1, got {args.batch}")
+    if args.workers < 1:
+        raise ConfigError(f"--workers: must be >= 1, got {args.workers}")
     if args.render is not None and args.render < 0:
         raise ConfigError(f"--render: must be a test episode >= 0, got {args.render}")
     if args.render_only and args.render is None:
@@ -104,7 +109,7 @@ def _main(args: argparse.Namespace) -> int:
     if not args.render_only:
         start = time.perf_counter()
         results = evaluate(methods, base, scenarios, args.episodes, args.batch, args.seed,
-                           progress=not args.no_progress)
+                           progress=not args.no_progress, workers=args.workers)
         write_report(out, methods, scenarios, results, args, time.perf_counter() - start)
     if render_label is not None:
         rollouts = {m.name: record_episode(m, base, render_label, args.render, args.seed) for m in methods}

@@ -14,6 +14,7 @@ from typing import Callable
 
 import torch
 from tensordict import TensorDictBase
+from tqdm import tqdm
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -73,6 +74,7 @@ class Method:
     action_mode: str
     make: Callable[[CrowdNavEnv], TensorDictModuleBase]
     source: str  # where it came from (checkpoint path or "baseline")
+    spec: tuple = ()  # how to rebuild it in another process: ("baseline", name, safety) or ("trained", path, name)
 
 
 MODEL_ENV_KEYS = ("history", "n_speeds", "n_headings")  # taken from a trained run's env
@@ -84,7 +86,7 @@ def baseline_method(name: str, safety_space: float = 0.0) -> Method:
     if name not in BASELINES:
         raise ConfigError(f"--baselines: unknown baseline {name!r}; known: {sorted(BASELINES)}")
     return Method(name, None, "continuous", lambda env: make_baseline(name, env.cfg, safety_space=safety_space),
-                  "baseline")
+                  "baseline", ("baseline", name, safety_space))
 
 
 def trained_method(path: str, name: str | None = None) -> Method:
@@ -108,7 +110,7 @@ def trained_method(path: str, name: str | None = None) -> Method:
         model.eval()
         return LookaheadActor.for_env(model, env, float(alg["gamma"]), planner=alg["planner"], top_k=alg["top_k"])
 
-    return Method(label, base, "discrete", make, str(ckpt))
+    return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name))
 
 
 def check_world(method: Method, base: EnvConfig) -> None:
@@ -133,18 +135,49 @@ def scenario_config(method: Method, base: EnvConfig, scenario: SuiteScenario, se
 
 
 def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenario], episodes: int, batch: int,
-             seed: int, progress: bool = False, gamma: float = 0.9) -> dict[str, dict[str, dict[str, float]]]:
-    """{method: {scenario label: metrics}} on test episodes 0..episodes−1 of every scenario."""
+             seed: int, progress: bool = False, gamma: float = 0.9,
+             workers: int = 1) -> dict[str, dict[str, dict[str, float]]]:
+    """{method: {scenario label: metrics}} on test episodes 0..episodes−1 of every scenario.
+
+    With ``workers`` > 1 the (method, scenario) jobs are spread over that many processes, one torch
+    thread each; every job is a fixed set of worlds, so the results are those of one process.
+    """
     for method in methods:
         check_world(method, base)
-    results: dict[str, dict[str, dict[str, float]]] = {}
-    for method in methods:
-        results[method.name] = {}
-        for scenario in scenarios:
-            cfg = scenario_config(method, base, scenario, seed)
-            results[method.name][scenario.label] = evaluate_policy(cfg, method.make, episodes, "test", batch, gamma,
-                                                                   progress)
+    jobs = [(method, scenario) for method in methods for scenario in scenarios]
+    if workers > 1 and len(jobs) > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        args = [(m.spec, base, s, episodes, batch, seed, gamma) for m, s in jobs]
+        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=torch.set_num_threads, initargs=(1,)) as pool:
+            metrics = list(tqdm(pool.map(_evaluate_job, args), total=len(jobs), disable=not progress,
+                                desc="(method, scenario) jobs", leave=False))
+    else:
+        metrics = [_evaluate_one(m, base, s, episodes, batch, seed, gamma, progress) for m, s in jobs]
+    results: dict[str, dict[str, dict[str, float]]] = {m.name: {} for m in methods}
+    for (method, scenario), values in zip(jobs, metrics):
+        results[method.name][scenario.label] = values
     return results
+
+
+def _evaluate_one(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: int, batch: int, seed: int,
+                  gamma: float, progress: bool = False) -> dict[str, float]:
+    cfg = scenario_config(method, base, scenario, seed)
+    return evaluate_policy(cfg, method.make, episodes, "test", batch, gamma, progress)
+
+
+def _evaluate_job(args) -> dict[str, float]:
+    """One (method, scenario) job in a worker process: the method is rebuilt from its spec."""
+    spec, base, scenario, episodes, batch, seed, gamma = args
+    return _evaluate_one(method_from_spec(spec), base, scenario, episodes, batch, seed, gamma)
+
+
+def method_from_spec(spec: tuple) -> Method:
+    """The method a :attr:`Method.spec` describes, built anew (in a worker process)."""
+    kind, *args = spec
+    return baseline_method(*args) if kind == "baseline" else trained_method(*args)
 
 
 class AttentionRecorder(TensorDictModuleBase):
