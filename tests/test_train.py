@@ -183,3 +183,18 @@ def test_wandb_logger_path_runs_disabled(tmp_path):
                                 "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
     assert summary["episodes"] == 4 and "train/loss" in logged_keys(run_dir)
     assert not (run_dir / "wandb").exists()
+
+
+def test_paper_script_trains_two_at_a_time_and_skips_or_resumes(tmp_path):
+    runs = tmp_path / "paper"
+    (runs / "astg-s0").mkdir(parents=True)
+    (runs / "astg-s0" / "summary.json").write_text("{}")
+    (runs / "sarl-s0").mkdir()
+    (runs / "sarl-s0" / "last.pt").write_bytes(b"")
+    script = Path(__file__).resolve().parents[1] / "launch" / "paper.sh"
+    out = subprocess.run(["bash", str(script), str(runs)], env={**ENV, "DRY_RUN": "1"}, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "2 at a time (one thread each)" in out.stdout
+    assert f"astg-s0 finished" in out.stdout and f"resume={runs}/sarl-s0" in out.stdout
+    assert f"model=sgdqn seed=0 run_dir={runs}/sgdqn-s0" in out.stdout and "astg-eval" in out.stdout
