@@ -278,3 +278,47 @@ def test_astg_values_agree_with_and_without_grad(states):
     with torch.no_grad():
         without = model(candidates.clone()).get("state_value")
     assert torch.allclose(with_grad, without, atol=1e-5)
+
+
+def _reference_astg_values(model, td):
+    """ASTG's value written the plain way (concatenated first layers, nn.GRU): the reference for the
+    split first layers and the unrolled no-grad GRU of the lookahead."""
+    from astg_rl.models.common import human_adjacency, masked_mean, masked_softmax
+    from astg_rl.models.features import HISTORY_FEATURES, HUMAN_FEATURES, MASK, ROBOT_FEATURES
+
+    features, spatial, temporal, social, head = model
+    td = features(td.clone(False))
+    robot, humans, mask = td.get(ROBOT_FEATURES), td.get(HUMAN_FEATURES), td.get(MASK)
+    adj = human_adjacency(mask)
+    e = spatial.embed(torch.cat([robot.unsqueeze(-2).expand(*humans.shape[:-1], -1), humans], dim=-1))
+    h_s = e + spatial.layer(e, adj)[0]
+    g = temporal.embed(td.get(HISTORY_FEATURES))
+    flat = g.reshape(-1, g.shape[-2], g.shape[-1])
+    h = temporal.gru(flat)[1][-1].reshape(*g.shape[:-2], -1)
+    h_t = h + temporal.layer(h, adj)[0]
+    st = torch.cat([h_s, h_t], dim=-1)
+    mean = masked_mean(st, mask).unsqueeze(-2).expand_as(st)
+    weights = masked_softmax(social.score(torch.cat([st, mean], dim=-1)).squeeze(-1), mask)
+    crowd = (weights.unsqueeze(-1) * st).sum(-2)
+    return head.net(torch.cat([robot, crowd], dim=-1))
+
+
+def test_the_fast_lookahead_picks_the_reference_greedy_action():
+    """The lookahead's value (split first layers, unrolled GRU) against the plain formulation, on
+    1280 states x 81 candidates: the same greedy action on >= 99.9% of states."""
+    torch.manual_seed(0)
+    model = make_model("astg")
+    env = CrowdNavEnv(batch_size=64, scenario="circle_crossing", n_dynamic=5, seed=3)
+    td, agree, total = env.reset(), 0, 0
+    gen = torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        for _ in range(20):
+            candidates = lookahead(td, env.actions, env.params)
+            fast = model(candidates.clone(False)).get("state_value").squeeze(-1)
+            slow = _reference_astg_values(model, candidates).squeeze(-1)
+            assert torch.allclose(fast, slow, atol=1e-5)
+            agree += int((fast.argmax(-1) == slow.argmax(-1)).sum())
+            total += fast.shape[0]
+            td.set("action", torch.randint(0, 81, (64,), generator=gen))
+            _, td = env.step_and_maybe_reset(td)
+    assert agree / total >= 0.999, f"{agree}/{total}"

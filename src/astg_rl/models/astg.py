@@ -50,9 +50,12 @@ class SpatialGraph(TensorDictModuleBase):
         self.layer = layer if layer is not None else make_graph_layer("gat", dim, dim)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        humans, mask = td.get(HUMAN_FEATURES), td.get(MASK)
-        robot = td.get(ROBOT_FEATURES).unsqueeze(-2).expand(*humans.shape[:-1], -1)
-        e = self.embed(torch.cat([robot, humans], dim=-1))
+        humans, mask, robot = td.get(HUMAN_FEATURES), td.get(MASK), td.get(ROBOT_FEATURES)
+        # MLP_S(s^r ⊕ s^i) with its first layer split: the robot's half once per state, not per human
+        first, robot_dim = self.embed[0], robot.shape[-1]
+        hidden = (nn.functional.linear(humans, first.weight[:, robot_dim:])
+                  + nn.functional.linear(robot, first.weight[:, :robot_dim], first.bias).unsqueeze(-2))
+        e = self.embed[1:](hidden)
         e_tilde, weights = self.layer(e, human_adjacency(mask))
         td.set(SPATIAL, e + e_tilde)
         td.set(("attention", "spatial"), weights)
@@ -93,19 +96,30 @@ class TemporalGraph(TensorDictModuleBase):
 
 
 def gru_last_hidden(gru: nn.GRU, x: torch.Tensor) -> torch.Tensor:
-    """The last hidden state of a one-layer ``nn.GRU`` on x [M, T, D], unrolled by hand.
+    """The last hidden state of a one-layer ``nn.GRU`` on x [M, T, D], unrolled by hand (no grad).
 
-    The same function as ``gru(x)[1][-1]`` (to float rounding), with its weights; about 1.5× faster
-    than the fused kernel for the large no-grad batches of the lookahead (26k sequences at 5 humans),
-    slower with autograd, so TemporalGraph uses it only without grad.
+    The same function as ``gru(x)[1][-1]`` (to float rounding), with its weights, about 2× faster than
+    the fused kernel for the large no-grad batches of the lookahead (26k sequences at 5 humans): the
+    input products of all steps in two matmuls (r/z with both biases folded, n), time-major so every
+    step's slice is contiguous, gates updated in place, and no recurrent matmul at the first step
+    (h = 0). Slower with autograd, so TemporalGraph uses it only without grad.
     """
-    gates_in = nn.functional.linear(x, gru.weight_ih_l0, gru.bias_ih_l0)  # [M, T, 3H]
-    h = x.new_zeros(x.shape[0], gru.hidden_size)
+    size = gru.hidden_size
+    w_ih, w_hh, b_ih, b_hh = gru.weight_ih_l0, gru.weight_hh_l0, gru.bias_ih_l0, gru.bias_hh_l0
+    steps = x.transpose(0, 1)  # [T, M, D]
+    gates_rz = nn.functional.linear(steps, w_ih[:2 * size], b_ih[:2 * size] + b_hh[:2 * size])  # [T, M, 2H]
+    gates_n = nn.functional.linear(steps, w_ih[2 * size:], b_ih[2 * size:])  # [T, M, H]
+    w_rz, w_n, b_n = w_hh[:2 * size], w_hh[2 * size:], b_hh[2 * size:]
+    h = None
     for t in range(x.shape[1]):
-        i_r, i_z, i_n = gates_in[:, t].chunk(3, dim=-1)
-        h_r, h_z, h_n = nn.functional.linear(h, gru.weight_hh_l0, gru.bias_hh_l0).chunk(3, dim=-1)
-        r, z = torch.sigmoid(i_r + h_r), torch.sigmoid(i_z + h_z)
-        h = (1 - z) * torch.tanh(i_n + r * h_n) + z * h
+        if h is None:  # h = 0: the recurrent products are the biases alone
+            rz = gates_rz[t].sigmoid_()
+            n = gates_n[t].add_(rz[:, :size] * b_n).tanh_()
+            h = n - rz[:, size:] * n
+        else:
+            rz = gates_rz[t].add_(nn.functional.linear(h, w_rz)).sigmoid_()
+            n = gates_n[t].add_(rz[:, :size] * nn.functional.linear(h, w_n, b_n)).tanh_()
+            h = n + rz[:, size:] * (h - n)
     return h
 
 

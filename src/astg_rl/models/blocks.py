@@ -8,6 +8,7 @@ from typing import Sequence
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
+from torch.nn import functional as F
 
 from astg_rl.models.common import masked_mean, masked_softmax, mlp
 from astg_rl.models.features import MASK
@@ -45,12 +46,19 @@ class SocialAttention(TensorDictModuleBase):
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         mask = td.get(MASK)
         st = torch.cat([td.get(k) for k in self.embedding_keys], dim=-1)
-        mean = masked_mean(st, mask).unsqueeze(-2).expand_as(st)
-        weights = masked_softmax(self.score(torch.cat([st, mean], dim=-1)).squeeze(-1), mask)
+        weights = masked_softmax(self.score_humans(st, masked_mean(st, mask)), mask)
         values = st if self.value_key is None else td.get(self.value_key)
         td.set(self.out_key, (weights.unsqueeze(-1) * values).sum(-2))
         td.set(("attention", "social"), weights)
         return td
+
+
+    def score_humans(self, st: torch.Tensor, mean: torch.Tensor) -> torch.Tensor:
+        """w^i = f_α(ST^i ⊕ ST^m): [..., N]. The first layer is split into its ST^i and ST^m halves, so
+        the mean's half is computed once per state, not once per human, and no [..., N, 2D] is built."""
+        first, dim = self.score[0], st.shape[-1]
+        hidden = F.linear(st, first.weight[:, :dim]) + F.linear(mean, first.weight[:, dim:], first.bias).unsqueeze(-2)
+        return self.score[1:](hidden).squeeze(-1)
 
 
 class ValueHead(TensorDictModuleBase):

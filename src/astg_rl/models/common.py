@@ -16,7 +16,7 @@ def mlp(in_dim: int, sizes: Sequence[int], last_activation: bool = False) -> nn.
     for i, (a, b) in enumerate(zip(dims[:-1], dims[1:])):
         layers.append(nn.Linear(a, b))
         if i < len(sizes) - 1 or last_activation:
-            layers.append(nn.ReLU())
+            layers.append(nn.ReLU(inplace=True))  # in place: a Linear's output is needed by nothing else
     return nn.Sequential(*layers)
 
 
