@@ -281,26 +281,10 @@ def test_astg_values_agree_with_and_without_grad(states):
 
 
 def _reference_astg_values(model, td):
-    """ASTG's value written the plain way (concatenated first layers, nn.GRU): the reference for the
-    split first layers and the unrolled no-grad GRU of the lookahead."""
-    from astg_rl.models.common import human_adjacency, masked_mean, masked_softmax
-    from astg_rl.models.features import HISTORY_FEATURES, HUMAN_FEATURES, MASK, ROBOT_FEATURES
+    from astg_rl.models.plain import plain_astg_value
 
-    features, spatial, temporal, social, head = model
-    td = features(td.clone(False))
-    robot, humans, mask = td.get(ROBOT_FEATURES), td.get(HUMAN_FEATURES), td.get(MASK)
-    adj = human_adjacency(mask)
-    e = spatial.embed(torch.cat([robot.unsqueeze(-2).expand(*humans.shape[:-1], -1), humans], dim=-1))
-    h_s = e + spatial.layer(e, adj)[0]
-    g = temporal.embed(td.get(HISTORY_FEATURES))
-    flat = g.reshape(-1, g.shape[-2], g.shape[-1])
-    h = temporal.gru(flat)[1][-1].reshape(*g.shape[:-2], -1)
-    h_t = h + temporal.layer(h, adj)[0]
-    st = torch.cat([h_s, h_t], dim=-1)
-    mean = masked_mean(st, mask).unsqueeze(-2).expand_as(st)
-    weights = masked_softmax(social.score(torch.cat([st, mean], dim=-1)).squeeze(-1), mask)
-    crowd = (weights.unsqueeze(-1) * st).sum(-2)
-    return head.net(torch.cat([robot, crowd], dim=-1))
+    return plain_astg_value(model, td.get(("robot", "state")), td.get(("humans", "state")),
+                            td.get(("humans", "history")), td.get(("humans", "mask")))
 
 
 def test_the_fast_lookahead_picks_the_reference_greedy_action():

@@ -5,6 +5,7 @@
     astg-bench-models --params                 # parameter counts
     astg-bench-models --compile --models astg --humans 5   # eager vs torch.compile training step
     astg-bench-models --updates --humans 5     # the real update: target per batch vs cached per target copy
+    astg-bench-models --plain --humans 5       # ASTG against the plain eager formulation, same weights
 
 Lookahead: 64 worlds x 81 candidate actions, propagated with the env's lookahead and scored by the
 model (no grad); the figure is the model's forward only, the propagation is printed beside it.
@@ -27,6 +28,7 @@ from astg_rl.envs.dynamics import lookahead
 from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss
 from astg_rl.learning.target_cache import TargetCache
 from astg_rl.models.factory import MODELS, make_model, parameter_count
+from astg_rl.models.plain import plain_astg_value
 
 
 CROWDNAV_SARL_TRAIN_STEP_MS = 6.5
@@ -85,6 +87,37 @@ def bench_update(name: str, n: int, repeats: int, cached: bool) -> float:
     return _timed(step, repeats)
 
 
+def bench_against_plain(n: int, repeats: int) -> dict[str, float]:
+    """ASTG against the plain eager formulation with the same weights (models/plain.py): the lookahead
+    forward (64 worlds x 81 candidates, no grad) and one update of 100 (the plain step computes its
+    target on the batch, as the project did before its targets were cached)."""
+    env, td, nxt = _states(n, 64)
+    model = make_model("astg")
+    candidates = lookahead(td, env.actions, env.params)
+    keys = [("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask")]
+    raw = [candidates.get(k) for k in keys]
+    with torch.no_grad():
+        ours_look = _timed(lambda: model(candidates.clone(False)), repeats)
+        plain_look = _timed(lambda: plain_astg_value(model, *raw), repeats)
+    _, td, nxt = _states(n, 100)
+    target = copy.deepcopy(model).requires_grad_(False)
+    optim = torch.optim.Adam(model.parameters(), lr=1e-3, fused=True)
+    now, then = [td.get(k) for k in keys], [nxt.get(k) for k in keys]
+    reward = torch.zeros(100, 1)
+
+    def plain_step():
+        with torch.no_grad():
+            y = reward + 0.97 * plain_astg_value(target, *then)
+        loss = torch.nn.functional.mse_loss(plain_astg_value(model, *now), y)
+        optim.zero_grad()
+        loss.backward()
+        optim.step()
+
+    return {"lookahead": ours_look, "plain_lookahead": plain_look, "plain_update": _timed(plain_step, repeats),
+            "update": bench_update("astg", n, repeats, cached=False),
+            "cached_update": bench_update("astg", n, repeats, cached=True)}
+
+
 def bench_train_step(name: str, n: int, repeats: int, compile: bool = False) -> float:
     _, td, nxt = _states(n, 100)
     model = make_model(name)
@@ -113,6 +146,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--humans", type=int, nargs="+", default=[5, 10, 15])
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--params", action="store_true", help="print the parameter counts only")
+    parser.add_argument("--plain", action="store_true",
+                        help="ASTG's lookahead and update against the plain eager formulation (models/plain.py)")
     parser.add_argument("--updates", action="store_true",
                         help="time the real loss's update with the target computed per batch vs cached")
     parser.add_argument("--compile", action="store_true",
@@ -122,6 +157,16 @@ def main(argv: list[str] | None = None) -> int:
         print("| model | parameters |\n|---|---|")
         for name in args.models:
             print(f"| {name} | {parameter_count(make_model(name)):,} |")
+        return 0
+    if args.plain:
+        print("ASTG against the plain eager formulation (same weights), one thread, ms\n")
+        print("| n | lookahead | plain lookahead | ratio | update (target per batch) | update (cached target) | "
+              "plain update | cached / plain |\n|---|---|---|---|---|---|---|---|")
+        for n in args.humans:
+            r = bench_against_plain(n, args.repeats)
+            print(f"| {n} | {r['lookahead']:.1f} | {r['plain_lookahead']:.1f} | "
+                  f"{r['lookahead'] / r['plain_lookahead']:.2f} | {r['update']:.1f} | {r['cached_update']:.1f} | "
+                  f"{r['plain_update']:.1f} | {r['cached_update'] / r['plain_update']:.2f} |", flush=True)
         return 0
     if args.updates:
         print("| model | n | update, target on the batch (ms) | update, cached target (ms) | ratio |\n|---|---|---|---|---|")
