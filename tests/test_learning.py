@@ -211,3 +211,22 @@ def test_epsilon_is_a_buffer_so_worker_copies_receive_it(world):
     twin = LookaheadActor(make_model("rgl"), env.actions, env.params, GAMMA_BAR, epsilon=0.5)
     twin.load_state_dict(actor.state_dict())
     assert twin.epsilon == pytest.approx(0.25)
+
+
+@pytest.mark.parametrize("model_name,planner", [("astg", "value"), ("sarl", "value"), ("sgdqn", "q_topk")])
+def test_chunked_scoring_gives_the_unchunked_scores(model_name, planner):
+    from astg_rl.envs.crowd_nav import CrowdNavEnv
+    from astg_rl.models import make_model
+    from astg_rl.policies.lookahead import LookaheadActor
+
+    torch.manual_seed(0)
+    env = CrowdNavEnv(batch_size=32, scenario="train_mix")
+    model = make_model(model_name)
+    whole = LookaheadActor.for_env(model, env, 0.9, planner=planner, chunk_states=10 ** 9)
+    chunked = LookaheadActor.for_env(model, env, 0.9, planner=planner, chunk_states=200)  # 2 worlds per call
+    td = env.reset()
+    a, b = whole.scores(td.clone()), chunked.scores(td.clone())
+    finite = torch.isfinite(a)
+    assert torch.equal(finite, torch.isfinite(b))
+    assert torch.allclose(a[finite], b[finite], atol=1e-5)
+    assert (a.argmax(-1) == b.argmax(-1)).float().mean() >= 0.99

@@ -22,6 +22,7 @@ from astg_rl.envs.dynamics import StepParams, lookahead
 
 SCORES = ("lookahead", "scores")  # [B, A]  r̂ + γ̄·V(s') per action (−inf outside SG-DQN's top k)
 PLANNERS = ("value", "q_topk")  # how candidate actions are scored (see LookaheadActor)
+CHUNK_STATES = 324  # candidate states per value-net call: 4 worlds of 81 (fastest here at 5 and 15 humans)
 
 
 class LookaheadActor(TensorDictModuleBase):
@@ -35,6 +36,8 @@ class LookaheadActor(TensorDictModuleBase):
         planner: "value" (SARL/RGL/ASTG) or "q_topk" (SG-DQN: keep the top ``top_k`` actions by Q and
             score them by (r̂ + γ̄·V(ŝ') + Q) / 2, with V(ŝ') = max_a Q(ŝ', a) as in SG-D3QN's planner
             and its double-DQN target).
+        chunk_states: candidate states scored per value-net call (a few worlds at a time), so the
+            intermediate tensors stay cache-sized; the scores do not depend on it beyond float rounding.
         seed: seed of the exploration generator (its state is part of a checkpoint). A copy running in
             another process (a collector worker) reseeds it from that process's torch seed, so workers
             do not explore in lockstep.
@@ -44,7 +47,8 @@ class LookaheadActor(TensorDictModuleBase):
     out_keys = ["action", SCORES]
 
     def __init__(self, value_net: TensorDictModuleBase, actions: torch.Tensor, params: StepParams, discount: float,
-                 planner: str = "value", top_k: int = 10, epsilon: float = 0.0, seed: int = 0):
+                 planner: str = "value", top_k: int = 10, epsilon: float = 0.0, seed: int = 0,
+                 chunk_states: int = CHUNK_STATES):
         super().__init__()
         if planner not in PLANNERS:
             raise ValueError(f"planner: must be one of {list(PLANNERS)}, got {planner!r}")
@@ -54,6 +58,7 @@ class LookaheadActor(TensorDictModuleBase):
         self.discount = discount
         self.planner = planner
         self.top_k = min(top_k, actions.shape[0])
+        self.chunk_states = chunk_states
         # a buffer, so that collectors' weight updates carry the schedule to worker copies
         self.register_buffer("_epsilon", torch.tensor(float(epsilon)))
         self.generator = torch.Generator().manual_seed(seed)
@@ -61,10 +66,11 @@ class LookaheadActor(TensorDictModuleBase):
 
     @classmethod
     def for_env(cls, value_net: TensorDictModuleBase, env: CrowdNavEnv, gamma: float, planner: str = "value",
-                top_k: int = 10, epsilon: float = 0.0, seed: int = 0) -> "LookaheadActor":
+                top_k: int = 10, epsilon: float = 0.0, seed: int = 0,
+                chunk_states: int = CHUNK_STATES) -> "LookaheadActor":
         """The actor for ``env``'s action table and step rules, with γ̄ = γ^{Δt·v_pref} from its config."""
         return cls(value_net, env.actions, env.params, env.cfg.step_discount(gamma), planner=planner, top_k=top_k,
-                   epsilon=epsilon, seed=seed)
+                   epsilon=epsilon, seed=seed, chunk_states=chunk_states)
 
     @property
     def epsilon(self) -> float:
@@ -79,14 +85,23 @@ class LookaheadActor(TensorDictModuleBase):
         """r̂ + γ̄·V(s') for every action [B, A] (SG-DQN: −inf outside the top k by Q)."""
         if self.planner == "value":
             candidates = lookahead(td, self.actions, self.params)
-            value = self.value_net(candidates).get("state_value").squeeze(-1)
+            value = self.chunked_values(candidates, "state_value").squeeze(-1)
             return candidates.get("reward").squeeze(-1) + self.discount * value
         q = self.value_net(td.clone(False)).get("action_value")  # [B, A]
         top = q.topk(self.top_k, dim=-1).indices  # [B, k]
         candidates = lookahead(td, self.actions[top], self.params)  # [B, k]
-        value = self.value_net(candidates).get("action_value").max(dim=-1).values
+        value = self.chunked_values(candidates, "action_value").max(dim=-1).values
         refined = (candidates.get("reward").squeeze(-1) + self.discount * value + q.gather(-1, top)) / 2
         return torch.full_like(q, float("-inf")).scatter(-1, top, refined)
+
+    def chunked_values(self, candidates: TensorDictBase, key: str) -> torch.Tensor:
+        """The value net's ``key`` on candidates [B, K], a few worlds at a time (about
+        ``chunk_states`` candidate states per call), so that the intermediate tensors stay cache-sized."""
+        worlds = max(1, self.chunk_states // max(candidates.shape[-1], 1))
+        if candidates.shape[0] <= worlds:
+            return self.value_net(candidates.clone(False)).get(key)
+        return torch.cat([self.value_net(candidates[i:i + worlds].clone(False)).get(key)
+                          for i in range(0, candidates.shape[0], worlds)])
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         if os.getpid() != self._pid:  # a worker's copy: its own exploration stream
