@@ -8,7 +8,8 @@
     astg-bench-models --plain --humans 5       # ASTG against the plain eager formulation, same weights
 
 Lookahead: 64 worlds x 81 candidate actions, propagated with the env's lookahead and scored by the
-model (no grad); the figure is the model's forward only, the propagation is printed beside it.
+model (no grad) as the actor does it, a few worlds per call; the figure is the model's forward only,
+the propagation is printed beside it.
 Training step: a batch of 100 states — forward, MSE backward, a target-network forward on the 100
 next states, and a (fused) Adam step. The reference is CrowdNav's SARL: 6.5 ms per training step of 100
 on this machine (data loading included).
@@ -29,6 +30,7 @@ from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss
 from astg_rl.learning.target_cache import TargetCache
 from astg_rl.models.factory import MODELS, make_model, parameter_count
 from astg_rl.models.plain import plain_astg_value
+from astg_rl.policies.lookahead import LookaheadActor
 
 
 CROWDNAV_SARL_TRAIN_STEP_MS = 6.5
@@ -54,12 +56,16 @@ def _states(n: int, batch: int, seed: int = 0):
 
 
 def bench_lookahead(name: str, n: int, repeats: int) -> tuple[float, float]:
+    """(the model's forward on 64 worlds x 81 candidates as the actor runs it — a few worlds per call —,
+    the propagation) in ms."""
     env, td, _ = _states(n, 64)
     model = make_model(name)
+    actor = LookaheadActor.for_env(model, env, 0.9)
+    key = "action_value" if name == "sgdqn" else "state_value"
     propagate_ms = _timed(lambda: lookahead(td, env.actions, env.params), repeats)
     candidates = lookahead(td, env.actions, env.params)
     with torch.no_grad():
-        forward_ms = _timed(lambda: model(candidates.clone(False)), repeats)
+        forward_ms = _timed(lambda: actor.chunked_values(candidates, key), repeats)
     return forward_ms, propagate_ms
 
 
@@ -96,8 +102,9 @@ def bench_against_plain(n: int, repeats: int) -> dict[str, float]:
     candidates = lookahead(td, env.actions, env.params)
     keys = [("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask")]
     raw = [candidates.get(k) for k in keys]
+    actor = LookaheadActor.for_env(model, env, 0.9)
     with torch.no_grad():
-        ours_look = _timed(lambda: model(candidates.clone(False)), repeats)
+        ours_look = _timed(lambda: actor.chunked_values(candidates, "state_value"), repeats)
         plain_look = _timed(lambda: plain_astg_value(model, *raw), repeats)
     _, td, nxt = _states(n, 100)
     target = copy.deepcopy(model).requires_grad_(False)
