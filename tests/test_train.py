@@ -198,3 +198,24 @@ def test_paper_script_trains_two_at_a_time_and_skips_or_resumes(tmp_path):
     assert "2 at a time (one thread each)" in out.stdout
     assert f"astg-s0 finished" in out.stdout and f"resume={runs}/sarl-s0" in out.stdout
     assert f"model=sgdqn seed=0 run_dir={runs}/sgdqn-s0" in out.stdout and "astg-eval" in out.stdout
+
+
+def test_the_logs_wall_time_continues_across_a_resume(tmp_path):
+    """log.csv's wall_s counts the run's time across resumes, for time-to-quality curves."""
+    from types import SimpleNamespace
+
+    from astg_rl.learning.logger import RunLogger
+
+    csv_only = SimpleNamespace(backend="csv", project="", mode="disabled")
+    first = RunLogger(tmp_path, csv_only, {})
+    time.sleep(0.3)
+    first.log({"train/loss": 1.0}, step=1)
+    saved = first.state()
+    first.close()
+    assert saved["wall_s"] >= 0.3
+    second = RunLogger(tmp_path, csv_only, {}, resume_state=saved)  # a new session, from the checkpoint
+    second.log({"train/loss": 0.5}, step=2)
+    second.close()
+    with open(tmp_path / "log.csv") as f:
+        walls = [float(r["wall_s"]) for r in csv.DictReader(f)]
+    assert len(walls) == 2 and walls[1] >= 0.3 and walls[1] >= walls[0]

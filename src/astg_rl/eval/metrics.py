@@ -125,3 +125,10 @@ def summarize(records: dict[str, torch.Tensor], time_step: float, time_limit: fl
         "path_irregularity": _ratio(float(records["heading_change"].sum()), float(records["path_length"].sum())),
         "jerk": _ratio(float(records["jerk_sum"].sum()), float(records["jerk_steps"].sum())),
     }
+
+
+def outcome_rates(events: torch.Tensor) -> dict[str, float]:
+    """Success, collision and timeout rates of finished episodes' events [E] (NaN when E = 0)."""
+    names = {"success": EVENT_SUCCESS, "collision": EVENT_COLLISION, "timeout": EVENT_TIMEOUT}
+    return {name: float((events == code).float().mean()) if events.numel() else math.nan
+            for name, code in names.items()}

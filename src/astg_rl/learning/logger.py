@@ -1,6 +1,7 @@
 """Run logging: a CSV file always (run_dir/log.csv), wandb beside it when configured.
 
-Rows are long-format ``step,key,value,wall_s``; keys follow ``train/…``, ``eval/…``, ``time/…``.
+Rows are long-format ``step,key,value,wall_s``; keys follow ``train/…``, ``eval/…``, ``time/…``;
+``wall_s`` is the run's wall time across resumes (for time-to-quality curves).
 A resumed run truncates the CSV to where its checkpoint was taken, so no row is counted twice, and
 reattaches to the same wandb run id. wandb is offline unless ``logger.mode=online``; with
 ``mode=disabled`` (tests, CI) it is a no-op that touches neither disk nor network.
@@ -26,6 +27,7 @@ class RunLogger:
     def __init__(self, run_dir: Path, logger, config: Mapping[str, Any], resume_state: dict | None = None):
         self.path = Path(run_dir) / "log.csv"
         self.start = time.time()
+        self.offset = 0.0 if resume_state is None else float(resume_state.get("wall_s", 0.0))
         self.wandb_id = None if resume_state is None else resume_state.get("wandb_id")
         self._wandb = None
         if logger.backend == "wandb":  # first: a wandb that cannot start leaves the CSV as it was
@@ -48,8 +50,13 @@ class RunLogger:
         except OSError as err:
             raise WriteError(f"{str(self.path)!r} could not be written ({err.strerror or err})") from None
 
+    def wall_s(self) -> float:
+        """Seconds of the run so far, across resumes (what a killed session ran after its last
+        checkpoint is not counted)."""
+        return self.offset + time.time() - self.start
+
     def log(self, metrics: dict[str, Any], step: int) -> None:
-        wall = time.time() - self.start
+        wall = self.wall_s()
         try:
             for key, value in metrics.items():
                 value = float(value) if value is not None else math.nan
@@ -62,7 +69,7 @@ class RunLogger:
 
     def state(self) -> dict[str, Any]:
         self._file.flush()
-        return {"csv_bytes": self.path.stat().st_size, "wandb_id": self.wandb_id}
+        return {"csv_bytes": self.path.stat().st_size, "wandb_id": self.wandb_id, "wall_s": self.wall_s()}
 
     def close(self) -> None:
         self._file.close()

@@ -98,9 +98,16 @@ def restore(component, state: Mapping[str, Any], key: str, path: Path) -> None:
                               f"({type(err).__name__}: {str(err).strip().splitlines()[0][:120]})") from None
 
 
-def save_best(run_dir: Path, resolved: Mapping[str, Any], weights, best: dict[str, float]) -> None:
-    """best.pt: the weights of the best validation so far and their metrics."""
+def save_if_better(run_dir: Path, resolved: Mapping[str, Any], weights, metrics: dict[str, float],
+                   best: dict[str, float] | None, episode: int) -> dict[str, float] | None:
+    """Writes best.pt when a validation beats the best so far (SPEC §2: success first, then the
+    discounted return); returns the best validation's metrics."""
+    if best is not None and (metrics["success"], metrics["discounted_return"]) <= (best["success"],
+                                                                                 best["discounted_return"]):
+        return best
+    best = {**metrics, "episode": episode}
     save_checkpoint(run_dir / BEST, {"config": dict(resolved), "model": weights.state_dict(), "best": best})
+    return best
 
 
 def load_best_weights(run_dir: Path, resolved: Mapping[str, Any]) -> dict | None:

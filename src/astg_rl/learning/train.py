@@ -1,15 +1,11 @@
-"""Deep V-learning of a crowd-navigation value network (SPEC §2): one run, top to bottom.
+"""Deep V-learning of a crowd-navigation value network (SPEC §2): one run, top to bottom (``astg-train``).
 
-Sections: config and run folder, components (the collector included), resume, imitation, main loop
-(collect a round, then the updates its finished episodes earn; validate; checkpoint), final test. Collection
-runs in rounds: every round resets all worlds and collects env_batch × max_steps steps, so a
-checkpoint taken between rounds holds everything the next round depends on, and a resumed run
-continues exactly as an uninterrupted one. The entry point is ``astg-train`` (:mod:`astg_rl.cli.train`).
+Collection runs in rounds that reset every world (env_batch × max_steps steps), so a checkpoint taken
+between rounds holds everything the next round depends on: a resumed run continues exactly.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -21,7 +17,7 @@ from tqdm import tqdm
 
 from astg_rl.checkpoint import save_checkpoint
 from astg_rl.envs.crowd_nav import CrowdNavEnv
-from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS, EVENT_TIMEOUT
+from astg_rl.eval.metrics import outcome_rates
 from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.eval.tables import metrics_table
 from astg_rl.io import write_json
@@ -33,7 +29,7 @@ from astg_rl.learning.imitation import collect_demonstrations, fit_imitation
 from astg_rl.learning.logger import RunLogger
 from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
 from astg_rl.learning.target_cache import TargetCache
-from astg_rl.learning.run_folder import LAST, load_best_weights, prepare_run, restore, save_best, start_run
+from astg_rl.learning.run_folder import LAST, load_best_weights, prepare_run, restore, save_if_better, start_run
 
 
 def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None = None) -> dict[str, Any]:
@@ -155,8 +151,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
             log.log({
                 "train/episodes": counters["episodes"], "train/epsilon": actor.epsilon,
                 "train/loss": sum(losses) / max(len(losses), 1),
-                "train/success": _rate(events, EVENT_SUCCESS), "train/collision": _rate(events, EVENT_COLLISION),
-                "train/timeout": _rate(events, EVENT_TIMEOUT), "train/buffer": len(buffer),
+                **{f"train/{k}": v for k, v in outcome_rates(events).items()}, "train/buffer": len(buffer),
                 "time/collect_s": counters["collect_s"], "time/update_s": counters["update_s"],
             }, step=counters["episodes"])
 
@@ -165,10 +160,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
                 metrics = evaluate_policy(eval_env_config(cfg), lambda env: actor, alg.val_episodes, "val",
                                           cfg.eval.batch, alg.gamma)
                 log.log({f"eval/val_{k}": v for k, v in metrics.items()}, step=counters["episodes"])
-                if best is None or (metrics["success"], metrics["discounted_return"]) > (best["success"],
-                                                                                         best["discounted_return"]):
-                    best = {**metrics, "episode": counters["episodes"]}
-                    save_best(run_dir, resolved, weights, best)
+                best = save_if_better(run_dir, resolved, weights, metrics, best, counters["episodes"])
                 next_val = next_multiple(alg.val_every_episodes)
             if counters["episodes"] >= next_checkpoint or last_round:
                 checkpoint(collector.env.episode_counters if sync else None)
@@ -177,7 +169,8 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
 
     # -- final test of the best checkpoint
     summary: dict[str, Any] = {"run_dir": str(run_dir), "episodes": counters["episodes"], "best_val": best,
-                               "time": {"collect_s": counters["collect_s"], "update_s": counters["update_s"]}}
+                               "time": {"collect_s": counters["collect_s"], "update_s": counters["update_s"],
+                                        "wall_s": log.wall_s()}}
     if cfg.eval.episodes > 0:
         best_weights = load_best_weights(run_dir, resolved)
         if best_weights is not None:
@@ -193,6 +186,3 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     log.close()
     return summary
 
-
-def _rate(events: torch.Tensor, code: int) -> float:
-    return float((events == code).float().mean()) if events.numel() else math.nan
