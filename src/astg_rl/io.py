@@ -34,6 +34,12 @@ def _reason(err: BaseException, folder: str) -> str:
     return str(err).strip().splitlines()[-1][:160] if str(err).strip() else type(err).__name__
 
 
+def write_error(path: str, err: BaseException, intact: bool = False) -> WriteError:
+    """The one-line :class:`WriteError` for a failed write of ``path`` (a full disk says so)."""
+    tail = "; the previous file is intact" if intact else ""
+    return WriteError(f"{path!r} could not be written ({_reason(err, os.path.dirname(os.path.abspath(path)))}){tail}")
+
+
 def ensure_writable(folder: str) -> str:
     """Checks, before any work is done, that files can be written in ``folder``; the folders it had to
     create for the check are removed again, so a check leaves no trace."""
@@ -65,7 +71,7 @@ def atomic_write(path: str, write: Callable[[str], None]) -> str:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.splitext(path)[1])
         os.close(fd)
     except OSError as err:
-        raise WriteError(f"{path!r} could not be written ({_reason(err, folder)})") from None
+        raise write_error(path, err) from None
     try:
         write(tmp)
         umask = os.umask(0)
@@ -74,8 +80,7 @@ def atomic_write(path: str, write: Callable[[str], None]) -> str:
         os.replace(tmp, path)
     except (OSError, RuntimeError) as err:  # torch's writer raises RuntimeError on a failed write
         _remove(tmp)
-        raise WriteError(f"{path!r} could not be written ({_reason(err, folder)}); the previous file is intact") \
-            from None
+        raise write_error(path, err, intact=True) from None
     except BaseException:
         _remove(tmp)
         raise

@@ -81,6 +81,13 @@ def episode_indices(episodes: torch.Tensor | Sequence[int]) -> list[int]:
     return [int(e) for e in values.tolist()]
 
 
+def check_placement(cfg: EnvConfig, phases: Sequence[str]) -> None:
+    """Places the first PLACEMENT_CHECK_EPISODES worlds of each phase: PlacementError if one does not fit."""
+    for phase in phases:
+        for episode in range(PLACEMENT_CHECK_EPISODES):
+            sample_world(cfg, phase, episode)
+
+
 class CrowdNavEnv(EnvBase):
     """Batched CrowdNav simulator as a TorchRL environment.
 
@@ -111,9 +118,7 @@ class CrowdNavEnv(EnvBase):
         self.set_phase(phase)
         self._make_specs()
         self._zero_state = self.observation_spec.zero().select(*STATE_KEYS)
-        for phase in ("train", "test"):  # a crowd too dense to place fails here rather than mid-run
-            for episode in range(PLACEMENT_CHECK_EPISODES):
-                sample_world(cfg, phase, episode)
+        check_placement(cfg, ("train", "test"))  # a crowd too dense to place fails here rather than mid-run
 
     # ------------------------------------------------------------------ phases and seeds
     def set_phase(self, phase: str, first_episode: int | None = None) -> None:
@@ -266,7 +271,8 @@ class CrowdNavEnv(EnvBase):
             raise ConfigError(f"action: expected velocities of shape [{b}, 2], got {list(action.shape)}")
         velocity = action.to(torch.float32)
         if not torch.isfinite(velocity).all():
-            raise ConfigError(f"action: velocities must be finite numbers, got {velocity[~torch.isfinite(velocity).all(-1)].tolist()}")
+            bad = velocity[~torch.isfinite(velocity).all(-1)].tolist()
+            raise ConfigError(f"action: velocities must be finite numbers, got {bad}")
         return clip_speed(velocity, self.cfg.robot.v_pref)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -10,8 +10,7 @@ import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from astg_rl.envs.config import EnvConfig
-from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, PLACEMENT_CHECK_EPISODES, CrowdNavEnv
-from astg_rl.envs.scenarios import sample_world
+from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv, check_placement
 from astg_rl.learning.algorithms import make_loss as make_algorithm_loss
 from astg_rl.learning.config import TrainConfig
 from astg_rl.learning.losses import TargetCopy
@@ -101,13 +100,12 @@ def shutting_down(collector) -> Iterator:
         collector.shutdown()
 
 
-def check_placement(cfg: TrainConfig) -> None:
-    """Places the first worlds of every phase the run uses (imitation, train; validation and test with
-    the eval seed), so that a crowd that does not fit fails before the run starts, not in the middle."""
-    for env_cfg, phases in ((cfg.env, ("imitation", "train")), (eval_env_config(cfg), ("val", "test"))):
-        for phase in phases:
-            for episode in range(PLACEMENT_CHECK_EPISODES):
-                sample_world(env_cfg, phase, episode)
+def check_run_placement(cfg: TrainConfig) -> None:
+    """Places the first worlds of the phases the training env's own check leaves out (imitation;
+    validation and test with the eval seed), so that a crowd that does not fit fails before the run
+    starts, not in the middle."""
+    check_placement(cfg.env, ("imitation",))
+    check_placement(eval_env_config(cfg), ("val", "test"))
 
 
 def eval_env_config(cfg: TrainConfig) -> EnvConfig:

@@ -17,7 +17,7 @@ from typing import Any, Mapping
 
 from astg_rl.checkpoint import CheckpointError
 from astg_rl.config import ConfigError
-from astg_rl.io import WriteError
+from astg_rl.io import write_error
 
 
 class RunLogger:
@@ -48,7 +48,7 @@ class RunLogger:
                 self._csv.writerow(["step", "key", "value", "wall_s"])
                 self._file.flush()
         except OSError as err:
-            raise WriteError(f"{str(self.path)!r} could not be written ({err.strerror or err})") from None
+            raise write_error(str(self.path), err) from None
 
     def wall_s(self) -> float:
         """Seconds of the run so far, across resumes (what a killed session ran after its last
@@ -63,7 +63,7 @@ class RunLogger:
                 self._csv.writerow([step, key, f"{value:.6g}", f"{wall:.1f}"])
             self._file.flush()
         except OSError as err:
-            raise WriteError(f"{str(self.path)!r} could not be written ({err.strerror or err})") from None
+            raise write_error(str(self.path), err) from None
         if self._wandb is not None:
             self._wandb.log(dict(metrics), step=step)
 

@@ -33,11 +33,6 @@ class RoundLog:
         self.counters: list[dict[str, int]] = []
         self.actions: list[torch.Tensor] = []
 
-    @property
-    def rounds(self) -> int:
-        """Rounds collected since the start of RL."""
-        return self.first_round + len(self.actions)
-
     def record(self, counters_at_start: Mapping[str, int], actions: torch.Tensor) -> None:
         """Adds one round; ``actions`` [B, T] are the indices the actor chose."""
         if actions.dtype.is_floating_point:

@@ -22,7 +22,7 @@ from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.eval.tables import metrics_table
 from astg_rl.io import write_json
 from astg_rl.learning.factories import (
-    REPLAY_KEYS, check_placement, eval_env_config, make_actor, make_buffer, make_collector, make_loss,
+    REPLAY_KEYS, check_run_placement, eval_env_config, make_actor, make_buffer, make_collector, make_loss,
     make_optimizer, make_target_copy, make_value_net, shutting_down,
 )
 from astg_rl.learning.imitation import collect_demonstrations, fit_imitation
@@ -51,7 +51,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     optim = make_optimizer(loss, alg.lr)
     target_copy = make_target_copy(cfg, loss)
     buffer = make_buffer(cfg)
-    check_placement(cfg)  # every phase's first worlds, so that a crowd that does not fit fails now
+    check_run_placement(cfg)  # with the env's own check: every phase's first worlds, so a misfit fails now
     round_log = RoundLog(alg.buffer_size, cfg.env_batch * cfg.env.max_steps)  # rebuilds the buffer on resume
     cache = TargetCache(loss)  # the target network's output at s', per target copy
     counters = {"episodes": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
