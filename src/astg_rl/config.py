@@ -69,6 +69,26 @@ def check_one_of(key: str, value: Any, known: Sequence[str] | Mapping[str, Any],
         raise ConfigError(f"{key}: unknown {what + ' ' if what else ''}{value!r}; known: {names}")
 
 
+def check_device(key: str, value: Any) -> None:
+    """Raises ConfigError unless ``value`` names a torch device that this machine has."""
+    import torch
+
+    try:
+        device = torch.device(value)
+    except (RuntimeError, TypeError):
+        raise ConfigError(f"{key}: not a torch device: {value!r} (e.g. cpu, cuda, cuda:1, mps)") from None
+    if device.type == "cuda":
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if count == 0:
+            raise ConfigError(f"{key}: {value} requested, but this machine has no CUDA device (use cpu)")
+        if device.index is not None and device.index >= count:
+            raise ConfigError(f"{key}: {value} requested, but this machine has {count} CUDA device(s)")
+    elif device.type == "mps" and not torch.backends.mps.is_available():
+        raise ConfigError(f"{key}: mps requested, but it is not available here (use cpu)")
+    elif device.type not in ("cpu", "cuda", "mps"):
+        raise ConfigError(f"{key}: unsupported device type {device.type!r} (cpu, cuda or mps)")
+
+
 def check_sizes(key: str, sizes: Any) -> None:
     """Raises ConfigError unless ``sizes`` is a non-empty sequence of positive integers."""
     ok = isinstance(sizes, (list, tuple)) and len(sizes) > 0 and all(is_int(s) and s > 0 for s in sizes)

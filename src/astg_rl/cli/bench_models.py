@@ -93,6 +93,10 @@ def bench_update(name: str, n: int, repeats: int, cached: bool) -> float:
     return _timed(step, repeats)
 
 
+# what plain_astg_value takes, in order
+PLAIN_INPUTS = [("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask")]
+
+
 def bench_against_plain(n: int, repeats: int) -> dict[str, float]:
     """ASTG against the plain eager formulation with the same weights (models/plain.py): the lookahead
     forward (64 worlds x 81 candidates, no grad) and one update of 100 (the plain step computes its
@@ -100,16 +104,23 @@ def bench_against_plain(n: int, repeats: int) -> dict[str, float]:
     env, td, nxt = _states(n, 64)
     model = make_model("astg")
     candidates = lookahead(td, env.actions, env.params)
-    keys = [("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask")]
-    raw = [candidates.get(k) for k in keys]
+    raw = [candidates.get(k) for k in PLAIN_INPUTS]
     actor = LookaheadActor.for_env(model, env, 0.9)
     with torch.no_grad():
         ours_look = _timed(lambda: actor.chunked_values(candidates, "state_value"), repeats)
         plain_look = _timed(lambda: plain_astg_value(model, *raw), repeats)
+    return {"lookahead": ours_look, "plain_lookahead": plain_look, "plain_update": plain_update_ms(n, repeats),
+            "update": bench_update("astg", n, repeats, cached=False),
+            "cached_update": bench_update("astg", n, repeats, cached=True)}
+
+
+def plain_update_ms(n: int, repeats: int) -> float:
+    """One plain eager ASTG update of 100 transitions (target network on the batch, MSE, Adam), ms."""
     _, td, nxt = _states(n, 100)
+    model = make_model("astg")
     target = copy.deepcopy(model).requires_grad_(False)
     optim = torch.optim.Adam(model.parameters(), lr=1e-3, fused=True)
-    now, then = [td.get(k) for k in keys], [nxt.get(k) for k in keys]
+    now, then = [td.get(k) for k in PLAIN_INPUTS], [nxt.get(k) for k in PLAIN_INPUTS]
     reward = torch.zeros(100, 1)
 
     def plain_step():
@@ -120,9 +131,7 @@ def bench_against_plain(n: int, repeats: int) -> dict[str, float]:
         loss.backward()
         optim.step()
 
-    return {"lookahead": ours_look, "plain_lookahead": plain_look, "plain_update": _timed(plain_step, repeats),
-            "update": bench_update("astg", n, repeats, cached=False),
-            "cached_update": bench_update("astg", n, repeats, cached=True)}
+    return _timed(plain_step, repeats)
 
 
 def bench_train_step(name: str, n: int, repeats: int, compile: bool = False) -> float:

@@ -21,6 +21,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from astg_rl.cli import one_line_errors
+from astg_rl.cli.bench_models import plain_update_ms
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.train import train
 from astg_rl.models.factory import MODELS
@@ -69,6 +70,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     rows = {m: run_one(m, args.episodes, args.env_batch, args.seed) for m in args.models}
+    if "astg" in rows:  # the reference: the same RL updates as plain eager steps (models/plain.py)
+        plain_ms = plain_update_ms(7, repeats=30)  # the training world: 5 dynamic + 2 static
+        plain = dict(rows["astg"], rl_update=plain_ms * 100 * 100 / 1000)  # 100 updates x 100 episodes
+        plain["full_rl_update_h"] = plain["rl_update"] * 10_000 / 100 / 3600
+        plain["full_h"] = rows["astg"]["full_h"] - rows["astg"]["full_rl_update_h"] + plain["full_rl_update_h"]
+        rows["astg, plain eager updates"] = plain
     print(f"\nseconds per 100 episodes (one thread, env_batch {args.env_batch}, torch {torch.__version__})\n")
     print("| model | IL collect | IL fit, 1 epoch | RL collect | RL updates | full protocol (h) | of which RL updates (h) |")
     print("|---|---|---|---|---|---|---|")
@@ -77,6 +84,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['rl_update']:.1f} | {r['full_h']:.2f} | {r['full_rl_update_h']:.2f} |")
     print(f"\nfull protocol = IL 3000 episodes x 50 epochs + RL 10,000 episodes (no imitation for SG-DQN); "
           f"CrowdNav's SARL: about {CROWDNAV_SARL_PROTOCOL_H:.0f} h here")
+    if "astg" in rows:
+        print("'astg, plain eager updates': the astg row with its RL updates timed as plain eager steps "
+              "(target on the batch, 7 humans, no buffer sampling) in this run: the reference of issue #10")
     return 0
 
 

@@ -25,7 +25,7 @@ import torch
 import yaml
 
 from astg_rl.cli import one_line_errors
-from astg_rl.config import ConfigError
+from astg_rl.config import ConfigError, check_device
 from astg_rl.envs.config import load_env_config
 from astg_rl.envs.render import render_gif, render_png
 from astg_rl.eval.plots import plot_curves, plot_outcomes
@@ -72,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--render-only", action="store_true", help="write the renders only, no evaluation")
     parser.add_argument("--no-gif", action="store_true", help="render the side-by-side PNG only")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--device", default="cpu",
+                        help="where trained value networks score the lookahead (cpu, cuda, ...; ORCA stays on the CPU)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                         help="processes for the (method, scenario) jobs, one thread each (default: the cores)")
     return parser
@@ -96,7 +98,8 @@ def _main(args: argparse.Namespace) -> int:
         raise ConfigError("--render-only: give the episode to render with --render EPISODE")
     scenarios = select_scenarios(args.scenarios)
     base = load_env_config(args.env, parse_overrides(args.set))
-    methods = [trained_method(run) for run in args.runs]
+    check_device("--device", args.device)
+    methods = [trained_method(run, device=args.device) for run in args.runs]
     methods += [baseline_method(name, args.safety_space) for name in args.baselines]
     if not methods:
         raise ConfigError("nothing to evaluate: give run folders or --baselines")

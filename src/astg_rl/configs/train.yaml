@@ -16,6 +16,7 @@ checkpoint_every_episodes: 100    # write run_dir/last.pt this often (also after
 checkpoint_buffer: false          # true: last.pt also holds the replay buffer (~150 MB); false: a few MB, rebuilt by replay
 compile: false                    # torch.compile the value network (measure before switching on)
 bf16: false                       # bfloat16 autocast for the value network's forward passes
+device: cpu                       # value network, lookahead scoring and updates (cuda, cuda:1, mps); ORCA stays on the CPU
 collector:
   backend: sync                   # sync: one process; multisync / multiasync: worker processes; ray: Ray actors
   workers: 2                      # worker processes (multisync, multiasync, ray)

@@ -74,7 +74,7 @@ class Method:
     action_mode: str
     make: Callable[[CrowdNavEnv], TensorDictModuleBase]
     source: str  # where it came from (checkpoint path or "baseline")
-    spec: tuple = ()  # how to rebuild it in another process: ("baseline", name, safety) or ("trained", path, name)
+    spec: tuple = ()  # how to rebuild it in another process: ("baseline", name, safety) or ("trained", path, name, device)
 
 
 MODEL_ENV_KEYS = ("history", "n_speeds", "n_headings")  # taken from a trained run's env
@@ -89,8 +89,9 @@ def baseline_method(name: str, safety_space: float = 0.0) -> Method:
                   "baseline", ("baseline", name, safety_space))
 
 
-def trained_method(path: str, name: str | None = None) -> Method:
-    """A run folder (its best.pt, else last.pt) or a checkpoint file."""
+def trained_method(path: str, name: str | None = None, device: str = "cpu") -> Method:
+    """A run folder (its best.pt, else last.pt) or a checkpoint file; its value network (and the
+    lookahead's scoring) on ``device``."""
     p = Path(path)
     if p.is_dir():
         ckpt = p / "best.pt" if (p / "best.pt").exists() else p / "last.pt"
@@ -107,10 +108,11 @@ def trained_method(path: str, name: str | None = None) -> Method:
     def make(env: CrowdNavEnv) -> LookaheadActor:
         model = make_model(model_cfg, action_count=env.cfg.action_count)
         model.load_state_dict(state["model"])
+        model.to(device)
         model.eval()
         return LookaheadActor.for_env(model, env, float(alg["gamma"]), planner=alg["planner"], top_k=alg["top_k"])
 
-    return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name))
+    return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name, device))
 
 
 def check_world(method: Method, base: EnvConfig) -> None:

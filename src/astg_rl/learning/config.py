@@ -13,7 +13,7 @@ from typing import Any, Mapping
 
 from omegaconf import OmegaConf
 
-from astg_rl.config import ConfigError, build_dataclass, check_int_at_least, check_one_of
+from astg_rl.config import ConfigError, build_dataclass, check_device, check_int_at_least, check_one_of
 from astg_rl.envs.config import EnvConfig
 from astg_rl.learning.algorithms import DeepVConfig, algorithm_config
 from astg_rl.models.factory import model_config
@@ -87,6 +87,7 @@ class TrainConfig:
     checkpoint_buffer: bool = False  # also store the replay buffer in last.pt (big); else it is rebuilt on resume
     compile: bool = False  # torch.compile the value network
     bf16: bool = False  # bfloat16 autocast for the value network's forward passes
+    device: str = "cpu"  # where the value network, the lookahead's scoring and the updates run
     resume: str | None = None  # a run folder to continue
     run_dir: str | None = None  # the run folder
     collector: CollectorConfig = field(default_factory=CollectorConfig)
@@ -102,6 +103,10 @@ class TrainConfig:
         check_int_at_least("threads", self.threads, 1)
         check_int_at_least("checkpoint_every_episodes", self.checkpoint_every_episodes, 1)
         self.collector.validate()
+        check_device("device", self.device)
+        if self.device != "cpu" and self.collector.backend != "sync":
+            raise ConfigError(f"device: {self.device} works with collector.backend=sync only "
+                              f"(worker processes score on the CPU), got collector.backend={self.collector.backend}")
         self.eval.validate()
         self.logger.validate()
 

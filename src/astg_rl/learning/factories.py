@@ -23,8 +23,8 @@ REPLAY_KEYS = (*OBSERVATION_KEYS, "action", ("next", "reward"), ("next", "termin
 
 
 def make_value_net(cfg: TrainConfig):
-    """The model of ``cfg.model`` (compiled with ``cfg.compile``), sized for the env's actions."""
-    model = make_model(cfg.model, action_count=cfg.env.action_count)
+    """The model of ``cfg.model`` on ``cfg.device`` (compiled with ``cfg.compile``), sized for the env's actions."""
+    model = make_model(cfg.model, action_count=cfg.env.action_count).to(cfg.device)
     return torch.compile(model) if cfg.compile else model
 
 

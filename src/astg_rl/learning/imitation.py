@@ -80,8 +80,11 @@ def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_siz
     """Fits ``value_net``'s "state_value" to the demonstrations' "value_target" (MSE, Adam).
 
     The batches of each epoch are a permutation drawn from a generator seeded with ``seed``, so the fit
-    is reproducible; ``on_epoch(epoch, mean_loss)`` is called after every epoch (1-based).
+    is reproducible; ``on_epoch(epoch, mean_loss)`` is called after every epoch (1-based). The
+    demonstrations go to the network's device once.
     """
+    device = next(value_net.parameters()).device
+    data = data.to(device)
     optim = torch.optim.Adam(value_net.parameters(), lr=lr, fused=True)
     gen = torch.Generator().manual_seed(seed)
     n = data.shape[0]
@@ -89,7 +92,7 @@ def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_siz
         order = torch.randperm(n, generator=gen)
         total = 0.0
         for i in range(0, n, batch_size):
-            part = data[order[i:i + batch_size]]
+            part = data[order[i:i + batch_size].to(device)]
             loss = torch.nn.functional.mse_loss(value_net(part.clone(False)).get("state_value"), part.get(VALUE_TARGET))
             optim.zero_grad()
             loss.backward()

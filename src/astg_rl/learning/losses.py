@@ -52,6 +52,11 @@ class TargetLoss(LossModule):
     def online_parameters(self):
         return self.value_network.parameters()
 
+    @property
+    def device(self) -> torch.device:
+        """Where the networks are (the trainer moves each sampled batch there)."""
+        return next(self.value_network.parameters()).device
+
     @torch.no_grad()
     def target_outputs(self, next_states: TensorDictBase) -> torch.Tensor:
         """What the TD target needs of the target network at s' (cached per target copy by

@@ -13,6 +13,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 
+from astg_rl.envs.crowd_nav import OBSERVATION_KEYS
 from astg_rl.learning.losses import TARGET_OUTPUT, TargetLoss
 
 CHUNK = 1024  # rows per target forward (fixed: every row is evaluated in a batch of this size)
@@ -24,15 +25,17 @@ class TargetCache:
 
     @torch.no_grad()
     def outputs(self, transitions: TensorDictBase) -> torch.Tensor:
-        """The target outputs at ("next", ...) of ``transitions`` [M], in padded chunks of ``chunk`` rows."""
+        """The target outputs at ("next", ...) of ``transitions`` [M], in padded chunks of ``chunk`` rows,
+        computed on the networks' device and returned where ``transitions`` are."""
         nxt = transitions.get("next")
+        device, home = self.loss.device, nxt.get(OBSERVATION_KEYS[0]).device
         parts = []
         for start in range(0, nxt.shape[0], self.chunk):
             part = nxt[start:start + self.chunk]
             n = part.shape[0]
             if n < self.chunk:  # pad with copies of its first row, so every call has the same shape
                 part = torch.cat([part, part[:1].expand(self.chunk - n).clone()])
-            parts.append(self.loss.target_outputs(part)[:n])
+            parts.append(self.loss.target_outputs(part.to(device))[:n].to(home))
         return torch.cat(parts)
 
     def annotate(self, transitions: TensorDictBase) -> TensorDictBase:

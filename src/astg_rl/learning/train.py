@@ -114,7 +114,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
         next_checkpoint = next_multiple(cfg.checkpoint_every_episodes)
         next_val = next_multiple(alg.val_every_episodes)
         iterator = iter(collector)
-        autocast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16)
+        autocast = torch.autocast(torch.device(cfg.device).type, dtype=torch.bfloat16, enabled=cfg.bf16)
         while counters["episodes"] < alg.rl_episodes:
             actor.epsilon = alg.epsilon(counters["episodes"])
             if not sync:
@@ -137,7 +137,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
             for _ in range(n_new):
                 for _ in range(alg.updates_per_episode):
                     with autocast:
-                        value = loss(buffer.sample()).get("loss_value")
+                        value = loss(buffer.sample().to(loss.device)).get("loss_value")
                     optim.zero_grad()
                     value.backward()
                     optim.step()

@@ -25,6 +25,13 @@ PLANNERS = ("value", "q_topk")  # how candidate actions are scored (see Lookahea
 CHUNK_STATES = 324  # candidate states per value-net call: 4 worlds of 81 (fastest here at 5 and 15 humans)
 
 
+def to_device(td: TensorDictBase, device: torch.device) -> TensorDictBase:
+    """``td`` on ``device`` in one transfer; a shallow copy when it is there already (so that the
+    value network's outputs never land in the caller's tensordict)."""
+    moved = td.to(device)
+    return moved.clone(False) if moved is td else moved
+
+
 class LookaheadActor(TensorDictModuleBase):
     """Scores every action as r̂ + γ̄·V(s') and writes the greedy (or ε-greedy) ``"action"`` [B].
 
@@ -36,8 +43,9 @@ class LookaheadActor(TensorDictModuleBase):
         planner: "value" (SARL/RGL/ASTG) or "q_topk" (SG-DQN: keep the top ``top_k`` actions by Q and
             score them by (r̂ + γ̄·V(ŝ') + Q) / 2, with V(ŝ') = max_a Q(ŝ', a) as in SG-D3QN's planner
             and its double-DQN target).
-        chunk_states: candidate states scored per value-net call (a few worlds at a time), so the
-            intermediate tensors stay cache-sized; the scores do not depend on it beyond float rounding.
+        chunk_states: candidate states scored per value-net call on the CPU (a few worlds at a time), so
+            the intermediate tensors stay cache-sized; the scores do not depend on it beyond float
+            rounding. On an accelerator all candidates of a step go in one call.
         seed: seed of the exploration generator (its state is part of a checkpoint). A copy running in
             another process (a collector worker) reseeds it from that process's torch seed, so workers
             do not explore in lockstep.
@@ -80,25 +88,37 @@ class LookaheadActor(TensorDictModuleBase):
     def epsilon(self, value: float) -> None:
         self._epsilon.fill_(float(value))
 
+    def value_device(self) -> torch.device:
+        """Where the value network's parameters are: the candidates are scored there."""
+        param = next(self.value_net.parameters(), None)
+        return torch.device("cpu") if param is None else param.device
+
     @torch.no_grad()
     def scores(self, td: TensorDictBase) -> torch.Tensor:
-        """r̂ + γ̄·V(s') for every action [B, A] (SG-DQN: −inf outside the top k by Q)."""
+        """r̂ + γ̄·V(s') for every action [B, A] (SG-DQN: −inf outside the top k by Q).
+
+        The candidates are propagated where ``td`` is (the simulator's CPU), moved to the value
+        network's device in one transfer per step, and their scores come back in one.
+        """
+        device = self.value_device()
         if self.planner == "value":
             candidates = lookahead(td, self.actions, self.params)
-            value = self.chunked_values(candidates, "state_value").squeeze(-1)
-            return candidates.get("reward").squeeze(-1) + self.discount * value
-        q = self.value_net(td.clone(False)).get("action_value")  # [B, A]
+            reward = candidates.get("reward").squeeze(-1)
+            value = self.chunked_values(to_device(candidates, device), "state_value").squeeze(-1)
+            return reward + self.discount * value.to(reward.device)
+        q = self.value_net(to_device(td.select(*OBSERVATION_KEYS), device)).get("action_value")
+        q = q.to(self.actions.device)  # [B, A]
         top = q.topk(self.top_k, dim=-1).indices  # [B, k]
         candidates = lookahead(td, self.actions[top], self.params)  # [B, k]
-        value = self.chunked_values(candidates, "action_value").max(dim=-1).values
-        refined = (candidates.get("reward").squeeze(-1) + self.discount * value + q.gather(-1, top)) / 2
+        value = self.chunked_values(to_device(candidates, device), "action_value").max(dim=-1).values
+        refined = (candidates.get("reward").squeeze(-1) + self.discount * value.to(q.device) + q.gather(-1, top)) / 2
         return torch.full_like(q, float("-inf")).scatter(-1, top, refined)
 
     def chunked_values(self, candidates: TensorDictBase, key: str) -> torch.Tensor:
         """The value net's ``key`` on candidates [B, K], a few worlds at a time (about
         ``chunk_states`` candidate states per call), so that the intermediate tensors stay cache-sized."""
         worlds = max(1, self.chunk_states // max(candidates.shape[-1], 1))
-        if candidates.shape[0] <= worlds:
+        if candidates.shape[0] <= worlds or candidates.device.type != "cpu":  # an accelerator takes them all
             return self.value_net(candidates.clone(False)).get(key)
         return torch.cat([self.value_net(candidates[i:i + worlds].clone(False)).get(key)
                           for i in range(0, candidates.shape[0], worlds)])
