@@ -53,6 +53,8 @@ def test_entry_point_writes_a_self_describing_run_folder(tmp_path):
     assert "| sarl |" in out.stdout
     saved = (run_dir / "config.yaml").read_text()
     assert "name: sarl" in saved and "scenario: train_mix" in saved and "resume: null" in saved
+    # the command that started it, to repeat it as it was (a shipped checkpoint says what trained it)
+    assert (run_dir / "command.txt").read_text() == f"astg-train experiment=smoke model=sarl run_dir={run_dir}\n"
 
 
 def _final_weights(run_dir: Path):
@@ -83,7 +85,7 @@ def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
     # what a session commits: the config, the compact state, the best weights and the log, in a fresh folder
     committed = tmp_path / "fresh_clone" / "run"
     committed.mkdir(parents=True)
-    for name in ("config.yaml", "last.pt", "best.pt", "log.csv"):
+    for name in ("config.yaml", "command.txt", "last.pt", "best.pt", "log.csv"):
         if (broken / name).exists():
             (committed / name).write_bytes((broken / name).read_bytes())
     assert (committed / "last.pt").stat().st_size < 5_000_000

@@ -1,7 +1,8 @@
 """The run folder: a fresh run writes its resolved config; a resumed run reads it and its checkpoints.
 
-A run folder describes itself: ``config.yaml`` (the resolved config), ``last.pt`` (everything a
-resume needs), ``best.pt`` (the best validated weights), ``log.csv`` and ``summary.json``.
+A run folder describes itself: ``config.yaml`` (the resolved config), ``command.txt`` (the
+``astg-train`` command that started it), ``last.pt`` (everything a resume needs), ``best.pt`` (the
+best validated weights), ``log.csv`` and ``summary.json``.
 
 Nothing is written before everything has been checked: :func:`prepare_run` validates the config, the
 folder and (on resume) every checkpoint without writing; :func:`start_run` writes ``config.yaml``
@@ -25,7 +26,8 @@ from astg_rl.io import atomic_write, ensure_writable
 from astg_rl.learning.config import TrainConfig, train_config
 
 LAST, BEST, CONFIG, LOG, SUMMARY = "last.pt", "best.pt", "config.yaml", "log.csv", "summary.json"
-RUN_FILES = (CONFIG, LAST, BEST, LOG, SUMMARY)
+COMMAND = "command.txt"  # the astg-train command line that started the run
+RUN_FILES = (CONFIG, COMMAND, LAST, BEST, LOG, SUMMARY)
 
 
 def prepare_run(raw: Mapping[str, Any], run_dir: Path,
@@ -73,16 +75,20 @@ def read_config(run_dir: Path) -> dict[str, Any]:
 
 
 @contextmanager
-def start_run(run_dir: Path, resolved: Mapping[str, Any], fresh: bool) -> Iterator[None]:
-    """Writes ``config.yaml`` of a fresh run (the first file of its folder); if the block fails (the
-    logger cannot start), a fresh run's folder is taken back to what it was."""
+def start_run(run_dir: Path, resolved: Mapping[str, Any], fresh: bool, command: str | None = None) -> Iterator[None]:
+    """Writes ``config.yaml`` (the first file of its folder) and ``command.txt`` (when the run was
+    started from the command line) of a fresh run; if the block fails (the logger cannot start), a
+    fresh run's folder is taken back to what it was."""
     existed = run_dir.is_dir()
     if fresh:
         atomic_write(str(run_dir / CONFIG), lambda p: OmegaConf.save(OmegaConf.create(dict(resolved)), p))
+        if command is not None:
+            atomic_write(str(run_dir / COMMAND), lambda p: Path(p).write_text(command + "\n"))
     try:
         yield
     except BaseException:
         if fresh:
+            (run_dir / COMMAND).unlink(missing_ok=True)
             (run_dir / CONFIG).unlink(missing_ok=True)
             if not existed and run_dir.is_dir() and not any(run_dir.iterdir()):
                 run_dir.rmdir()

@@ -6,6 +6,7 @@ between rounds holds everything the next round depends on: a resumed run continu
 
 from __future__ import annotations
 
+import shlex
 import time
 from pathlib import Path
 from typing import Any
@@ -77,7 +78,8 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
             if state.get("env_counters") is not None and sync:
                 collector.env.load_episode_counters(state["env_counters"])
         # everything is checked: only now is the folder written to (a resumed log.csv is cut to last.pt)
-        with start_run(run_dir, resolved, fresh=not resolved_from_folder):  # undone if the logger fails
+        command = "astg-train " + " ".join(shlex.quote(o) for o in overrides) if overrides else None
+        with start_run(run_dir, resolved, fresh=not resolved_from_folder, command=command):  # undone if the logger fails
             log = RunLogger(run_dir, cfg.logger, resolved, resume_state=None if state is None else state.get("logger"))
 
         def checkpoint(env_counters: dict[str, int] | None) -> None:  # compact unless the buffer must travel

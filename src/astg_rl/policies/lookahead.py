@@ -118,7 +118,8 @@ class LookaheadActor(TensorDictModuleBase):
         """The value net's ``key`` on candidates [B, K], a few worlds at a time (about
         ``chunk_states`` candidate states per call), so that the intermediate tensors stay cache-sized."""
         worlds = max(1, self.chunk_states // max(candidates.shape[-1], 1))
-        if candidates.shape[0] <= worlds or candidates.device.type != "cpu":  # an accelerator takes them all
+        on_accelerator = candidates.device is not None and candidates.device.type != "cpu"
+        if candidates.shape[0] <= worlds or on_accelerator:  # an accelerator takes them all in one call
             return self.value_net(candidates.clone(False)).get(key)
         return torch.cat([self.value_net(candidates[i:i + worlds].clone(False)).get(key)
                           for i in range(0, candidates.shape[0], worlds)])

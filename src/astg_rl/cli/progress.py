@@ -1,0 +1,60 @@
+"""``astg-progress``: time to quality of training runs, from their log.csv (a table and a plot).
+
+    astg-progress checkpoints/astg-s0 experiments/fast-sweep/A-il1000x20-rl1000x20 --out fig.png
+    astg-progress runs/a runs/b --labels fast "full protocol" --minutes 30
+
+Prints, per run, every validation (RL episode, wall-clock minute, success, t_weighted.nav) and the
+first one that meets ``--success`` and ``--t-weighted`` (the paper's ASTG row for 5 humans by default);
+``--out`` also draws validation success and t_weighted against minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from astg_rl.cli import one_line_errors
+from astg_rl.config import ConfigError
+from astg_rl.eval.progress import first_reaching, plot_time_to_quality, read_validations
+from astg_rl.io import ensure_writable
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="astg-progress", description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", help="run folders (each with its log.csv)")
+    parser.add_argument("--labels", nargs="+", default=None, help="one label per run (default: folder names)")
+    parser.add_argument("--minutes", type=float, default=None, help="show the first N minutes only")
+    parser.add_argument("--success", type=float, default=0.99, help="target validation success")
+    parser.add_argument("--t-weighted", type=float, default=11.45, help="target validation t_weighted.nav (s)")
+    parser.add_argument("--out", default=None, help="PNG of the curves")
+    return parser
+
+
+@one_line_errors("astg-progress")
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    labels = args.labels or [Path(r).name for r in args.runs]
+    if len(labels) != len(args.runs):
+        raise ConfigError(f"--labels: {len(labels)} labels for {len(args.runs)} runs")
+    if args.minutes is not None and args.minutes <= 0:
+        raise ConfigError(f"--minutes: must be > 0, got {args.minutes}")
+    if args.out:
+        ensure_writable(args.out)
+    runs = {label: read_validations(run) for label, run in zip(labels, args.runs)}
+    for label, vals in runs.items():
+        shown = [v for v in vals if args.minutes is None or v.minute <= args.minutes]
+        hit = first_reaching(shown, args.success, args.t_weighted)
+        reached = (f"first meets success >= {args.success} and t_weighted <= {args.t_weighted} s at episode "
+                   f"{hit.episode}, minute {hit.minute:.1f}" if hit else
+                   f"never meets success >= {args.success} and t_weighted <= {args.t_weighted} s")
+        print(f"\n{label}: {reached}\n\n| RL episode | minute | success | t_weighted (s) |\n|---|---|---|---|")
+        for v in shown:
+            print(f"| {v.episode} | {v.minute:.1f} | {v.success:.2f} | {v.t_weighted:.2f} |")
+    if args.out:
+        plot_time_to_quality(runs, args.out, args.minutes, (args.success, args.t_weighted))
+        print(f"\nwritten {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

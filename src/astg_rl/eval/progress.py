@@ -1,0 +1,83 @@
+"""Time to quality: the validations of training runs against wall-clock minutes, from their ``log.csv``.
+
+A run's ``log.csv`` has rows ``step,key,value,wall_s`` (``wall_s`` counts from the start of the run,
+imitation included, across resumes). :func:`read_validations` takes the ``eval/val_*`` rows of one run;
+:func:`plot_time_to_quality` draws validation success and t_weighted.nav against minutes for several.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+from astg_rl.config import ConfigError
+from astg_rl.io import atomic_write
+
+VAL_PREFIX = "eval/val_"
+
+
+@dataclass
+class Validation:
+    """One validation of a run: after ``episode`` RL episodes, ``minute`` minutes into the run."""
+
+    episode: int
+    minute: float
+    success: float
+    t_weighted: float
+
+
+def read_validations(run_dir: str | Path) -> list[Validation]:
+    """The validations in ``run_dir/log.csv``, in order; ConfigError if there is no readable log."""
+    path = Path(run_dir) / "log.csv"
+    if not path.is_file():
+        raise ConfigError(f"run {str(run_dir)!r}: no log.csv in it")
+    by_step: dict[int, dict[str, float]] = {}
+    try:
+        with open(path, newline="") as f:
+            for row in csv.DictReader(f):
+                if row["key"].startswith(VAL_PREFIX):
+                    entry = by_step.setdefault(int(row["step"]), {})
+                    entry[row["key"][len(VAL_PREFIX):]] = float(row["value"])
+                    entry["wall_s"] = float(row["wall_s"])
+    except (KeyError, TypeError, ValueError, UnicodeDecodeError) as err:
+        raise ConfigError(f"run {str(run_dir)!r}: log.csv is not a training log ({err})") from None
+    return [Validation(step, v["wall_s"] / 60, v.get("success", float("nan")), v.get("t_weighted", float("nan")))
+            for step, v in sorted(by_step.items())]
+
+
+def first_reaching(validations: Sequence[Validation], success: float, t_weighted: float) -> Validation | None:
+    """The first validation with success ≥ ``success`` and t_weighted ≤ ``t_weighted``, or None."""
+    return next((v for v in validations if v.success >= success and v.t_weighted <= t_weighted), None)
+
+
+def plot_time_to_quality(runs: Mapping[str, Sequence[Validation]], path: str, minutes: float | None = None,
+                         targets: tuple[float, float] | None = None) -> str:
+    """Validation success (left) and t_weighted.nav (right) against wall-clock minutes, one line per
+    run; ``targets`` (success, t_weighted) are drawn as dashed lines; the x axis stops at ``minutes``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for label, vals in runs.items():
+        shown = [v for v in vals if minutes is None or v.minute <= minutes]
+        x = [v.minute for v in shown]
+        left.plot(x, [v.success for v in shown], marker="o", ms=3, label=label)
+        right.plot(x, [v.t_weighted for v in shown], marker="o", ms=3, label=label)
+    left.set(xlabel="wall-clock minutes (imitation included)", ylabel="validation success", ylim=(0, 1.02))
+    right.set(xlabel="wall-clock minutes (imitation included)", ylabel="validation t_weighted.nav (s)")
+    if targets is not None:
+        left.axhline(targets[0], ls="--", c="grey", lw=1, label=f"target {targets[0]}")
+        right.axhline(targets[1], ls="--", c="grey", lw=1, label=f"target {targets[1]} s")
+    for ax in (left, right):
+        if minutes is not None:
+            ax.set_xlim(0, minutes)
+        ax.grid(alpha=0.3)
+    left.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=110))
+    plt.close(fig)
+    return path

@@ -1,0 +1,51 @@
+"""Time to quality (astg-progress): validations read from a run's log.csv against wall-clock minutes."""
+
+from pathlib import Path
+
+import pytest
+
+from astg_rl.cli.progress import main as progress_main
+from astg_rl.config import ConfigError
+from astg_rl.eval.progress import first_reaching, read_validations
+
+ROWS = [  # step, key, value, wall_s: two validations among training rows
+    (0, "train/il_loss", 0.02, 30.0),
+    (100, "train/episodes", 100, 300.0),
+    (100, "eval/val_success", 0.9, 330.0), (100, "eval/val_t_weighted", 13.0, 330.0),
+    (200, "eval/val_success", 1.0, 660.0), (200, "eval/val_t_weighted", 11.4, 660.0),
+]
+
+
+def write_log(folder: Path, rows=ROWS) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    lines = ["step,key,value,wall_s"] + [",".join(map(str, r)) for r in rows]
+    (folder / "log.csv").write_text("\n".join(lines) + "\n")
+    return folder
+
+
+def test_validations_are_read_with_their_minutes(tmp_path):
+    vals = read_validations(write_log(tmp_path / "run"))
+    assert [(v.episode, v.minute, v.success, v.t_weighted) for v in vals] == [(100, 5.5, 0.9, 13.0),
+                                                                             (200, 11.0, 1.0, 11.4)]
+    assert first_reaching(vals, 0.99, 11.45).episode == 200
+    assert first_reaching(vals, 0.99, 11.0) is None
+
+
+def test_the_cli_prints_when_the_target_is_met_and_draws_the_curves(tmp_path, capsys):
+    run = write_log(tmp_path / "fast")
+    out = tmp_path / "fig" / "ttq.png"
+    assert progress_main([str(run), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "fast: first meets success >= 0.99 and t_weighted <= 11.45 s at episode 200, minute 11.0" in text
+    assert "| 100 | 5.5 | 0.90 | 13.00 |" in text
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    assert progress_main([str(run), "--minutes", "10"]) == 0
+    assert "never meets" in capsys.readouterr().out  # the second validation is past minute 10
+
+
+def test_a_folder_without_a_log_is_one_line(tmp_path, capsys):
+    assert progress_main([str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip() == f"astg-progress: run {str(tmp_path)!r}: no log.csv in it"
+    (tmp_path / "log.csv").write_text("step,key,value,wall_s\nabc,eval/val_success,x,1\n")
+    with pytest.raises(ConfigError, match="log.csv is not a training log"):
+        read_validations(tmp_path)
