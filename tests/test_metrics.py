@@ -72,6 +72,29 @@ def test_the_same_test_worlds_whatever_the_batch():
         assert torch.equal(a[key], b[key]), key
 
 
+def test_worlds_past_the_last_episode_are_not_asked_for_actions(monkeypatch):
+    """Near the end of an evaluation only the worlds still running a wanted episode pay for the
+    policy; the records are those of a policy that acts for every world."""
+    from astg_rl.eval import rollout
+
+    seen = []
+
+    def recording(td):
+        seen.append(td.get(("info", "episode")).clone())
+        return orca(td)
+
+    env = CrowdNavEnv(batch_size=6, scenario="train_mix", action_mode="continuous")
+    orca = make_baseline("orca", env.cfg)
+    lean = run_episodes(env, recording, 8)
+    assert all(bool((episodes < 8).all()) for episodes in seen)
+    assert min(len(episodes) for episodes in seen) < 6  # the tail ran on fewer worlds
+
+    monkeypatch.setattr(rollout, "act_on", lambda policy, td, needed: policy(td))  # every world, always
+    full = run_episodes(CrowdNavEnv(batch_size=6, scenario="train_mix", action_mode="continuous"), orca, 8)
+    for key in lean:
+        assert torch.equal(lean[key], full[key]), key
+
+
 def test_a_turn_through_a_stop_counts_as_path_irregularity():
     from tensordict import TensorDict
 

@@ -22,7 +22,9 @@ def run_episodes(env: CrowdNavEnv, policy, num_episodes: int, phase: str = "test
 
     ``policy`` maps the env's tensordict [B] to one with "action". The B worlds run episodes in
     parallel and reset as they finish; each episode index is a fixed world, so the records (sorted
-    by episode) are the same whatever B is. Returns {field: [num_episodes]} (see RECORD_FIELDS).
+    by episode) are the same whatever B is. A world already past the last episode is not asked for an
+    action (its records are dropped anyway): near the end only the worlds still needed pay for the
+    policy. Returns {field: [num_episodes]} (see RECORD_FIELDS).
     ``gamma`` is the discount of SPEC §2; the return is discounted by γ^{Δt·v_pref} per step.
     """
     if num_episodes < 1:
@@ -36,7 +38,7 @@ def run_episodes(env: CrowdNavEnv, policy, num_episodes: int, phase: str = "test
     bar = tqdm(total=num_episodes, disable=not progress, desc=f"{phase} episodes", leave=False)
     td: TensorDictBase = env.reset()
     while found < num_episodes:
-        td = policy(td)
+        td = act_on(policy, td, td.get(("info", "episode")) < last)
         stepped, td = env.step_and_maybe_reset(td)
         records = tracker.update(stepped)
         keep = records["episode"] < last
@@ -48,6 +50,18 @@ def run_episodes(env: CrowdNavEnv, policy, num_episodes: int, phase: str = "test
     merged = {k: torch.cat([c[k] for c in chunks]) for k in RECORD_FIELDS}
     order = merged["episode"].argsort()
     return {k: v[order] for k, v in merged.items()}
+
+
+def act_on(policy, td: TensorDictBase, needed: torch.Tensor) -> TensorDictBase:
+    """``td`` with an "action" for every world: the policy's for the ``needed`` worlds [B] (bool), and
+    zeros (a valid action, whose outcome is not recorded) for the others. The policies here act on
+    each world independently, so acting on a subset gives those worlds the same actions."""
+    if bool(needed.all()):
+        return policy(td)
+    action = policy(td[needed]).get("action")
+    full = action.new_zeros((td.shape[0], *action.shape[1:]))
+    full[needed] = action
+    return td.set("action", full)
 
 
 def evaluate_policy(cfg: EnvConfig, make_policy: Callable[[CrowdNavEnv], TensorDictModuleBase], num_episodes: int,
