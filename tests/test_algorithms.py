@@ -28,6 +28,19 @@ def test_shipped_algorithm_yamls_are_valid_and_match_the_spec_schedules():
     assert deep_v.epsilon(0) == 0.5 and deep_v.epsilon(2000) == pytest.approx(0.3) and deep_v.epsilon(9000) == pytest.approx(0.1)
 
 
+def test_the_learning_rate_decays_linearly_over_the_rl_episodes(tmp_path):
+    """lr_end: the updates after episode e use lr + (lr_end - lr)·e/rl_episodes; null keeps lr."""
+    cfg = algorithm_config({"name": "deep_v", "lr": 1e-3, "lr_end": 1e-4, "rl_episodes": 1000})
+    assert cfg.learning_rate(0) == 1e-3 and cfg.learning_rate(500) == pytest.approx(5.5e-4)
+    assert cfg.learning_rate(1000) == pytest.approx(1e-4) and cfg.learning_rate(5000) == pytest.approx(1e-4)
+    assert algorithm_config({"name": "deep_v"}).learning_rate(700) == 1e-3
+    run_dir = tmp_path / "run"
+    train(compose_cfg("model=rgl", "algorithm.rl_episodes=4", "algorithm.lr_end=0.0001", "eval.episodes=0",
+                      f"run_dir={run_dir}"), run_dir)
+    groups = load_checkpoint(run_dir / "last.pt")["optim"]["param_groups"]
+    assert groups[0]["lr"] == pytest.approx(1e-3 + (1e-4 - 1e-3) * 3 / 4)  # the last episode's updates
+
+
 @pytest.mark.parametrize("override,message", [
     ({"name": "ppo"}, "algorithm.name: unknown algorithm 'ppo'"),
     ({"il_episode": 20}, "algorithm.il_episode: unknown key"),
@@ -37,6 +50,8 @@ def test_shipped_algorithm_yamls_are_valid_and_match_the_spec_schedules():
     ({"imitation": "maybe"}, "algorithm.imitation: must be true or false"),
     ({"planner": "beam"}, "algorithm.planner: unknown planner 'beam'"),
     ({"rl_episodes": 1.5}, "algorithm.rl_episodes: must be an integer"),
+    ({"lr_end": "abc"}, "algorithm.lr_end: must be a number or null"),
+    ({"lr_end": 0}, "algorithm.lr_end: must be a positive number"),
 ])
 def test_bad_algorithm_keys_fail_in_one_line(override, message):
     with pytest.raises(ConfigError) as err:

@@ -2,7 +2,7 @@
 
     cfg = algorithm_config({"name": "deep_v", "rl_episodes": 200})   # validated, typed
     loss = make_loss(cfg, model, discount)                           # the registered loss class
-    cfg.epsilon(episode)                                             # its exploration schedule
+    cfg.epsilon(episode), cfg.learning_rate(episode)                 # its exploration and lr schedules
 
 Registered: ``deep_v`` (Deep V-learning with a one-step lookahead, SPEC §2: SARL, RGL, ASTG) and
 ``double_dqn`` (SG-DQN's double-DQN on a dueling Q-head with top-k planning, SPEC §3). The planner
@@ -49,6 +49,7 @@ class DeepVConfig:
     il_safety_space: float = 0.15  # the demonstrator's safety space (m)
     rl_episodes: int = 10000  # reinforcement-learning episodes
     lr: float = 0.001  # Adam learning rate of RL
+    lr_end: float | None = None  # RL learning rate reached linearly at the last RL episode (None: constant lr)
     batch_size: int = 100  # transitions per update
     updates_per_episode: int = 100  # updates after each collected episode
     buffer_size: int = 100000  # replay memory (transitions)
@@ -64,6 +65,8 @@ class DeepVConfig:
         check_in_unit_interval("algorithm.gamma", self.gamma, open_low=True)
         check_positive("algorithm.il_lr", self.il_lr)
         check_positive("algorithm.lr", self.lr)
+        if self.lr_end is not None:
+            check_positive("algorithm.lr_end", self.lr_end)
         check_non_negative("algorithm.il_safety_space", self.il_safety_space)
         for key in ("il_episodes", "il_epochs", "epsilon_decay_episodes"):
             check_int_at_least(f"algorithm.{key}", getattr(self, key), 0)
@@ -77,6 +80,13 @@ class DeepVConfig:
     def imitates(self) -> bool:
         """Whether the run starts with an imitation phase."""
         return self.imitation and self.il_episodes > 0
+
+    def learning_rate(self, episode: int) -> float:
+        """The RL learning rate for the updates after ``episode`` RL episodes: ``lr``, or linear from
+        ``lr`` to ``lr_end`` over ``rl_episodes``."""
+        if self.lr_end is None:
+            return self.lr
+        return self.lr + (self.lr_end - self.lr) * min(max(episode, 0) / self.rl_episodes, 1.0)
 
     def epsilon(self, episode: int) -> float:
         """ε of SPEC §2: linear from ``epsilon_start`` to ``epsilon_end`` over ``epsilon_decay_episodes``."""

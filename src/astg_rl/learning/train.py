@@ -137,6 +137,8 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
             start = time.perf_counter()
             losses = []
             for _ in range(n_new):
+                for group in optim.param_groups:
+                    group["lr"] = alg.learning_rate(counters["episodes"])
                 for _ in range(alg.updates_per_episode):
                     with autocast:
                         value = loss(buffer.sample().to(loss.device)).get("loss_value")
