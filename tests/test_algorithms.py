@@ -99,3 +99,20 @@ def test_a_user_registered_algorithm_trains_end_to_end(tmp_path, monkeypatch):
         train(compose_cfg("model=sarl", "algorithm.name=huber_v", "+algorithm.huber_dleta=0.5",
                           f"run_dir={tmp_path / 'typo'}"), tmp_path / "typo")
     assert not (tmp_path / "typo").exists()
+
+
+@pytest.mark.parametrize("model", ["astg", "astg_spatial", "astg_temporal", "sarl", "rgl", "sgdqn"])
+def test_the_fast_schedule_scales_each_methods_own_schedule(model):
+    """experiment=fast lays algorithm/fast_scaling.yaml over the method's own SPEC schedule: the
+    shared keys scale the same way, the method's own keys (algorithm, planner, target period) stay."""
+    own = algorithm_config(read_yaml(CONFIG_DIR / "algorithm" / f"{model}.yaml"))
+    scaling = read_yaml(CONFIG_DIR / "algorithm" / "fast_scaling.yaml")
+    from omegaconf import OmegaConf
+
+    fast = algorithm_config(OmegaConf.to_container(compose_cfg("experiment=fast", f"model={model}").algorithm))
+    assert (fast.name, fast.planner, fast.imitation, fast.target_update_episodes, fast.lr, fast.batch_size) == \
+        (own.name, own.planner, own.imitation, own.target_update_episodes, own.lr, own.batch_size)
+    for key in ("il_epochs", "rl_episodes", "epsilon_decay_episodes", "val_every_episodes"):
+        assert getattr(fast, key) == scaling[key], key
+    assert fast.updates_per_episode == own.updates_per_episode // 5
+    assert fast.il_episodes == round(own.il_episodes / 3)

@@ -106,3 +106,18 @@ def test_only_the_entry_points_import_the_cli_and_libraries_never_import_upward(
 def test_the_detector_finds_a_cycle():
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert _cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_every_config_key_has_a_one_line_comment():
+    """BenchMARL's rule for shipped YAMLs: a reader learns what each key does where it is set (a
+    section header, ``key:`` with nothing after it, needs none)."""
+    import re
+
+    from astg_rl.config import CONFIG_DIR
+
+    valued = re.compile(r"^\s*(- |[\w./]+:\s*\S)")  # a key with a value, or a list entry
+    bare = [f"{path.relative_to(CONFIG_DIR)}:{number}: {line.strip()}"
+            for path in sorted(CONFIG_DIR.rglob("*.yaml"))
+            for number, line in enumerate(path.read_text().splitlines(), 1)
+            if valued.match(line) and "#" not in line]
+    assert not bare, bare

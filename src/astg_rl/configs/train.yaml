@@ -4,7 +4,7 @@ defaults:
   - model: astg                   # model config group (configs/model)
   - algorithm: ${model}           # training schedule; each model has its SPEC schedule
   - logger: csv                   # csv always; logger=wandb adds wandb (offline unless logger.mode=online)
-  - _self_
+  - _self_                        # this file's keys, over the groups above
   - optional experiment: null     # presets such as experiment=quickstart (applied over this file)
   - override hydra/job_logging: stdout  # log to the terminal, no empty train.log in the run folder
 
@@ -31,8 +31,8 @@ hydra:
   run:
     dir: .                        # the trainer makes run_dir itself, once everything is checked
   sweep:
-    dir: runs/multirun-${now:%Y%m%d-%H%M%S}
-    subdir: ${hydra.job.num}-${model.name}-s${seed}
+    dir: runs/multirun-${now:%Y%m%d-%H%M%S}  # a sweep's folder (-m)
+    subdir: ${hydra.job.num}-${model.name}-s${seed}  # one run folder per job of the sweep
   output_subdir: null             # the run folder holds our own config.yaml instead of .hydra/
   job:
-    chdir: false
+    chdir: false                  # stay in the directory astg-train was started from
