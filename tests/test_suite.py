@@ -86,3 +86,29 @@ def test_published_numbers_are_the_specs():
     assert paper["RGL (paper)"]["5+8"]["discomfort"] == 0.57
     table = grouped_table(paper, ["DS", "RO", "CO"])
     assert "| SG-DQN (paper) | 0.07 | 0.07 | 0.06 | 10.96 |" in table
+
+
+def test_runs_of_several_seeds_get_one_mean_and_std_row(trained_run, tmp_path, capsys):
+    """Run folders <method>-s<seed> are summarized as "<method> (n seeds)", mean ± sample std over
+    seeds, in the paper-layout tables; every seed's own numbers stay in metrics.json."""
+    import shutil
+    import statistics
+
+    from astg_rl.checkpoint import load_checkpoint, save_checkpoint
+
+    for seed, scale in ((0, 1.0), (1, 0.5)):  # two "seeds": the same run with its weights scaled
+        folder = tmp_path / f"astgx-s{seed}"
+        shutil.copytree(trained_run, folder)
+        state = load_checkpoint(folder / "best.pt")
+        state["model"] = {k: v * scale if v.is_floating_point() else v for k, v in state["model"].items()}
+        save_checkpoint(folder / "best.pt", state)
+    out = tmp_path / "eval"
+    assert eval_main([str(tmp_path / "astgx-s0"), str(tmp_path / "astgx-s1"), "--baselines", "--scenarios", "5",
+                      "--episodes", "6", "--batch", "3", "--workers", "1", "--out", str(out), "--no-progress"]) == 0
+    saved = json.loads((out / "metrics.json").read_text())
+    per_seed = [saved["results"][f"astgx-s{s}"]["5"]["t_weighted"] for s in (0, 1)]
+    mean, std = saved["over_seeds"]["astgx (2 seeds)"]["5"]["t_weighted"]
+    assert mean == pytest.approx(statistics.fmean(per_seed)) and std == pytest.approx(statistics.stdev(per_seed))
+    table = (out / "table1.md").read_text()
+    assert "| astgx (2 seeds) | " in table and f"{mean:.2f} ± {std:.2f}" in table
+    assert "astgx-s0" not in table and "astgx-s1" in (out / "all_metrics_5.md").read_text()

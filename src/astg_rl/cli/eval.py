@@ -33,7 +33,7 @@ from astg_rl.eval.published import published
 from astg_rl.eval.suite import (
     SCENARIO_LABELS, baseline_method, evaluate, record_episode, select_scenarios, trained_method,
 )
-from astg_rl.eval.tables import COLUMNS, RATE_METRICS, grouped_table, metrics_table
+from astg_rl.eval.tables import COLUMNS, RATE_METRICS, grouped_table, metrics_table, over_seeds, seed_groups
 from astg_rl.io import atomic_write, ensure_writable, write_json
 from astg_rl.policies.baselines import BASELINES
 
@@ -127,7 +127,11 @@ def _main(args: argparse.Namespace) -> int:
 def write_report(out: Path, methods, scenarios, results, args: argparse.Namespace, wall: float) -> None:
     """Prints the tables and writes the tables, metrics and plots into ``out``."""
     labels = [s.label for s in scenarios]
-    shown = {**results, **(published() if args.published else {})}
+    seeds = over_seeds(results)  # "<method> (n seeds)": mean ± std over the runs <method>-s<seed>
+    grouped = {name for names in seed_groups(results).values() for name in names}
+    ours = {**{name: r for name, r in results.items() if name not in grouped}, **seeds}  # a row per method
+    paper = published() if args.published else {}
+    shown = {**ours, **paper}
     table1_labels = [s.label for s in scenarios if s.group in ("dynamic", "static")]
     table2_labels = [s.label for s in scenarios if s.group == "complex"]
     parts = [f"{len(methods)} methods × {len(scenarios)} scenarios, {args.episodes} test episodes each, "
@@ -136,22 +140,23 @@ def write_report(out: Path, methods, scenarios, results, args: argparse.Namespac
         parts.append("Table I layout (simple scenarios)\n\n" + grouped_table(shown, table1_labels))
     if table2_labels:
         parts.append("Table II layout (5 dynamic + 5 static)\n\n" + grouped_table(shown, table2_labels))
-    parts.append("Outcomes\n\n" + grouped_table(results, labels, RATE_METRICS))
+    parts.append("Outcomes\n\n" + grouped_table(ours, labels, RATE_METRICS))
     print("\n\n".join(parts))
 
     write_json(str(out / "metrics.json"), {"episodes": args.episodes, "seed": args.seed, "scenarios": labels,
-                                           "methods": {m.name: m.source for m in methods}, "results": results})
+                                           "methods": {m.name: m.source for m in methods}, "results": results,
+                                           "over_seeds": seeds})
     atomic_write(str(out / "table1.md"), lambda p: Path(p).write_text(grouped_table(shown, table1_labels) + "\n"))
     atomic_write(str(out / "table2.md"), lambda p: Path(p).write_text(grouped_table(shown, table2_labels) + "\n"))
     atomic_write(str(out / "outcomes.md"),
-                 lambda p: Path(p).write_text(grouped_table(results, labels, RATE_METRICS) + "\n"))
+                 lambda p: Path(p).write_text(grouped_table(ours, labels, RATE_METRICS) + "\n"))
     for label in labels:
         atomic_write(str(out / f"all_metrics_{label.replace('+', 'p')}.md"),
                      lambda p, label=label: Path(p).write_text(
                          metrics_table({m: results[m][label] for m in results}, COLUMNS) + "\n"))
     atomic_write(str(out / "metrics.csv"), lambda p: _write_csv(p, results))
     plot_outcomes(results, labels, str(out / "outcomes.png"))
-    plot_curves(shown, str(out / "curves.png"))
+    plot_curves({**results, **paper}, str(out / "curves.png"))
 
 
 def _write_csv(path: str, results) -> None:

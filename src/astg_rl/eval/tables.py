@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+import statistics
 from typing import Mapping, Sequence
 
 COLUMNS = (
@@ -21,8 +23,47 @@ COLUMNS = (
 )
 
 
-def _cell(value: float, fmt: str) -> str:
-    return "–" if value is None or (isinstance(value, float) and math.isnan(value)) else fmt.format(value)
+def _missing(value) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
+def _cell(value, fmt: str) -> str:
+    """A number, or a (mean, std) pair as "mean ± std"; "–" when missing."""
+    if isinstance(value, tuple):
+        mean, std = value
+        return "–" if _missing(mean) else f"{fmt.format(mean)} ± {fmt.format(std)}"
+    return "–" if _missing(value) else fmt.format(value)
+
+
+SEEDED = re.compile(r"^(?P<method>.+)-s(?P<seed>\d+)$")  # run folders named <method>-s<seed>
+
+
+def seed_groups(names) -> dict[str, list[str]]:
+    """{method: its run names} for every method with runs of two or more seeds among ``names``
+    (``<method>-s<seed>``)."""
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        match = SEEDED.match(name)
+        if match:
+            groups.setdefault(match["method"], []).append(name)
+    return {method: runs for method, runs in groups.items() if len(runs) >= 2}
+
+
+def over_seeds(results: Mapping[str, Mapping[str, Mapping[str, float]]]) -> dict[str, dict[str, dict[str, tuple]]]:
+    """{"<method> (n seeds)": {label: {metric: (mean, std)}}} for each of :func:`seed_groups`; std is the
+    sample standard deviation over seeds, and a metric missing in one seed (no success to time) is
+    averaged over the others."""
+    out: dict[str, dict[str, dict[str, tuple]]] = {}
+    for method, names in seed_groups(results).items():
+        row: dict[str, dict[str, tuple]] = {}
+        for label in results[names[0]]:
+            row[label] = {}
+            for key in results[names[0]][label]:
+                values = [results[n][label][key] for n in names if not _missing(results[n].get(label, {}).get(key))]
+                row[label][key] = ((statistics.fmean(values), statistics.stdev(values) if len(values) > 1 else 0.0)
+                                   if values else (float("nan"), float("nan")))
+        out[f"{method} ({len(names)} seeds)"] = row
+    return out
 
 
 def metrics_table(rows: Mapping[str, Mapping[str, float]], columns: Sequence[tuple[str, str, str]] = COLUMNS) -> str:
