@@ -112,3 +112,35 @@ def test_runs_of_several_seeds_get_one_mean_and_std_row(trained_run, tmp_path, c
     table = (out / "table1.md").read_text()
     assert "| astgx (2 seeds) | " in table and f"{mean:.2f} ± {std:.2f}" in table
     assert "astgx-s0" not in table and "astgx-s1" in (out / "all_metrics_5.md").read_text()
+
+
+def test_a_killed_evaluation_resumes_from_its_finished_jobs(tmp_path, monkeypatch, capsys):
+    """Each finished (method, scenario) job is kept in <out>/jobs; --resume reuses a job only when its
+    key (weights, env, episodes, seed) is the same, and the report equals an uninterrupted one."""
+    import astg_rl.eval.suite as suite
+
+    args = ["--baselines", "orca", "straight", "--scenarios", "5", "RO", "--episodes", "3", "--batch", "3",
+            "--workers", "1", "--no-progress"]
+    assert eval_main([*args, "--out", str(tmp_path / "straight")]) == 0
+    real, calls = suite._evaluate_one, []
+
+    def dies_on_the_third_job(method, base, scenario, *rest, **kw):
+        calls.append((method.name, scenario.label))
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # the session ends mid-evaluation
+        return real(method, base, scenario, *rest, **kw)
+
+    monkeypatch.setattr(suite, "_evaluate_one", dies_on_the_third_job)
+    with pytest.raises(KeyboardInterrupt):
+        eval_main([*args, "--out", str(tmp_path / "broken")])
+    assert len(list((tmp_path / "broken" / "jobs").rglob("*.json"))) == 2
+    calls.clear()
+    monkeypatch.setattr(suite, "_evaluate_one", lambda *a, **kw: (calls.append(a[2].label), real(*a, **kw))[1])
+    assert eval_main([*args, "--out", str(tmp_path / "broken"), "--resume"]) == 0
+    assert calls == ["5", "RO"]  # only the jobs that had not finished (straight's two) ran again
+    done = json.loads((tmp_path / "straight" / "metrics.json").read_text())["results"]
+    assert json.loads((tmp_path / "broken" / "metrics.json").read_text())["results"] == done
+    calls.clear()
+    assert eval_main([*args[:-5], "--episodes", "2", "--batch", "3", "--workers", "1", "--no-progress",
+                      "--out", str(tmp_path / "broken"), "--resume"]) == 0
+    assert len(calls) == 4  # another number of episodes is another job: nothing reused

@@ -28,6 +28,7 @@ from astg_rl.cli import one_line_errors
 from astg_rl.config import ConfigError, check_device
 from astg_rl.envs.config import load_env_config
 from astg_rl.envs.render import render_gif, render_png
+from astg_rl.eval.job_cache import JobCache
 from astg_rl.eval.plots import plot_curves, plot_outcomes
 from astg_rl.eval.published import published
 from astg_rl.eval.suite import (
@@ -72,6 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--render-only", action="store_true", help="write the renders only, no evaluation")
     parser.add_argument("--no-gif", action="store_true", help="render the side-by-side PNG only")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--resume", action="store_true",
+                        help="reuse the finished (method, scenario) jobs kept in <out>/jobs by an earlier, killed "
+                             "evaluation with the same checkpoints, scenarios, episodes and seed")
     parser.add_argument("--device", default="cpu",
                         help="where trained value networks score the lookahead (cpu, cuda, ...; ORCA stays on the CPU)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
@@ -112,7 +116,8 @@ def _main(args: argparse.Namespace) -> int:
     if not args.render_only:
         start = time.perf_counter()
         results = evaluate(methods, base, scenarios, args.episodes, args.batch, args.seed,
-                           progress=not args.no_progress, workers=args.workers)
+                           progress=not args.no_progress, workers=args.workers,
+                           cache=JobCache(out / "jobs", reuse=args.resume))
         write_report(out, methods, scenarios, results, args, time.perf_counter() - start)
     if render_label is not None:
         rollouts = {m.name: record_episode(m, base, render_label, args.render, args.seed) for m in methods}

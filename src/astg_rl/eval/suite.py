@@ -22,6 +22,7 @@ from astg_rl.checkpoint import load_checkpoint
 from astg_rl.config import ConfigError
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.eval.job_cache import JobCache, file_digest
 from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.models.factory import make_model
 from astg_rl.policies.baselines import BASELINES, make_baseline
@@ -75,6 +76,7 @@ class Method:
     make: Callable[[CrowdNavEnv], TensorDictModuleBase]
     source: str  # where it came from (checkpoint path or "baseline")
     spec: tuple = ()  # how to rebuild it in another process: ("baseline", name, safety) or ("trained", path, name, device)
+    digest: str = ""  # what its actions depend on: the checkpoint's sha256, or the baseline's settings
 
 
 MODEL_ENV_KEYS = ("history", "n_speeds", "n_headings")  # taken from a trained run's env
@@ -86,7 +88,7 @@ def baseline_method(name: str, safety_space: float = 0.0) -> Method:
     if name not in BASELINES:
         raise ConfigError(f"--baselines: unknown baseline {name!r}; known: {sorted(BASELINES)}")
     return Method(name, None, "continuous", lambda env: make_baseline(name, env.cfg, safety_space=safety_space),
-                  "baseline", ("baseline", name, safety_space))
+                  "baseline", ("baseline", name, safety_space), f"{name}, safety space {safety_space}")
 
 
 def trained_method(path: str, name: str | None = None, device: str = "cpu") -> Method:
@@ -112,7 +114,7 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
         model.eval()
         return LookaheadActor.for_env(model, env, float(alg["gamma"]), planner=alg["planner"], top_k=alg["top_k"])
 
-    return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name, device))
+    return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name, device), file_digest(ckpt))
 
 
 def check_world(method: Method, base: EnvConfig) -> None:
@@ -137,31 +139,57 @@ def scenario_config(method: Method, base: EnvConfig, scenario: SuiteScenario, se
 
 
 def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenario], episodes: int, batch: int,
-             seed: int, progress: bool = False, gamma: float = 0.9,
-             workers: int = 1) -> dict[str, dict[str, dict[str, float]]]:
+             seed: int, progress: bool = False, gamma: float = 0.9, workers: int = 1,
+             cache: JobCache | None = None) -> dict[str, dict[str, dict[str, float]]]:
     """{method: {scenario label: metrics}} on test episodes 0..episodes−1 of every scenario.
 
     With ``workers`` > 1 the (method, scenario) jobs are spread over that many processes, one torch
-    thread each; every job is a fixed set of worlds, so the results are those of one process.
+    thread each; every job is a fixed set of worlds, so the results are those of one process. With a
+    ``cache``, each finished job is stored as it ends and a job stored with the same key is not run
+    again (a killed evaluation resumes where it stopped).
     """
     for method in methods:
         check_world(method, base)
     jobs = [(method, scenario) for method in methods for scenario in scenarios]
-    if workers > 1 and len(jobs) > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
+    keys = [job_key(m, base, s, episodes, seed, gamma) for m, s in jobs]
+    metrics: list[dict[str, float] | None] = [None if cache is None else cache.get(m.name, s.label, key)
+                                              for (m, s), key in zip(jobs, keys)]
+    todo = [i for i, found in enumerate(metrics) if found is None]
 
-        args = [(m.spec, base, s, episodes, batch, seed, gamma) for m, s in jobs]
-        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn"),
+    def finished(i: int, values: dict[str, float]) -> None:
+        metrics[i] = values
+        if cache is not None:
+            cache.put(jobs[i][0].name, jobs[i][1].label, keys[i], values)
+
+    bar = tqdm(total=len(todo), disable=not progress, desc="(method, scenario) jobs", leave=False)
+    if workers > 1 and len(todo) > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(min(workers, len(todo)), mp_context=multiprocessing.get_context("spawn"),
                                  initializer=torch.set_num_threads, initargs=(1,)) as pool:
-            metrics = list(tqdm(pool.map(_evaluate_job, args), total=len(jobs), disable=not progress,
-                                desc="(method, scenario) jobs", leave=False))
+            running = {pool.submit(_evaluate_job, (jobs[i][0].spec, base, jobs[i][1], episodes, batch, seed, gamma)): i
+                       for i in todo}
+            for future in as_completed(running):
+                finished(running[future], future.result())
+                bar.update()
     else:
-        metrics = [_evaluate_one(m, base, s, episodes, batch, seed, gamma, progress) for m, s in jobs]
+        for i in todo:
+            method, scenario = jobs[i]
+            finished(i, _evaluate_one(method, base, scenario, episodes, batch, seed, gamma, progress))
+            bar.update()
+    bar.close()
     results: dict[str, dict[str, dict[str, float]]] = {m.name: {} for m in methods}
     for (method, scenario), values in zip(jobs, metrics):
         results[method.name][scenario.label] = values
     return results
+
+
+def job_key(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: int, seed: int,
+            gamma: float) -> dict:
+    """What one job's metrics depend on (see :mod:`astg_rl.eval.job_cache`)."""
+    return {"method": method.digest, "episodes": episodes, "gamma": gamma,
+            "env": dataclasses.asdict(scenario_config(method, base, scenario, seed))}
 
 
 def _evaluate_one(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: int, batch: int, seed: int,

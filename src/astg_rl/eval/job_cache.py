@@ -1,0 +1,55 @@
+"""Finished (method, scenario) jobs of an evaluation, kept on disk so that a killed evaluation resumes.
+
+Each job's metrics are written to ``<folder>/<method>/<scenario>.json`` as soon as the job ends
+(``astg-eval`` keeps them in ``<out>/jobs``; ``astg-eval --resume`` reads them back),
+together with its key: what the numbers depend on (the method's source and a digest of its weights,
+the scenario's env config with its seed, the number of episodes, γ). A later evaluation reuses a file
+only when its key is the same, so a cached job is the job it would run; anything else is run again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from astg_rl.io import write_json
+
+
+def file_digest(path: str | Path) -> str:
+    """A short sha256 of a file's bytes (a checkpoint's weights and config)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+
+
+class JobCache:
+    """Job results under ``folder``; with ``reuse`` false, jobs are stored but never read back."""
+
+    def __init__(self, folder: str | Path, reuse: bool = True):
+        self.folder, self.reuse = Path(folder), reuse
+
+    def path(self, method: str, label: str) -> Path:
+        return self.folder / _safe(method) / f"{_safe(label)}.json"
+
+    def get(self, method: str, label: str, key: dict[str, Any]) -> dict[str, float] | None:
+        """The cached metrics of a job with this key, or None (absent, unreadable or another key)."""
+        if not self.reuse:
+            return None
+        path = self.path(method, label)
+        try:
+            saved = json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None
+        if not isinstance(saved, dict) or saved.get("key") != json.loads(json.dumps(key)):
+            return None
+        return {k: (math.nan if v is None else v) for k, v in saved["metrics"].items()}  # null: no value
+
+    def put(self, method: str, label: str, key: dict[str, Any], metrics: dict[str, float]) -> None:
+        path = self.path(method, label)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_json(str(path), {"key": key, "metrics": metrics})
