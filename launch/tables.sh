@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The README's results from the shipped checkpoints (issue #11), with no training: every policy of
+# checkpoints/ and the ORCA and straight baselines on the whole suite (nine scenarios x 1000 test
+# episodes, the same worlds for every method, the paper's rows alongside), the ablation render (one test
+# episode of ASTG, spatial-only and temporal-only side by side, humans coloured by attention) and the
+# time-to-quality curves. Resumable: finished (method, scenario) jobs are kept in <out>/jobs and reused
+# after a kill (commit that folder to continue in another session).
+#   bash launch/tables.sh [CHECKPOINTS_DIR] [OUT]   (defaults checkpoints, results/fast; EPISODES=N for a
+#                                                    shorter check, WORKERS=N, default the cores)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ck=${1:-checkpoints}
+out=${2:-results/fast}
+episodes=${EPISODES:-1000}
+workers=${WORKERS:-$(nproc)}
+render_episode=${RENDER_EPISODE:-3}
+runs=()
+for name in astg-s0 astg-s1 astg-s2 astg_spatial-s0 astg_temporal-s0 sarl-s0 sarl-s1 sarl-s2 rgl-s0 sgdqn-s0; do
+  if [ -f "$ck/$name/best.pt" ]; then runs+=("$ck/$name"); else echo "skipping $ck/$name: no best.pt"; fi
+done
+start=$(date +%s)
+set -x
+.venv/bin/astg-eval "${runs[@]}" --baselines orca straight --published --episodes "$episodes" \
+  --workers "$workers" --out "$out" --resume --no-progress
+.venv/bin/astg-eval "$ck/astg-s0" "$ck/astg_spatial-s0" "$ck/astg_temporal-s0" --baselines \
+  --render "$render_episode" --render-scenario 5 --render-only --no-gif --out "$out/ablation"
+.venv/bin/astg-progress "$ck/astg-s0" experiments/fast-sweep/B-il500x20-rl1000x40 \
+  experiments/fast-sweep/D-il1000x20-rl2400x10 experiments/fast-sweep/full-protocol \
+  --labels "fast (astg-s0)" "runner-up B: IL 500, 40 updates/ep" "runner-up D: 10 updates/ep" "full protocol" \
+  --minutes 30 --out "$out/time_to_quality.png" > "$out/time_to_quality.md"
+set +x
+echo "written to $out/ in $(( $(date +%s) - start )) s"
