@@ -4,7 +4,8 @@
 # episodes, the same worlds for every method, the paper's rows alongside), the ablation render (one test
 # episode of ASTG, spatial-only and temporal-only side by side, humans coloured by attention) and the
 # time-to-quality curves. Resumable: finished (method, scenario) jobs are kept in <out>/jobs and reused
-# after a kill (commit that folder to continue in another session).
+# after a kill (results/fast/ is tracked by git: commit it to continue in another session). Only runs
+# trained to the end (summary.json) are evaluated.
 #   bash launch/tables.sh [CHECKPOINTS_DIR] [OUT]   (defaults checkpoints, results/fast; EPISODES=N for a
 #                                                    shorter check, WORKERS=N, default the cores)
 set -euo pipefail
@@ -16,17 +17,22 @@ workers=${WORKERS:-$(nproc)}
 render_episode=${RENDER_EPISODE:-3}
 runs=()
 for name in astg-s0 astg-s1 astg-s2 astg_spatial-s0 astg_temporal-s0 sarl-s0 sarl-s1 sarl-s2 rgl-s0 sgdqn-s0; do
-  if [ -f "$ck/$name/best.pt" ]; then runs+=("$ck/$name"); else echo "skipping $ck/$name: no best.pt"; fi
+  if [ -f "$ck/$name/summary.json" ]; then runs+=("$ck/$name"); else echo "skipping $ck/$name: not trained to the end"; fi
 done
+curves=() labels=()  # the time-to-quality curves that exist here
+for entry in "$ck/astg-s0|fast (astg-s0)" "experiments/fast-sweep/B-il500x20-rl1000x40|runner-up B: IL 500, 40 updates/ep" \
+             "experiments/fast-sweep/D-il1000x20-rl2400x10|runner-up D: 10 updates/ep" \
+             "experiments/fast-sweep/full-protocol|full protocol (launch/full_protocol_30min.sh)"; do
+  if [ -f "${entry%%|*}/log.csv" ]; then curves+=("${entry%%|*}"); labels+=("${entry#*|}"); fi
+done
+mkdir -p "$out"
 start=$(date +%s)
 set -x
 .venv/bin/astg-eval "${runs[@]}" --baselines orca straight --published --episodes "$episodes" \
   --workers "$workers" --out "$out" --resume --no-progress
 .venv/bin/astg-eval "$ck/astg-s0" "$ck/astg_spatial-s0" "$ck/astg_temporal-s0" --baselines \
   --render "$render_episode" --render-scenario 5 --render-only --no-gif --out "$out/ablation"
-.venv/bin/astg-progress "$ck/astg-s0" experiments/fast-sweep/B-il500x20-rl1000x40 \
-  experiments/fast-sweep/D-il1000x20-rl2400x10 experiments/fast-sweep/full-protocol \
-  --labels "fast (astg-s0)" "runner-up B: IL 500, 40 updates/ep" "runner-up D: 10 updates/ep" "full protocol" \
-  --minutes 30 --out "$out/time_to_quality.png" > "$out/time_to_quality.md"
+.venv/bin/astg-progress "${curves[@]}" --labels "${labels[@]}" --minutes 30 --out "$out/time_to_quality.png" \
+  > "$out/time_to_quality.md"
 set +x
 echo "written to $out/ in $(( $(date +%s) - start )) s"

@@ -51,7 +51,7 @@ def test_the_learning_rate_decays_linearly_over_the_rl_episodes(tmp_path):
     ({"planner": "beam"}, "algorithm.planner: unknown planner 'beam'"),
     ({"rl_episodes": 1.5}, "algorithm.rl_episodes: must be an integer"),
     ({"lr_end": "abc"}, "algorithm.lr_end: must be a number or null"),
-    ({"lr_end": 0}, "algorithm.lr_end: must be a positive number"),
+    ({"lr_end": -0.1}, "algorithm.lr_end: must be a non-negative number"),
 ])
 def test_bad_algorithm_keys_fail_in_one_line(override, message):
     with pytest.raises(ConfigError) as err:

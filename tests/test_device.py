@@ -10,7 +10,7 @@ import astg_rl.policies.lookahead as lookahead_module
 from astg_rl.cli.eval import main as eval_main
 from astg_rl.config import CONFIG_DIR, ConfigError, check_device
 from astg_rl.envs.config import EnvConfig
-from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.learning.config import train_config
 from astg_rl.models.factory import make_model
 from astg_rl.policies.lookahead import LookaheadActor
@@ -76,6 +76,24 @@ def test_the_lookahead_moves_a_whole_step_at_once(model, planner, transfers, wor
     assert out.get(("lookahead", "scores")).device == td.get(("robot", "state")).device
     # the caller's tensordict gets the action and the scores, never the value net's intermediates
     assert "state_value" not in out.keys() and "action_value" not in out.keys()
+
+
+@pytest.mark.parametrize("model", ["astg", "astg_spatial", "astg_temporal", "sarl", "rgl", "sgdqn"])
+@pytest.mark.parametrize("layer", ["gat", "identity"])
+def test_every_model_runs_on_another_device(model, layer):
+    """The meta device stands in for a GPU on a CPU-only machine: a tensor the model makes on the CPU
+    (a mask, an identity matrix) meets the device's tensors and fails, as it would on CUDA."""
+    from astg_rl.models.factory import model_config
+
+    env = CrowdNavEnv(EnvConfig(n_dynamic=3, n_static=1, scenario="distributed", seed=0), batch_size=2)
+    td = env.reset().select(*OBSERVATION_KEYS)
+    overrides = {"spatial_layer": layer, "temporal_layer": layer} if model.startswith("astg") else {}
+    if layer != "gat" and not overrides:
+        pytest.skip("only the ASTG models have swappable graph layers")
+    net = make_model({"name": model, **overrides}, action_count=env.cfg.action_count).to("meta")
+    out = net(td.to("meta"))
+    key = "action_value" if model == "sgdqn" else "state_value"
+    assert out.get(key).device.type == "meta" and out.get(key).shape[0] == 2
 
 
 def test_eval_refuses_a_missing_accelerator(capsys):

@@ -48,6 +48,23 @@ def test_lookahead_actor_picks_the_brute_force_argmax(world):
     assert torch.allclose(actor(td.clone()).get(("lookahead", "scores")), brute, atol=1e-5)
 
 
+@pytest.mark.parametrize("model,planner", [("astg", "value"), ("sgdqn", "q_topk")])
+def test_a_world_gets_its_scores_whatever_other_worlds_are_scored_with_it(world, model, planner):
+    """What lets an evaluation skip finished worlds: scoring a subset of the worlds gives those worlds
+    the scores of the full batch up to float rounding (the chunks of worlds differ), and the same action."""
+    env, td = world
+    big = td[torch.arange(12) % 5]
+    torch.manual_seed(0)
+    actor = LookaheadActor(make_model(model), env.actions, env.params, GAMMA_BAR, planner=planner)
+    full = actor.scores(big)
+    keep = torch.tensor([1, 2, 3, 7, 8, 11])
+    part = actor.scores(big[keep])
+    finite = torch.isfinite(full[keep])
+    assert torch.equal(finite, torch.isfinite(part))
+    assert torch.allclose(part[finite], full[keep][finite], atol=1e-5, rtol=0)
+    assert torch.equal(part.argmax(-1), full[keep].argmax(-1))
+
+
 def test_exploration_is_epsilon_greedy_and_off_when_deterministic(world):
     env, td = world
     big = td[torch.arange(400) % 5]  # 400 copies of the five worlds

@@ -144,3 +144,23 @@ def test_a_killed_evaluation_resumes_from_its_finished_jobs(tmp_path, monkeypatc
     assert eval_main([*args[:-5], "--episodes", "2", "--batch", "3", "--workers", "1", "--no-progress",
                       "--out", str(tmp_path / "broken"), "--resume"]) == 0
     assert len(calls) == 4  # another number of episodes is another job: nothing reused
+
+
+def test_a_failing_job_among_workers_keeps_the_others(trained_run, tmp_path):
+    """With worker processes, a job that fails is raised only after the other jobs have finished and
+    been kept, so --resume loses nothing but the failed job."""
+    import shutil
+
+    from astg_rl.eval.job_cache import JobCache
+
+    doomed = tmp_path / "doomed"
+    shutil.copytree(trained_run, doomed)
+    methods = [baseline_method("straight"), trained_method(str(doomed))]
+    (doomed / "best.pt").unlink()  # the workers rebuild the method from its folder: that job fails
+    (doomed / "last.pt").unlink(missing_ok=True)
+    cache = JobCache(tmp_path / "jobs")
+    with pytest.raises(Exception, match="no best.pt or last.pt"):
+        evaluate(methods, load_env_config("train_mix"), [PAPER_SUITE[0], PAPER_SUITE[7]], episodes=2, batch=2,
+                 seed=0, workers=2, cache=cache)
+    kept = sorted(p.relative_to(tmp_path / "jobs").as_posix() for p in (tmp_path / "jobs").rglob("*.json"))
+    assert kept == ["straight/5.json", "straight/RO.json"]

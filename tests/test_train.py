@@ -145,6 +145,11 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path):
     out = subprocess.run([*TRAIN, f"resume={run_dir}", "seed=3"], env=ENV, capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 2 and "drop ['seed=3']" in out.stderr.splitlines()[-1]
+    if not torch.cuda.is_available():  # device= is the one override a resume takes, and it is checked
+        out = subprocess.run([*TRAIN, f"resume={run_dir}", "device=cuda"], env=ENV, capture_output=True,
+                             text=True, timeout=120)
+        assert out.returncode == 2 and out.stderr.splitlines()[-1] == \
+            "astg-train: device: cuda requested, but this machine has no CUDA device (use cpu)"
 
 
 def test_ray_backend_without_ray_says_so(tmp_path):
@@ -200,6 +205,37 @@ def test_paper_script_trains_two_at_a_time_and_skips_or_resumes(tmp_path):
     assert "2 at a time (one thread each)" in out.stdout
     assert f"astg-s0 finished" in out.stdout and f"resume={runs}/sarl-s0" in out.stdout
     assert f"model=sgdqn seed=0 run_dir={runs}/sgdqn-s0" in out.stdout and "astg-eval" in out.stdout
+
+
+def test_fast_script_skips_resumes_or_refuses_and_checks_its_input(tmp_path):
+    """launch/fast.sh: ten runs named <model>-s<seed>; a finished folder is skipped, a started one on
+    today's experiment=fast resumes, one started on another schedule is refused; bad input is one line."""
+    from omegaconf import OmegaConf
+
+    ck = tmp_path / "ck"
+    (ck / "astg-s0").mkdir(parents=True)
+    (ck / "astg-s0" / "summary.json").write_text("{}")
+    for name, rl in (("sarl-s0", None), ("rgl-s0", 99)):
+        cfg = compose_cfg("experiment=fast", f"model={name[:-3]}")
+        data = OmegaConf.to_container(cfg, resolve=False)
+        if rl is not None:
+            data["algorithm"]["rl_episodes"] = rl
+        (ck / name).mkdir()
+        OmegaConf.save(OmegaConf.create(data), ck / name / "config.yaml")
+    script = Path(__file__).resolve().parents[1] / "launch" / "fast.sh"
+    out = subprocess.run(["bash", str(script), str(ck)], env={**ENV, "DRY_RUN": "1"}, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "training 10 runs" in out.stdout and f"{ck}/astg-s0 finished" in out.stdout
+    assert f"resume={ck}/sarl-s0" in out.stdout
+    assert f"{ck}/rgl-s0 was started on another schedule" in out.stdout
+    assert f"experiment=fast model=astg_temporal seed=0 run_dir={ck}/astg_temporal-s0" in out.stdout
+    assert f"experiment=fast model=sarl seed=2 run_dir={ck}/sarl-s2" in out.stdout
+    for env, message in (({"ONLY": "astg"}, "run 'astg': names are <model>-s<seed>"),
+                         ({"PARALLEL": "0"}, "PARALLEL: must be a whole number >= 1")):
+        bad = subprocess.run(["bash", str(script), str(ck)], env={**ENV, "DRY_RUN": "1", **env},
+                             capture_output=True, text=True, timeout=60)
+        assert bad.returncode == 2 and bad.stdout.strip() == message + (", got '0'" if "PARALLEL" in env else ", e.g. astg-s0")
 
 
 def test_the_logs_wall_time_continues_across_a_resume(tmp_path):

@@ -94,14 +94,14 @@ def _remove(path: str) -> None:
         pass
 
 
-def _strict(value: Any) -> Any:
+def strict_json(value: Any) -> Any:
     """NaN and ±inf (no success to average, no human to be near) become null: strict JSON."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {k: _strict(v) for k, v in value.items()}
+        return {k: strict_json(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_strict(v) for v in value]
+        return [strict_json(v) for v in value]
     return value
 
 
@@ -110,6 +110,6 @@ def write_json(path: str, data: Any) -> str:
 
     def dump(tmp: str) -> None:
         with open(tmp, "w") as f:
-            json.dump(_strict(data), f, indent=2, allow_nan=False)
+            json.dump(strict_json(data), f, indent=2, allow_nan=False)
 
     return atomic_write(path, dump)

@@ -78,8 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
                              "evaluation with the same checkpoints, scenarios, episodes and seed")
     parser.add_argument("--device", default="cpu",
                         help="where trained value networks score the lookahead (cpu, cuda, ...; ORCA stays on the CPU)")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                        help="processes for the (method, scenario) jobs, one thread each (default: the cores)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="processes for the (method, scenario) jobs, one thread each (default: the cores "
+                             "with --device cpu, else 1: one process per accelerator)")
     return parser
 
 
@@ -94,6 +95,8 @@ def _main(args: argparse.Namespace) -> int:
         raise ConfigError(f"--episodes: must be >= 1, got {args.episodes}")
     if args.batch < 1:
         raise ConfigError(f"--batch: must be >= 1, got {args.batch}")
+    if args.workers is None:
+        args.workers = (os.cpu_count() or 1) if args.device == "cpu" else 1
     if args.workers < 1:
         raise ConfigError(f"--workers: must be >= 1, got {args.workers}")
     if args.render is not None and args.render < 0:

@@ -2,9 +2,11 @@
 
 Each job's metrics are written to ``<folder>/<method>/<scenario>.json`` as soon as the job ends
 (``astg-eval`` keeps them in ``<out>/jobs``; ``astg-eval --resume`` reads them back),
-together with its key: what the numbers depend on (the method's source and a digest of its weights,
-the scenario's env config with its seed, the number of episodes, γ). A later evaluation reuses a file
-only when its key is the same, so a cached job is the job it would run; anything else is run again.
+together with its key: what the numbers depend on (a digest of the method's weights, the scenario's
+env config with its seed, the number of episodes, γ, the device, and :data:`CACHE_VERSION` for the
+code). A later evaluation reuses a file only when its key is the same, so a
+cached job is the job it would run; anything else is run again. Bump :data:`CACHE_VERSION` with any
+change to the simulator, the policies or the metrics that moves numbers.
 """
 
 from __future__ import annotations
@@ -15,7 +17,9 @@ import math
 from pathlib import Path
 from typing import Any
 
-from astg_rl.io import write_json
+from astg_rl.io import strict_json, write_json
+
+CACHE_VERSION = 1  # bump when a change of code moves evaluation numbers: older cached jobs then rerun
 
 
 def file_digest(path: str | Path) -> str:
@@ -45,7 +49,7 @@ class JobCache:
             saved = json.loads(path.read_text())
         except (OSError, ValueError):
             return None
-        if not isinstance(saved, dict) or saved.get("key") != json.loads(json.dumps(key)):
+        if not isinstance(saved, dict) or saved.get("key") != json.loads(json.dumps(strict_json(key))):
             return None
         return {k: (math.nan if v is None else v) for k, v in saved["metrics"].items()}  # null: no value
 

@@ -55,7 +55,8 @@ def run_episodes(env: CrowdNavEnv, policy, num_episodes: int, phase: str = "test
 def act_on(policy, td: TensorDictBase, needed: torch.Tensor) -> TensorDictBase:
     """``td`` with an "action" for every world: the policy's for the ``needed`` worlds [B] (bool), and
     zeros (a valid action, whose outcome is not recorded) for the others. The policies here act on
-    each world independently, so acting on a subset gives those worlds the same actions."""
+    each world independently: on a subset, those worlds get the same actions (a lookahead actor's
+    scores move by float rounding only, as its chunks of worlds differ)."""
     if bool(needed.all()):
         return policy(td)
     action = policy(td[needed]).get("action")

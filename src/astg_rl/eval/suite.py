@@ -21,12 +21,12 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from astg_rl.checkpoint import load_checkpoint
 from astg_rl.config import ConfigError
 from astg_rl.envs.config import EnvConfig
-from astg_rl.envs.crowd_nav import CrowdNavEnv
-from astg_rl.eval.job_cache import JobCache, file_digest
+from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
+from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
 from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.models.factory import make_model
 from astg_rl.policies.baselines import BASELINES, make_baseline
-from astg_rl.policies.lookahead import LookaheadActor
+from astg_rl.policies.lookahead import LookaheadActor, to_device
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,7 @@ class Method:
     source: str  # where it came from (checkpoint path or "baseline")
     spec: tuple = ()  # how to rebuild it in another process: ("baseline", name, safety) or ("trained", path, name, device)
     digest: str = ""  # what its actions depend on: the checkpoint's sha256, or the baseline's settings
+    device: str = "cpu"  # where a trained method's value network scores
 
 
 MODEL_ENV_KEYS = ("history", "n_speeds", "n_headings")  # taken from a trained run's env
@@ -114,7 +115,7 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
         model.eval()
         return LookaheadActor.for_env(model, env, float(alg["gamma"]), planner=alg["planner"], top_k=alg["top_k"])
 
-    return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name, device), file_digest(ckpt))
+    return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name, device), file_digest(ckpt), device)
 
 
 def check_world(method: Method, base: EnvConfig) -> None:
@@ -170,9 +171,15 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
                                  initializer=torch.set_num_threads, initargs=(1,)) as pool:
             running = {pool.submit(_evaluate_job, (jobs[i][0].spec, base, jobs[i][1], episodes, batch, seed, gamma)): i
                        for i in todo}
+            failure: BaseException | None = None
             for future in as_completed(running):
-                finished(running[future], future.result())
+                try:
+                    finished(running[future], future.result())
+                except Exception as err:  # the other jobs go on, and are kept, before this one is raised
+                    failure = failure or err
                 bar.update()
+            if failure is not None:
+                raise failure
     else:
         for i in todo:
             method, scenario = jobs[i]
@@ -188,8 +195,8 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
 def job_key(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: int, seed: int,
             gamma: float) -> dict:
     """What one job's metrics depend on (see :mod:`astg_rl.eval.job_cache`)."""
-    return {"method": method.digest, "episodes": episodes, "gamma": gamma,
-            "env": dataclasses.asdict(scenario_config(method, base, scenario, seed))}
+    return {"code": CACHE_VERSION, "method": method.digest, "device": method.device,
+            "episodes": episodes, "gamma": gamma, "env": dataclasses.asdict(scenario_config(method, base, scenario, seed))}
 
 
 def _evaluate_one(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: int, batch: int, seed: int,
@@ -224,10 +231,10 @@ class AttentionRecorder(TensorDictModuleBase):
         model = getattr(self.policy, "value_net", None)
         if model is not None:
             with torch.no_grad():
-                out = model(td.clone(False))
+                out = model(to_device(td.select(*OBSERVATION_KEYS), self.policy.value_device()))
             social = out.get(("attention", "social"), None)
             if social is not None:
-                td.set(("attention", "social"), social)
+                td.set(("attention", "social"), social.to(td.get(("robot", "state")).device))
         return td
 
 

@@ -28,10 +28,13 @@ def _missing(value) -> bool:
 
 
 def _cell(value, fmt: str) -> str:
-    """A number, or a (mean, std) pair as "mean ± std"; "–" when missing."""
+    """A number, or a (mean, std) pair as "mean ± std" (just the mean when one seed had a value);
+    "–" when missing."""
     if isinstance(value, tuple):
         mean, std = value
-        return "–" if _missing(mean) else f"{fmt.format(mean)} ± {fmt.format(std)}"
+        if _missing(mean):
+            return "–"
+        return fmt.format(mean) if _missing(std) else f"{fmt.format(mean)} ± {fmt.format(std)}"
     return "–" if _missing(value) else fmt.format(value)
 
 
@@ -60,8 +63,8 @@ def over_seeds(results: Mapping[str, Mapping[str, Mapping[str, float]]]) -> dict
             row[label] = {}
             for key in results[names[0]][label]:
                 values = [results[n][label][key] for n in names if not _missing(results[n].get(label, {}).get(key))]
-                row[label][key] = ((statistics.fmean(values), statistics.stdev(values) if len(values) > 1 else 0.0)
-                                   if values else (float("nan"), float("nan")))
+                row[label][key] = (statistics.fmean(values) if values else float("nan"),
+                                   statistics.stdev(values) if len(values) > 1 else float("nan"))
         out[f"{method} ({len(names)} seeds)"] = row
     return out
 

@@ -49,7 +49,7 @@ class DeepVConfig:
     il_safety_space: float = 0.15  # the demonstrator's safety space (m)
     rl_episodes: int = 10000  # reinforcement-learning episodes
     lr: float = 0.001  # Adam learning rate of RL
-    lr_end: float | None = None  # RL learning rate reached linearly at the last RL episode (None: constant lr)
+    lr_end: float | None = None  # RL learning rate at rl_episodes, linear in the episode from lr (None: constant lr)
     batch_size: int = 100  # transitions per update
     updates_per_episode: int = 100  # updates after each collected episode
     buffer_size: int = 100000  # replay memory (transitions)
@@ -66,7 +66,7 @@ class DeepVConfig:
         check_positive("algorithm.il_lr", self.il_lr)
         check_positive("algorithm.lr", self.lr)
         if self.lr_end is not None:
-            check_positive("algorithm.lr_end", self.lr_end)
+            check_non_negative("algorithm.lr_end", self.lr_end)
         check_non_negative("algorithm.il_safety_space", self.il_safety_space)
         for key in ("il_episodes", "il_epochs", "epsilon_decay_episodes"):
             check_int_at_least(f"algorithm.{key}", getattr(self, key), 0)
@@ -82,8 +82,9 @@ class DeepVConfig:
         return self.imitation and self.il_episodes > 0
 
     def learning_rate(self, episode: int) -> float:
-        """The RL learning rate for the updates after ``episode`` RL episodes: ``lr``, or linear from
-        ``lr`` to ``lr_end`` over ``rl_episodes``."""
+        """The RL learning rate of the updates that follow RL episode ``episode`` (0-based): ``lr``, or
+        ``lr + (lr_end - lr)·episode/rl_episodes`` (so the last episode's updates use the value one
+        step short of ``lr_end``)."""
         if self.lr_end is None:
             return self.lr
         return self.lr + (self.lr_end - self.lr) * min(max(episode, 0) / self.rl_episodes, 1.0)
@@ -114,7 +115,8 @@ def linear_epsilon(episode: int, start: float = 0.5, end: float = 0.1, decay_epi
 
 @dataclass
 class AlgorithmEntry:
-    config: type  # dataclass with validate(), epsilon(episode) and the DeepVConfig schedule keys
+    config: type  # dataclass with validate(), epsilon(episode), learning_rate(episode) and the DeepVConfig
+    #               schedule keys (subclass DeepVConfig to have them)
     loss: type[TargetLoss]  # built with loss.from_config(value_network, discount, cfg)
 
 

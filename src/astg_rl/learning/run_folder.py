@@ -35,14 +35,18 @@ def prepare_run(raw: Mapping[str, Any], run_dir: Path,
     """(resolved config mapping, typed config, last checkpoint or None) for ``run_dir``; writes nothing.
 
     ``raw`` is the resolved config. A fresh run validates it and refuses a folder that holds run
-    files; a resume (``raw["resume"]`` set) takes the config from the folder, loads ``last.pt`` when
-    it exists and checks ``best.pt``.
+    files; a resume (``raw["resume"]`` set) takes the config from the folder — but for ``device=``,
+    which may name the resuming machine's device (results then differ by float rounding) — loads
+    ``last.pt`` when it exists and checks ``best.pt``.
     """
     if raw.get("resume"):
-        extra = [o for o in overrides if not o.startswith("resume=")]
+        extra = [o for o in overrides if not o.startswith(("resume=", "device="))]
         if extra:
-            raise ConfigError(f"resume: a resumed run takes its config from its folder; drop {extra}")
+            raise ConfigError(f"resume: a resumed run takes its config from its folder (all but device=); "
+                              f"drop {extra}")
         resolved = read_config(run_dir)
+        if any(o.startswith("device=") for o in overrides):  # continue on another machine's device
+            resolved = {**resolved, "device": raw["device"]}
         cfg = train_config(resolved)
         ensure_writable(str(run_dir))
         state = load_checkpoint(run_dir / LAST, expect=resolved) if (run_dir / LAST).exists() else None

@@ -78,7 +78,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
             if state.get("env_counters") is not None and sync:
                 collector.env.load_episode_counters(state["env_counters"])
         # everything is checked: only now is the folder written to (a resumed log.csv is cut to last.pt)
-        command = "astg-train " + " ".join(shlex.quote(o) for o in overrides) if overrides else None
+        command = None if overrides is None else " ".join(["astg-train", *map(shlex.quote, overrides)])
         with start_run(run_dir, resolved, fresh=not resolved_from_folder, command=command):  # undone if the logger fails
             log = RunLogger(run_dir, cfg.logger, resolved, resume_state=None if state is None else state.get("logger"))
 

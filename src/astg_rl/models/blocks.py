@@ -22,7 +22,7 @@ def crowd_graph_nodes(robot: torch.Tensor, humans: torch.Tensor, mask: torch.Ten
     """Node features [..., 1 + N, D] (robot first) from robot [..., D] and humans [..., N, D], and
     the node mask [..., 1 + N] (the robot is always real)."""
     nodes = torch.cat([robot.unsqueeze(-2), humans], dim=-2)
-    node_mask = torch.cat([torch.ones((*mask.shape[:-1], 1), dtype=torch.bool), mask], dim=-1)
+    node_mask = torch.cat([mask.new_ones((*mask.shape[:-1], 1)), mask], dim=-1)
     return nodes, node_mask
 
 

@@ -125,7 +125,7 @@ class IdentityLayer(GraphLayer):
         super().__init__(in_dim, out_dim)
 
     def forward(self, x, adj):
-        eye = torch.eye(x.shape[-2], dtype=torch.bool)
+        eye = torch.eye(x.shape[-2], dtype=torch.bool, device=x.device)
         return x, (adj & eye).to(x.dtype)
 
 

@@ -10,7 +10,7 @@ il_lr: 0.01                       # Adam learning rate of imitation
 il_safety_space: 0.15             # the demonstrator's safety space (m); humans do not see the robot
 rl_episodes: 10000                # reinforcement-learning episodes
 lr: 0.001                         # Adam learning rate of RL
-lr_end: null                      # RL learning rate reached linearly at the last RL episode (null: constant lr)
+lr_end: null                      # RL learning rate at rl_episodes, linear in the episode from lr (null: constant lr)
 batch_size: 100                   # transitions per update
 updates_per_episode: 100          # updates after each collected episode
 buffer_size: 100000               # replay memory (transitions)
