@@ -1,6 +1,7 @@
 """The evaluation suite over trained runs: same worlds for every method, every scenario in the tables."""
 
 import json
+from pathlib import Path
 
 import pytest
 import torch
@@ -164,3 +165,25 @@ def test_a_failing_job_among_workers_keeps_the_others(trained_run, tmp_path):
                  seed=0, workers=2, cache=cache)
     kept = sorted(p.relative_to(tmp_path / "jobs").as_posix() for p in (tmp_path / "jobs").rglob("*.json"))
     assert kept == ["straight/5.json", "straight/RO.json"]
+
+
+SHIPPED = sorted(p.parent for p in (Path(__file__).resolve().parents[1] / "checkpoints").glob("*/summary.json"))
+
+
+@pytest.mark.parametrize("folder", SHIPPED, ids=[p.name for p in SHIPPED])
+def test_shipped_checkpoints_load_and_act_as_shipped(folder):
+    """Every finished folder of checkpoints/ is what ships: best.pt bound to its config.yaml, the
+    command that trained it, no resumable state or buffer; astg-eval's loader acts with it as is."""
+    from omegaconf import OmegaConf
+
+    from astg_rl.checkpoint import load_checkpoint
+
+    assert sorted(p.name for p in folder.iterdir()) == ["best.pt", "command.txt", "config.yaml", "log.csv",
+                                                       "summary.json", "train.out"]
+    assert (folder / "best.pt").stat().st_size < 5_000_000
+    config = OmegaConf.to_container(OmegaConf.load(folder / "config.yaml"))
+    assert load_checkpoint(folder / "best.pt", expect=config)["config"]["model"] == config["model"]
+    assert (folder / "command.txt").read_text().startswith(f"astg-train experiment=fast model={config['model']['name']} ")
+    metrics = evaluate([trained_method(str(folder))], load_env_config("train_mix"), [PAPER_SUITE[0]], episodes=2,
+                       batch=2, seed=0)[folder.name]["5"]
+    assert metrics["success"] + metrics["collision"] + metrics["timeout"] == pytest.approx(1.0)
