@@ -49,3 +49,17 @@ def test_a_folder_without_a_log_is_one_line(tmp_path, capsys):
     (tmp_path / "log.csv").write_text("step,key,value,wall_s\nabc,eval/val_success,x,1\n")
     with pytest.raises(ConfigError, match="log.csv is not a training log"):
         read_validations(tmp_path)
+
+
+def test_the_summary_row_picks_the_best_validation_as_the_trainer_does(tmp_path, capsys):
+    """--summary: the best validation by success, then the discounted return (as best.pt is kept),
+    the last one, and the run's own test from summary.json."""
+    rows = ROWS + [(100, "eval/val_discounted_return", 0.2, 330.0), (200, "eval/val_discounted_return", 0.1, 660.0),
+                   (300, "eval/val_success", 1.0, 990.0), (300, "eval/val_t_weighted", 12.0, 990.0),
+                   (300, "eval/val_discounted_return", 0.3, 990.0)]
+    run = write_log(tmp_path / "run", rows)
+    (run / "summary.json").write_text('{"test": {"episodes": 200, "success": 0.97, "collision": 0.03, '
+                                      '"timeout": 0.0, "t_weighted": null}}')
+    assert progress_main([str(run), "--summary"]) == 0
+    line = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| run |")][-1]
+    assert line == "| run | 300 | 16.5 | 1.00 / 12.00 (300, 16.5) | 1.00 / 12.00 | 0.97 / 0.03 / 0.00, – (200) |"

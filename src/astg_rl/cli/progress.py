@@ -2,6 +2,7 @@
 
     astg-progress checkpoints/astg-s0 experiments/fast-sweep/A-il1000x20-rl1000x20 --out fig.png
     astg-progress runs/a runs/b --labels fast "full protocol" --minutes 30
+    astg-progress checkpoints/* --summary                 # one row per run
 
 Prints, per run, every validation (RL episode, wall-clock minute, success, t_weighted.nav) and the
 first one that meets ``--success`` and ``--t-weighted`` (the paper's ASTG row for 5 humans by default);
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from astg_rl.cli import one_line_errors
 from astg_rl.config import ConfigError
-from astg_rl.eval.progress import first_reaching, plot_time_to_quality, read_validations
+from astg_rl.eval.progress import first_reaching, plot_time_to_quality, read_test, read_validations, summary_table
 from astg_rl.io import ensure_writable
 
 
@@ -27,6 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--success", type=float, default=0.99, help="target validation success")
     parser.add_argument("--t-weighted", type=float, default=11.45, help="target validation t_weighted.nav (s)")
     parser.add_argument("--out", default=None, help="PNG of the curves")
+    parser.add_argument("--summary", action="store_true",
+                        help="one row per run (best and last validation, the run's own test) instead of every validation")
     return parser
 
 
@@ -41,7 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.out:
         ensure_writable(args.out)
     runs = {label: read_validations(run) for label, run in zip(labels, args.runs)}
-    for label, vals in runs.items():
+    if args.summary:
+        print(summary_table(runs, {label: read_test(run) for label, run in zip(labels, args.runs)}))
+    for label, vals in ({} if args.summary else runs).items():
         shown = [v for v in vals if args.minutes is None or v.minute <= args.minutes]
         hit = first_reaching(shown, args.success, args.t_weighted)
         reached = (f"first meets success >= {args.success} and t_weighted <= {args.t_weighted} s at episode "

@@ -8,6 +8,7 @@ imitation included, across resumes). :func:`read_validations` takes the ``eval/v
 from __future__ import annotations
 
 import csv
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -26,6 +27,7 @@ class Validation:
     minute: float
     success: float
     t_weighted: float
+    discounted_return: float = float("nan")
 
 
 def read_validations(run_dir: str | Path) -> list[Validation]:
@@ -43,8 +45,45 @@ def read_validations(run_dir: str | Path) -> list[Validation]:
                     entry["wall_s"] = float(row["wall_s"])
     except (KeyError, TypeError, ValueError, UnicodeDecodeError) as err:
         raise ConfigError(f"run {str(run_dir)!r}: log.csv is not a training log ({err})") from None
-    return [Validation(step, v["wall_s"] / 60, v.get("success", float("nan")), v.get("t_weighted", float("nan")))
-            for step, v in sorted(by_step.items())]
+    nan = float("nan")
+    return [Validation(step, v["wall_s"] / 60, v.get("success", nan), v.get("t_weighted", nan),
+                       v.get("discounted_return", nan)) for step, v in sorted(by_step.items())]
+
+
+def read_test(run_dir: str | Path) -> dict | None:
+    """The run's own final test (summary.json's "test"), or None before the run has finished."""
+    path = Path(run_dir) / "summary.json"
+    try:
+        return json.loads(path.read_text()).get("test") if path.is_file() else None
+    except (ValueError, AttributeError) as err:
+        raise ConfigError(f"run {str(run_dir)!r}: summary.json is not readable ({err})") from None
+
+
+def _number(value: float | None) -> str:
+    return "–" if value is None or value != value else f"{value:.2f}"
+
+
+def summary_table(runs: Mapping[str, Sequence[Validation]], tests: Mapping[str, dict | None]) -> str:
+    """One markdown row per run: its last RL episode and minute, the best validation as the trainer
+    picks best.pt (success, then the discounted return), the last validation, and the run's own test
+    when it has one."""
+    lines = ["| run | RL episodes | minutes | best validation: success / t_weighted (episode, minute) | "
+             "last validation | own test: success / collision / timeout, t_weighted (episodes) |",
+             "|---|---|---|---|---|---|"]
+    for label, vals in runs.items():
+        if not vals:
+            lines.append(f"| {label} | – | – | – | – | – |")
+            continue
+        best = vals[0]
+        for v in vals[1:]:  # the first of equals, as save_if_better keeps it
+            best = v if (v.success, v.discounted_return) > (best.success, best.discounted_return) else best
+        last, test = vals[-1], tests.get(label)
+        own = (f"{test['success']:.2f} / {test['collision']:.2f} / {test['timeout']:.2f}, "
+               f"{_number(test['t_weighted'])} ({test['episodes']})" if test else "–")
+        lines.append(f"| {label} | {last.episode} | {last.minute:.1f} | {best.success:.2f} / "
+                     f"{_number(best.t_weighted)} ({best.episode}, {best.minute:.1f}) | {last.success:.2f} / "
+                     f"{_number(last.t_weighted)} | {own} |")
+    return "\n".join(lines)
 
 
 def first_reaching(validations: Sequence[Validation], success: float, t_weighted: float) -> Validation | None:
