@@ -34,5 +34,6 @@ set -x
   --render "$render_episode" --render-scenario 5 --render-only --no-gif --out "$out/ablation"
 .venv/bin/astg-progress "${curves[@]}" --labels "${labels[@]}" --minutes 30 --out "$out/time_to_quality.png" \
   > "$out/time_to_quality.md"
+.venv/bin/astg-progress "${runs[@]}" --summary > "$out/training.md"
 set +x
 echo "written to $out/ in $(( $(date +%s) - start )) s"
