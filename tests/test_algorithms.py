@@ -116,3 +116,34 @@ def test_the_fast_schedule_scales_each_methods_own_schedule(model):
         assert getattr(fast, key) == scaling[key], key
     assert fast.updates_per_episode == own.updates_per_episode // 5
     assert fast.il_episodes == round(own.il_episodes / 3)
+
+
+def test_imitation_fits_with_sgd_and_momentum_when_asked():
+    """algorithm.il_optimizer=sgd: the demonstrations are fitted by SGD with il_momentum (CrowdNav's
+    optimizer) over the same seeded batches; adam stays the default."""
+    import copy
+
+    from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
+    from astg_rl.learning.imitation import VALUE_TARGET, fit_imitation
+    from astg_rl.models.factory import make_model
+
+    data = CrowdNavEnv(batch_size=30, scenario="train_mix", seed=0).reset().select(*OBSERVATION_KEYS)
+    data.set(VALUE_TARGET, torch.linspace(0, 0.5, 30).unsqueeze(-1))
+    torch.manual_seed(0)
+    net = make_model("sarl")
+    by_hand = copy.deepcopy(net)
+    fit_imitation(net, data, epochs=2, lr=0.01, batch_size=8, seed=3, optimizer="sgd", momentum=0.9)
+    optim = torch.optim.SGD(by_hand.parameters(), lr=0.01, momentum=0.9)
+    gen = torch.Generator().manual_seed(3)
+    for _ in range(2):
+        order = torch.randperm(30, generator=gen)
+        for i in range(0, 30, 8):
+            part = data[order[i:i + 8]]
+            mse = torch.nn.functional.mse_loss(by_hand(part.clone(False)).get("state_value"), part.get(VALUE_TARGET))
+            optim.zero_grad()
+            mse.backward()
+            optim.step()
+    assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(net.parameters(), by_hand.parameters()))
+    assert algorithm_config({"name": "deep_v"}).il_optimizer == "adam"
+    with pytest.raises(ConfigError, match="algorithm.il_optimizer: unknown optimizer 'rmsprop'"):
+        algorithm_config({"name": "deep_v", "il_optimizer": "rmsprop"})

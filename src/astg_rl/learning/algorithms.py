@@ -31,6 +31,7 @@ from astg_rl.config import (
     check_positive,
 )
 from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss, TargetLoss
+from astg_rl.learning.imitation import IL_OPTIMIZERS
 from astg_rl.policies.lookahead import PLANNERS
 
 
@@ -45,7 +46,9 @@ class DeepVConfig:
     imitation: bool = True  # start with imitation of the ORCA demonstrator
     il_episodes: int = 3000  # ORCA demonstrations (success or collision) for imitation
     il_epochs: int = 50  # passes over the demonstrations
-    il_lr: float = 0.01  # Adam learning rate of imitation
+    il_lr: float = 0.01  # learning rate of imitation
+    il_optimizer: str = "adam"  # imitation's optimizer: adam, or sgd (with il_momentum, as CrowdNav)
+    il_momentum: float = 0.9  # SGD momentum of imitation (il_optimizer: sgd)
     il_safety_space: float = 0.15  # the demonstrator's safety space (m)
     rl_episodes: int = 10000  # reinforcement-learning episodes
     lr: float = 0.001  # Adam learning rate of RL
@@ -64,6 +67,8 @@ class DeepVConfig:
         check_one_of("algorithm.planner", self.planner, PLANNERS, "planner")
         check_in_unit_interval("algorithm.gamma", self.gamma, open_low=True)
         check_positive("algorithm.il_lr", self.il_lr)
+        check_one_of("algorithm.il_optimizer", self.il_optimizer, IL_OPTIMIZERS, "optimizer")
+        check_in_unit_interval("algorithm.il_momentum", self.il_momentum)
         check_positive("algorithm.lr", self.lr)
         if self.lr_end is not None:
             check_non_negative("algorithm.lr_end", self.lr_end)

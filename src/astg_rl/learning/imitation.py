@@ -75,9 +75,14 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
     return torch.cat(kept)
 
 
+IL_OPTIMIZERS = ("adam", "sgd")  # imitation's optimizers (algorithm.il_optimizer)
+
+
 def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_size: int, seed: int,
-                  on_epoch: Callable[[int, float], None] | None = None) -> None:
-    """Fits ``value_net``'s "state_value" to the demonstrations' "value_target" (MSE, Adam).
+                  on_epoch: Callable[[int, float], None] | None = None, optimizer: str = "adam",
+                  momentum: float = 0.9) -> None:
+    """Fits ``value_net``'s "state_value" to the demonstrations' "value_target" (MSE; Adam, or SGD
+    with ``momentum``).
 
     The batches of each epoch are a permutation drawn from a generator seeded with ``seed``, so the fit
     is reproducible; ``on_epoch(epoch, mean_loss)`` is called after every epoch (1-based). The
@@ -85,7 +90,12 @@ def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_siz
     """
     device = next(value_net.parameters()).device
     data = data.to(device)
-    optim = torch.optim.Adam(value_net.parameters(), lr=lr, fused=True)
+    if optimizer == "adam":
+        optim = torch.optim.Adam(value_net.parameters(), lr=lr, fused=True)
+    elif optimizer == "sgd":
+        optim = torch.optim.SGD(value_net.parameters(), lr=lr, momentum=momentum)
+    else:
+        raise ValueError(f"optimizer: must be one of {list(IL_OPTIMIZERS)}, got {optimizer!r}")
     gen = torch.Generator().manual_seed(seed)
     n = data.shape[0]
     for epoch in range(epochs):

@@ -99,7 +99,8 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
                                           safety_space=alg.il_safety_space, phase="imitation")
             collect_s = time.perf_counter() - start
             fit_imitation(loss.value_network, data, alg.il_epochs, alg.il_lr, alg.batch_size, cfg.seed,
-                          on_epoch=lambda epoch, mse: log.log({"train/il_loss": mse, "train/il_epoch": epoch}, step=0))
+                          on_epoch=lambda epoch, mse: log.log({"train/il_loss": mse, "train/il_epoch": epoch}, step=0),
+                          optimizer=alg.il_optimizer, momentum=alg.il_momentum)
             loss.copy_target()
             log.log({"time/il_collect_s": collect_s, "time/il_total_s": time.perf_counter() - start,
                      "train/il_transitions": data.shape[0]}, step=0)
