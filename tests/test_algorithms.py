@@ -120,7 +120,7 @@ def test_the_fast_schedule_scales_each_methods_own_schedule(model):
 
 def test_imitation_fits_with_sgd_and_momentum_when_asked():
     """algorithm.il_optimizer=sgd: the demonstrations are fitted by SGD with il_momentum (CrowdNav's
-    optimizer) over the same seeded batches; adam stays the default."""
+    optimizer, the default) over the same seeded batches."""
     import copy
 
     from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
@@ -144,6 +144,6 @@ def test_imitation_fits_with_sgd_and_momentum_when_asked():
             mse.backward()
             optim.step()
     assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(net.parameters(), by_hand.parameters()))
-    assert algorithm_config({"name": "deep_v"}).il_optimizer == "adam"
+    assert algorithm_config({"name": "deep_v"}).il_optimizer == "sgd"
     with pytest.raises(ConfigError, match="algorithm.il_optimizer: unknown optimizer 'rmsprop'"):
         algorithm_config({"name": "deep_v", "il_optimizer": "rmsprop"})

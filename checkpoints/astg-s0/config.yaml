@@ -72,6 +72,8 @@ algorithm:
   il_episodes: 1000
   il_epochs: 20
   il_lr: 0.01
+  il_optimizer: sgd
+  il_momentum: 0.9
   il_safety_space: 0.15
   rl_episodes: 1300
   lr: 0.001

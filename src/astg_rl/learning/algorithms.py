@@ -47,7 +47,7 @@ class DeepVConfig:
     il_episodes: int = 3000  # ORCA demonstrations (success or collision) for imitation
     il_epochs: int = 50  # passes over the demonstrations
     il_lr: float = 0.01  # learning rate of imitation
-    il_optimizer: str = "adam"  # imitation's optimizer: adam, or sgd (with il_momentum, as CrowdNav)
+    il_optimizer: str = "sgd"  # imitation's optimizer: sgd with il_momentum (CrowdNav's), or adam
     il_momentum: float = 0.9  # SGD momentum of imitation (il_optimizer: sgd)
     il_safety_space: float = 0.15  # the demonstrator's safety space (m)
     rl_episodes: int = 10000  # reinforcement-learning episodes

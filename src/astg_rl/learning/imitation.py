@@ -19,6 +19,7 @@ from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS
 from astg_rl.policies.baselines import make_baseline
+from astg_rl.tdutils import module_device
 
 VALUE_TARGET = "value_target"  # [N, 1]
 
@@ -79,16 +80,16 @@ IL_OPTIMIZERS = ("adam", "sgd")  # imitation's optimizers (algorithm.il_optimize
 
 
 def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_size: int, seed: int,
-                  on_epoch: Callable[[int, float], None] | None = None, optimizer: str = "adam",
+                  on_epoch: Callable[[int, float], None] | None = None, optimizer: str = "sgd",
                   momentum: float = 0.9) -> None:
-    """Fits ``value_net``'s "state_value" to the demonstrations' "value_target" (MSE; Adam, or SGD
-    with ``momentum``).
+    """Fits ``value_net``'s "state_value" to the demonstrations' "value_target" (MSE; SGD with
+    ``momentum``, or Adam).
 
     The batches of each epoch are a permutation drawn from a generator seeded with ``seed``, so the fit
     is reproducible; ``on_epoch(epoch, mean_loss)`` is called after every epoch (1-based). The
     demonstrations go to the network's device once.
     """
-    device = next(value_net.parameters()).device
+    device = module_device(value_net)
     data = data.to(device)
     if optimizer == "adam":
         optim = torch.optim.Adam(value_net.parameters(), lr=lr, fused=True)

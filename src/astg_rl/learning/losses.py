@@ -26,6 +26,8 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.objectives import LossModule
 
+from astg_rl.tdutils import module_device
+
 
 TARGET_OUTPUT = ("next", "target_output")  # the cached target-network output at s' (see TargetLoss.target_outputs)
 
@@ -55,7 +57,7 @@ class TargetLoss(LossModule):
     @property
     def device(self) -> torch.device:
         """Where the networks are (the trainer moves each sampled batch there)."""
-        return next(self.value_network.parameters()).device
+        return module_device(self.value_network)
 
     @torch.no_grad()
     def target_outputs(self, next_states: TensorDictBase) -> torch.Tensor:

@@ -19,6 +19,7 @@ from torchrl.envs.utils import ExplorationType, exploration_type
 
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.dynamics import StepParams, lookahead
+from astg_rl.tdutils import module_device
 
 SCORES = ("lookahead", "scores")  # [B, A]  r̂ + γ̄·V(s') per action (−inf outside SG-DQN's top k)
 PLANNERS = ("value", "q_topk")  # how candidate actions are scored (see LookaheadActor)
@@ -90,8 +91,7 @@ class LookaheadActor(TensorDictModuleBase):
 
     def value_device(self) -> torch.device:
         """Where the value network's parameters are: the candidates are scored there."""
-        param = next(self.value_net.parameters(), None)
-        return torch.device("cpu") if param is None else param.device
+        return module_device(self.value_net)
 
     @torch.no_grad()
     def scores(self, td: TensorDictBase) -> torch.Tensor:

@@ -7,7 +7,7 @@ imitation: true                   # start with imitation of the ORCA demonstrato
 il_episodes: 3000                 # ORCA demonstrations (success or collision) for imitation
 il_epochs: 50                     # passes over the demonstrations
 il_lr: 0.01                       # learning rate of imitation
-il_optimizer: adam                # imitation's optimizer: adam, or sgd (with il_momentum, as CrowdNav)
+il_optimizer: sgd                 # imitation's optimizer: sgd with il_momentum (CrowdNav's; SPEC leaves it open), or adam
 il_momentum: 0.9                  # SGD momentum of imitation (il_optimizer: sgd)
 il_safety_space: 0.15             # the demonstrator's safety space (m); humans do not see the robot
 rl_episodes: 10000                # reinforcement-learning episodes
