@@ -1,0 +1,34 @@
+"""The README's generated blocks (launch/sync_readme.py): each is the current text of the file it names."""
+
+import runpy
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+sync = runpy.run_path(str(REPO / "launch" / "sync_readme.py"))
+
+
+def test_a_block_is_refilled_from_its_file_and_the_rest_is_kept(tmp_path):
+    (tmp_path / "t.md").write_text("| a |\n|---|\n| 1 |\n")
+    text = "intro\n<!-- from t.md -->\nstale row\n<!-- end -->\noutro\n"
+    assert sync["synced"](text, tmp_path) == "intro\n<!-- from t.md -->\n| a |\n|---|\n| 1 |\n<!-- end -->\noutro\n"
+    assert sync["synced"]("no blocks\n", tmp_path) == "no blocks\n"
+
+
+def test_a_missing_file_or_an_open_block_is_one_line_and_leaves_the_readme_as_it_was(tmp_path):
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- from results/nothing.md -->\nold\n<!-- end -->\n")
+    with pytest.raises(SystemExit, match=r"results/nothing.md \(named at line 1\) does not exist"):
+        sync["main"]([str(readme)])
+    assert readme.read_text() == "<!-- from results/nothing.md -->\nold\n<!-- end -->\n"
+    (tmp_path / "t.md").write_text("x\n")
+    with pytest.raises(SystemExit, match="the block from t.md has no '<!-- end -->' line"):
+        sync["synced"]("<!-- from t.md -->\nold\n", tmp_path)
+
+
+def test_the_readme_shows_the_results_as_generated():
+    """Every generated block of README.md equals its file under results/ (rerun launch/sync_readme.py)."""
+    text = (REPO / "README.md").read_text()
+    assert "<!-- from results/fast/training.md -->" in text
+    assert sync["synced"](text, REPO) == text
