@@ -1,6 +1,7 @@
 """The evaluation suite over trained runs: same worlds for every method, every scenario in the tables."""
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -107,12 +108,15 @@ def test_runs_of_several_seeds_get_one_mean_and_std_row(trained_run, tmp_path, c
     assert eval_main([str(tmp_path / "astgx-s0"), str(tmp_path / "astgx-s1"), "--baselines", "--scenarios", "5",
                       "--episodes", "6", "--batch", "3", "--workers", "1", "--out", str(out), "--no-progress"]) == 0
     saved = json.loads((out / "metrics.json").read_text())
-    per_seed = [saved["results"][f"astgx-s{s}"]["5"]["t_weighted"] for s in (0, 1)]
-    mean, std = saved["over_seeds"]["astgx (2 seeds)"]["5"]["t_weighted"]
+    per_seed = [saved["results"][f"astgx-s{s}"]["5"]["discomfort"] for s in (0, 1)]  # defined even with no success
+    mean, std = saved["over_seeds"]["astgx (2 seeds)"]["5"]["discomfort"]
     assert mean == pytest.approx(statistics.fmean(per_seed)) and std == pytest.approx(statistics.stdev(per_seed))
     table = (out / "table1.md").read_text()
     assert "| astgx (2 seeds) | " in table and f"{mean:.2f} ± {std:.2f}" in table
     assert "astgx-s0" not in table and "astgx-s1" in (out / "all_metrics_5.md").read_text()
+    rates = [saved["over_seeds"]["astgx (2 seeds)"]["5"][key] for key in ("success", "collision", "timeout")]
+    cell = " / ".join(f"{m:.2f}" if math.isnan(s) else f"{m:.2f} ± {s:.2f}" for m, s in rates)
+    assert f"| astgx (2 seeds) | {cell} |" in (out / "outcomes.md").read_text()
 
 
 def test_a_killed_evaluation_resumes_from_its_finished_jobs(tmp_path, monkeypatch, capsys):

@@ -34,7 +34,7 @@ from astg_rl.eval.published import published
 from astg_rl.eval.suite import (
     SCENARIO_LABELS, baseline_method, evaluate, record_episode, select_scenarios, trained_method,
 )
-from astg_rl.eval.tables import COLUMNS, RATE_METRICS, grouped_table, metrics_table, over_seeds, seed_groups
+from astg_rl.eval.tables import COLUMNS, grouped_table, metrics_table, outcomes_table, over_seeds, seed_groups
 from astg_rl.io import atomic_write, ensure_writable, write_json
 from astg_rl.policies.baselines import BASELINES
 
@@ -148,7 +148,7 @@ def write_report(out: Path, methods, scenarios, results, args: argparse.Namespac
         parts.append("Table I layout (simple scenarios)\n\n" + grouped_table(shown, table1_labels))
     if table2_labels:
         parts.append("Table II layout (5 dynamic + 5 static)\n\n" + grouped_table(shown, table2_labels))
-    parts.append("Outcomes\n\n" + grouped_table(ours, labels, RATE_METRICS))
+    parts.append("Outcomes: success / collision / timeout\n\n" + outcomes_table(ours, labels))
     print("\n\n".join(parts))
 
     write_json(str(out / "metrics.json"), {"episodes": args.episodes, "seed": args.seed, "scenarios": labels,
@@ -157,7 +157,7 @@ def write_report(out: Path, methods, scenarios, results, args: argparse.Namespac
     atomic_write(str(out / "table1.md"), lambda p: Path(p).write_text(grouped_table(shown, table1_labels) + "\n"))
     atomic_write(str(out / "table2.md"), lambda p: Path(p).write_text(grouped_table(shown, table2_labels) + "\n"))
     atomic_write(str(out / "outcomes.md"),
-                 lambda p: Path(p).write_text(grouped_table(ours, labels, RATE_METRICS) + "\n"))
+                 lambda p: Path(p).write_text(outcomes_table(ours, labels) + "\n"))
     for label in labels:
         atomic_write(str(out / f"all_metrics_{label.replace('+', 'p')}.md"),
                      lambda p, label=label: Path(p).write_text(

@@ -98,3 +98,16 @@ def grouped_table(results: Mapping[str, Mapping[str, Mapping[str, float]]], labe
         cells = [_cell(by_label.get(label, {}).get(key), fmt) for key, _, fmt in metrics for label in labels]
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def outcomes_table(results: Mapping[str, Mapping[str, Mapping[str, float]]], labels: Sequence[str]) -> str:
+    """Success / collision / timeout in one cell per scenario label, one row per method ("mean ± std"
+    parts for the rows of :func:`over_seeds`)."""
+    head = "| method | " + " | ".join(labels) + " |"
+    rule = "|---|" + "---|" * len(labels)
+    lines = [head, rule]
+    for method, by_label in results.items():
+        cells = [" / ".join(_cell(by_label.get(label, {}).get(key), fmt) for key, _, fmt in RATE_METRICS)
+                 for label in labels]
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
