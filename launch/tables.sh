@@ -3,9 +3,10 @@
 # checkpoints/ and the ORCA and straight baselines on the whole suite (nine scenarios x 1000 test
 # episodes, the same worlds for every method, the paper's rows alongside), the ablation render (one test
 # episode of ASTG, spatial-only and temporal-only side by side, humans coloured by attention) and the
-# time-to-quality curves. Resumable: finished (method, scenario) jobs are kept in <out>/jobs and reused
-# after a kill (results/fast/ is tracked by git: commit it to continue in another session). Only runs
-# trained to the end (summary.json) are evaluated.
+# time-to-quality curves; then the README's generated blocks are refilled from them
+# (launch/sync_readme.py). Resumable: finished (method, scenario) jobs are kept in <out>/jobs and
+# reused after a kill (results/fast/ is tracked by git: commit it to continue in another session).
+# Only runs trained to the end (summary.json) are evaluated.
 #   bash launch/tables.sh [CHECKPOINTS_DIR] [OUT]   (defaults checkpoints, results/fast; EPISODES=N for a
 #                                                    shorter check, WORKERS=N, default the cores)
 set -euo pipefail
@@ -20,9 +21,10 @@ for name in astg-s0 astg-s1 astg-s2 astg_spatial-s0 astg_temporal-s0 sarl-s0 sar
   if [ -f "$ck/$name/summary.json" ]; then runs+=("$ck/$name"); else echo "skipping $ck/$name: not trained to the end"; fi
 done
 curves=() labels=()  # the time-to-quality curves that exist here
-for entry in "$ck/astg-s0|fast (astg-s0)" "experiments/fast-sweep/B-il500x20-rl1000x40|runner-up B: IL 500, 40 updates/ep" \
-             "experiments/fast-sweep/D-il1000x20-rl2400x10|runner-up D: 10 updates/ep" \
-             "experiments/fast-sweep/full-protocol|full protocol (launch/full_protocol_30min.sh)"; do
+for entry in "$ck/astg-s0|fast (astg-s0)" "$ck/astg-s1|fast (astg-s1)" "$ck/astg-s2|fast (astg-s2)" \
+             "experiments/fast-sweep/B-il500x20-rl1000x40|runner-up B: IL 500, 40 updates/ep (Adam IL)" \
+             "experiments/fast-sweep/D-il1000x20-rl2400x10|runner-up D: 10 updates/ep (Adam IL)" \
+             "experiments/fast-sweep/full-protocol|full protocol (Adam IL; launch/full_protocol_30min.sh)"; do
   if [ -f "${entry%%|*}/log.csv" ]; then curves+=("${entry%%|*}"); labels+=("${entry#*|}"); fi
 done
 mkdir -p "$out"
@@ -35,5 +37,6 @@ set -x
 .venv/bin/astg-progress "${curves[@]}" --labels "${labels[@]}" --minutes 30 --out "$out/time_to_quality.png" \
   > "$out/time_to_quality.md"
 .venv/bin/astg-progress "${runs[@]}" --summary > "$out/training.md"
+.venv/bin/python launch/sync_readme.py README.md  # the README's generated blocks (<!-- from results/fast/... -->)
 set +x
 echo "written to $out/ in $(( $(date +%s) - start )) s"

@@ -143,6 +143,11 @@ def test_a_killed_evaluation_resumes_from_its_finished_jobs(tmp_path, monkeypatc
     monkeypatch.setattr(suite, "_evaluate_one", lambda *a, **kw: (calls.append(a[2].label), real(*a, **kw))[1])
     assert eval_main([*args, "--out", str(tmp_path / "broken"), "--resume"]) == 0
     assert calls == ["5", "RO"]  # only the jobs that had not finished (straight's two) ran again
+    stored = {p.parent.name + "/" + p.stem: json.loads(p.read_text())["seconds"]
+              for p in (tmp_path / "broken" / "jobs").rglob("*.json")}
+    assert len(stored) == 4 and all(s > 0 for s in stored.values())  # each job keeps its own wall time
+    cost = (tmp_path / "broken" / "cost.md").read_text()
+    assert f"| orca | {(stored['orca/5'] + stored['orca/RO']) / 60:.1f} |" in cost and "| all | " in cost
     done = json.loads((tmp_path / "straight" / "metrics.json").read_text())["results"]
     assert json.loads((tmp_path / "broken" / "metrics.json").read_text())["results"] == done
     calls.clear()

@@ -8,8 +8,9 @@
 
 Writes into ``--out`` (default results/eval-<time>): table1.md and table2.md (the layout of the paper's
 Tables I and II), outcomes.md (success / collision / timeout), metrics.csv and metrics.json (every
-metric of every method × scenario), outcomes.png and curves.png, and the renders (with
-``--render-only``, just the renders). Bad input ends in one line naming the problem.
+metric of every method × scenario), cost.md (minutes of one core per method), outcomes.png and
+curves.png, and the renders (with ``--render-only``, just the renders). Bad input ends in one line
+naming the problem.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from astg_rl.cli import one_line_errors
 from astg_rl.config import ConfigError, check_device
 from astg_rl.envs.config import load_env_config
 from astg_rl.envs.render import render_gif, render_png
-from astg_rl.eval.job_cache import JobCache
+from astg_rl.eval.job_cache import JobCache, job_seconds
 from astg_rl.eval.plots import plot_curves, plot_outcomes
 from astg_rl.eval.published import published
 from astg_rl.eval.suite import (
@@ -163,8 +164,17 @@ def write_report(out: Path, methods, scenarios, results, args: argparse.Namespac
                      lambda p, label=label: Path(p).write_text(
                          metrics_table({m: results[m][label] for m in results}, COLUMNS) + "\n"))
     atomic_write(str(out / "metrics.csv"), lambda p: _write_csv(p, results))
+    atomic_write(str(out / "cost.md"), lambda p: Path(p).write_text(_cost_table(job_seconds(out / "jobs"), results)))
     plot_outcomes(results, labels, str(out / "outcomes.png"))
     plot_curves({**results, **paper}, str(out / "curves.png"))
+
+
+def _cost_table(seconds: dict[str, float], results) -> str:
+    """Minutes of one core per method, summed over its (method, scenario) jobs as they were run
+    (resumed jobs keep the time of the run that made them)."""
+    rows = [f"| {name} | {seconds[name] / 60:.1f} |" for name in results if name in seconds]
+    total = sum(seconds.get(name, 0.0) for name in results) / 60
+    return "\n".join(["| method | minutes of one core |", "|---|---|", *rows, f"| all | {total:.1f} |"]) + "\n"
 
 
 def _write_csv(path: str, results) -> None:

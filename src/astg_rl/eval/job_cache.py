@@ -53,7 +53,20 @@ class JobCache:
             return None
         return {k: (math.nan if v is None else v) for k, v in saved["metrics"].items()}  # null: no value
 
-    def put(self, method: str, label: str, key: dict[str, Any], metrics: dict[str, float]) -> None:
+    def put(self, method: str, label: str, key: dict[str, Any], metrics: dict[str, float],
+            seconds: float | None = None) -> None:
+        """Stores a finished job; ``seconds``, its wall time, is kept beside it (not part of the key)."""
         path = self.path(method, label)
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_json(str(path), {"key": key, "metrics": metrics})
+        write_json(str(path), {"key": key, "metrics": metrics, "seconds": seconds})
+
+
+def job_seconds(folder: str | Path) -> dict[str, float]:
+    """{method: the summed wall seconds of its stored jobs} over the job files under ``folder`` (jobs
+    stored without a time are left out)."""
+    total: dict[str, float] = {}
+    for path in sorted(Path(folder).glob("*/*.json")):
+        seconds = json.loads(path.read_text()).get("seconds")
+        if seconds is not None:
+            total[path.parent.name] = total.get(path.parent.name, 0.0) + seconds
+    return total

@@ -8,6 +8,7 @@ every scenario under one seed, so the worlds are identical across methods.
 from __future__ import annotations
 
 import dataclasses
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -157,10 +158,10 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
                                               for (m, s), key in zip(jobs, keys)]
     todo = [i for i, found in enumerate(metrics) if found is None]
 
-    def finished(i: int, values: dict[str, float]) -> None:
+    def finished(i: int, values: dict[str, float], seconds: float) -> None:
         metrics[i] = values
         if cache is not None:
-            cache.put(jobs[i][0].name, jobs[i][1].label, keys[i], values)
+            cache.put(jobs[i][0].name, jobs[i][1].label, keys[i], values, seconds)
 
     bar = tqdm(total=len(todo), disable=not progress, desc="(method, scenario) jobs", leave=False)
     if workers > 1 and len(todo) > 1:
@@ -174,7 +175,7 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
             failure: BaseException | None = None
             for future in as_completed(running):
                 try:
-                    finished(running[future], future.result())
+                    finished(running[future], *future.result())
                 except Exception as err:  # the other jobs go on, and are kept, before this one is raised
                     failure = failure or err
                 bar.update()
@@ -183,7 +184,7 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
     else:
         for i in todo:
             method, scenario = jobs[i]
-            finished(i, _evaluate_one(method, base, scenario, episodes, batch, seed, gamma, progress))
+            finished(i, *_evaluate_one(method, base, scenario, episodes, batch, seed, gamma, progress))
             bar.update()
     bar.close()
     results: dict[str, dict[str, dict[str, float]]] = {m.name: {} for m in methods}
@@ -200,12 +201,14 @@ def job_key(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: 
 
 
 def _evaluate_one(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: int, batch: int, seed: int,
-                  gamma: float, progress: bool = False) -> dict[str, float]:
+                  gamma: float, progress: bool = False) -> tuple[dict[str, float], float]:
+    """(metrics, wall seconds) of one (method, scenario) job."""
+    start = time.perf_counter()
     cfg = scenario_config(method, base, scenario, seed)
-    return evaluate_policy(cfg, method.make, episodes, "test", batch, gamma, progress)
+    return evaluate_policy(cfg, method.make, episodes, "test", batch, gamma, progress), time.perf_counter() - start
 
 
-def _evaluate_job(args) -> dict[str, float]:
+def _evaluate_job(args) -> tuple[dict[str, float], float]:
     """One (method, scenario) job in a worker process: the method is rebuilt from its spec."""
     spec, base, scenario, episodes, batch, seed, gamma = args
     return _evaluate_one(method_from_spec(spec), base, scenario, episodes, batch, seed, gamma)
