@@ -1,8 +1,9 @@
 """Does the imitation optimizer decide whether a fast-schedule ASTG freezes? (issue #11 follow-up)
 
 For one seed: the fast schedule's demonstrations (1000 ORCA episodes), fitted for 20 epochs with
-batch 100 as the trainer does, once with Adam lr 0.01 (the trainer's choice; SPEC §2 gives the lr,
-not the optimizer) and once with SGD lr 0.01, momentum 0.9 (CrowdNav's choice); then the greedy
+batch 100 as the trainer does, once with Adam lr 0.01 (the trainer's choice until this experiment;
+SPEC §2 gives the lr, not the optimizer) and once with SGD lr 0.01, momentum 0.9 (CrowdNav's choice,
+the default since); then the greedy
 lookahead policy of each fit on the 100 validation worlds, and the fit's loss.
 
     .venv/bin/python experiments/il-optimizer/run.py SEED   # prints one JSON line per optimizer
@@ -25,7 +26,6 @@ from astg_rl.learning.factories import eval_env_config, make_value_net
 from astg_rl.policies.lookahead import LookaheadActor
 
 torch.set_num_threads(1)
-ADAM = torch.optim.Adam
 seed = int(sys.argv[1])
 with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
     raw = compose("train", overrides=["experiment=fast", "model=astg", f"seed={seed}"])
@@ -34,18 +34,14 @@ alg = cfg.algorithm
 discount = cfg.env.step_discount(alg.gamma)
 data = imitation.collect_demonstrations(cfg.env, alg.il_episodes, discount, batch_size=cfg.env_batch,
                                         safety_space=alg.il_safety_space, phase="imitation")
-for name, make_optim in (("adam", lambda p: ADAM(p, lr=alg.il_lr, fused=True)),
-                         ("sgd_momentum", lambda p: torch.optim.SGD(p, lr=alg.il_lr, momentum=0.9))):
+for name, optimizer in (("adam", "adam"), ("sgd_momentum", "sgd")):
     torch.manual_seed(seed)
     model = make_value_net(cfg)
     losses = []
-    imitation.torch.optim.Adam = lambda params, **kw: make_optim(params)  # the fit's optimizer, for this run
     start = time.perf_counter()
-    try:
-        imitation.fit_imitation(model, data, alg.il_epochs, alg.il_lr, alg.batch_size, seed,
-                                on_epoch=lambda epoch, mse: losses.append(round(mse, 5)))
-    finally:
-        imitation.torch.optim.Adam = ADAM
+    imitation.fit_imitation(model, data, alg.il_epochs, alg.il_lr, alg.batch_size, seed,
+                            on_epoch=lambda epoch, mse: losses.append(round(mse, 5)), optimizer=optimizer,
+                            momentum=0.9)
     fit_s = time.perf_counter() - start
     val = evaluate_policy(eval_env_config(cfg), lambda env: LookaheadActor.for_env(model, env, alg.gamma),
                           alg.val_episodes, "val", cfg.eval.batch, alg.gamma)
