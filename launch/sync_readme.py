@@ -45,7 +45,9 @@ def synced(text: str, root: Path) -> str:
         if i == len(lines):
             raise SystemExit(f"sync_readme: the block from {begin.group(1)} has no '{END}' line")
         body = source.read_text()
-        out.append(body if body.endswith("\n") else body + "\n")
+        if any(BEGIN.match(line) or line == END for line in body.splitlines()):
+            raise SystemExit(f"sync_readme: {begin.group(1)} holds a block marker line itself")
+        out.append(body if body.endswith("\n") or not body else body + "\n")
     return "".join(out)
 
 

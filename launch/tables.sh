@@ -3,10 +3,11 @@
 # checkpoints/ and the ORCA and straight baselines on the whole suite (nine scenarios x 1000 test
 # episodes, the same worlds for every method, the paper's rows alongside), the ablation render (one test
 # episode of ASTG, spatial-only and temporal-only side by side, humans coloured by attention) and the
-# time-to-quality curves; then the README's generated blocks are refilled from them
-# (launch/sync_readme.py). Resumable: finished (method, scenario) jobs are kept in <out>/jobs and
-# reused after a kill (results/fast/ is tracked by git: commit it to continue in another session).
-# Only runs trained to the end (summary.json) are evaluated.
+# time-to-quality curves; then, for the shipped checkpoints into results/fast with 1000 episodes, the
+# README's generated blocks are refilled from them (launch/sync_readme.py). Resumable: finished
+# (method, scenario) jobs are kept in <out>/jobs and reused after a kill (results/fast/ is tracked by
+# git: commit it to continue in another session). Only runs trained to the end (summary.json) are
+# evaluated.
 #   bash launch/tables.sh [CHECKPOINTS_DIR] [OUT]   (defaults checkpoints, results/fast; EPISODES=N for a
 #                                                    shorter check, WORKERS=N, default the cores)
 set -euo pipefail
@@ -37,6 +38,8 @@ set -x
 .venv/bin/astg-progress "${curves[@]}" --labels "${labels[@]}" --minutes 30 --out "$out/time_to_quality.png" \
   > "$out/time_to_quality.md"
 .venv/bin/astg-progress "${runs[@]}" --summary > "$out/training.md"
-.venv/bin/python launch/sync_readme.py README.md  # the README's generated blocks (<!-- from results/fast/... -->)
+if [ "$ck" = checkpoints ] && [ "$out" = results/fast ] && [ "$episodes" = 1000 ]; then
+  .venv/bin/python launch/sync_readme.py README.md  # the README's generated blocks (<!-- from results/fast/... -->)
+fi
 set +x
 echo "written to $out/ in $(( $(date +%s) - start )) s"

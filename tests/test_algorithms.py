@@ -118,9 +118,10 @@ def test_the_fast_schedule_scales_each_methods_own_schedule(model):
     assert fast.il_episodes == round(own.il_episodes / 3)
 
 
-def test_imitation_fits_with_sgd_and_momentum_when_asked():
-    """algorithm.il_optimizer=sgd: the demonstrations are fitted by SGD with il_momentum (CrowdNav's
-    optimizer, the default) over the same seeded batches."""
+@pytest.mark.parametrize("optimizer", ["sgd", "adam"])
+def test_imitation_fits_with_the_chosen_optimizer(optimizer):
+    """algorithm.il_optimizer: the demonstrations are fitted by SGD with il_momentum (CrowdNav's
+    optimizer, the default) or by Adam, over the same seeded batches as a fit written by hand."""
     import copy
 
     from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
@@ -131,9 +132,10 @@ def test_imitation_fits_with_sgd_and_momentum_when_asked():
     data.set(VALUE_TARGET, torch.linspace(0, 0.5, 30).unsqueeze(-1))
     torch.manual_seed(0)
     net = make_model("sarl")
-    by_hand = copy.deepcopy(net)
-    fit_imitation(net, data, epochs=2, lr=0.01, batch_size=8, seed=3, optimizer="sgd", momentum=0.9)
-    optim = torch.optim.SGD(by_hand.parameters(), lr=0.01, momentum=0.9)
+    by_hand, initial = copy.deepcopy(net), copy.deepcopy(net)
+    fit_imitation(net, data, epochs=2, lr=0.01, batch_size=8, seed=3, optimizer=optimizer, momentum=0.9)
+    optim = (torch.optim.SGD(by_hand.parameters(), lr=0.01, momentum=0.9) if optimizer == "sgd"
+             else torch.optim.Adam(by_hand.parameters(), lr=0.01, fused=True))
     gen = torch.Generator().manual_seed(3)
     for _ in range(2):
         order = torch.randperm(30, generator=gen)
@@ -144,6 +146,7 @@ def test_imitation_fits_with_sgd_and_momentum_when_asked():
             mse.backward()
             optim.step()
     assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(net.parameters(), by_hand.parameters()))
+    assert not all(torch.equal(a, b) for a, b in zip(net.parameters(), initial.parameters()))  # it did fit
     assert algorithm_config({"name": "deep_v"}).il_optimizer == "sgd"
     with pytest.raises(ConfigError, match="algorithm.il_optimizer: unknown optimizer 'rmsprop'"):
         algorithm_config({"name": "deep_v", "il_optimizer": "rmsprop"})

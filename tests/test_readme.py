@@ -14,6 +14,9 @@ def test_a_block_is_refilled_from_its_file_and_the_rest_is_kept(tmp_path):
     text = "intro\n<!-- from t.md -->\nstale row\n<!-- end -->\noutro\n"
     assert sync["synced"](text, tmp_path) == "intro\n<!-- from t.md -->\n| a |\n|---|\n| 1 |\n<!-- end -->\noutro\n"
     assert sync["synced"]("no blocks\n", tmp_path) == "no blocks\n"
+    (tmp_path / "u.md").write_text("no final newline")
+    once = sync["synced"]("<!-- from u.md -->\n<!-- end -->\n", tmp_path)
+    assert once == "<!-- from u.md -->\nno final newline\n<!-- end -->\n" and sync["synced"](once, tmp_path) == once
 
 
 def test_a_missing_file_or_an_open_block_is_one_line_and_leaves_the_readme_as_it_was(tmp_path):
@@ -25,6 +28,9 @@ def test_a_missing_file_or_an_open_block_is_one_line_and_leaves_the_readme_as_it
     (tmp_path / "t.md").write_text("x\n")
     with pytest.raises(SystemExit, match="the block from t.md has no '<!-- end -->' line"):
         sync["synced"]("<!-- from t.md -->\nold\n", tmp_path)
+    (tmp_path / "m.md").write_text("a\n<!-- end -->\n")  # would grow the block on every sync
+    with pytest.raises(SystemExit, match="m.md holds a block marker line itself"):
+        sync["synced"]("<!-- from m.md -->\n<!-- end -->\n", tmp_path)
 
 
 def test_the_readme_shows_the_results_as_generated():

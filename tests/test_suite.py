@@ -156,6 +156,23 @@ def test_a_killed_evaluation_resumes_from_its_finished_jobs(tmp_path, monkeypatc
     assert len(calls) == 4  # another number of episodes is another job: nothing reused
 
 
+def test_the_cost_table_sums_known_job_times_and_marks_unknown_ones(tmp_path):
+    """cost.md: minutes of one core per method from the stored job times; a job stored without a time
+    (older code), unreadable, or absent is unknown, never counted as zero."""
+    from astg_rl.cli.eval import cost_table
+    from astg_rl.eval.job_cache import JobCache
+
+    cache = JobCache(tmp_path)
+    cache.put("astg+x", "5", {"k": 1}, {"success": 1.0}, 90.0)  # stored under a sanitised folder name
+    cache.put("astg+x", "RO", {"k": 2}, {"success": 1.0}, 30.0)
+    cache.put("orca", "5", {"k": 3}, {"success": 0.5})  # no time, as the older code stored jobs
+    cache.path("orca", "RO").write_text("{not json")
+    assert cache.seconds("astg+x", "5") == 90.0 and cache.seconds("orca", "5") is None
+    assert cache.seconds("orca", "RO") is None and cache.seconds("straight", "5") is None
+    table = cost_table({name: [cache.seconds(name, label) for label in ("5", "RO")] for name in ("astg+x", "orca")})
+    assert table.splitlines()[2:] == ["| astg+x | 2.0 |", "| orca | – |", "| all | 2.0 (+ 2 jobs of unknown time) |"]
+
+
 def test_a_failing_job_among_workers_keeps_the_others(trained_run, tmp_path):
     """With worker processes, a job that fails is raised only after the other jobs have finished and
     been kept, so --resume loses nothing but the failed job."""

@@ -29,7 +29,7 @@ from astg_rl.cli import one_line_errors
 from astg_rl.config import ConfigError, check_device
 from astg_rl.envs.config import load_env_config
 from astg_rl.envs.render import render_gif, render_png
-from astg_rl.eval.job_cache import JobCache, job_seconds
+from astg_rl.eval.job_cache import JobCache
 from astg_rl.eval.plots import plot_curves, plot_outcomes
 from astg_rl.eval.published import published
 from astg_rl.eval.suite import (
@@ -164,17 +164,25 @@ def write_report(out: Path, methods, scenarios, results, args: argparse.Namespac
                      lambda p, label=label: Path(p).write_text(
                          metrics_table({m: results[m][label] for m in results}, COLUMNS) + "\n"))
     atomic_write(str(out / "metrics.csv"), lambda p: _write_csv(p, results))
-    atomic_write(str(out / "cost.md"), lambda p: Path(p).write_text(_cost_table(job_seconds(out / "jobs"), results)))
+    cache = JobCache(out / "jobs")
+    seconds = {name: [cache.seconds(name, label) for label in labels] for name in results}
+    atomic_write(str(out / "cost.md"), lambda p: Path(p).write_text(cost_table(seconds)))
     plot_outcomes(results, labels, str(out / "outcomes.png"))
     plot_curves({**results, **paper}, str(out / "curves.png"))
 
 
-def _cost_table(seconds: dict[str, float], results) -> str:
-    """Minutes of one core per method, summed over its (method, scenario) jobs as they were run
-    (resumed jobs keep the time of the run that made them)."""
-    rows = [f"| {name} | {seconds[name] / 60:.1f} |" for name in results if name in seconds]
-    total = sum(seconds.get(name, 0.0) for name in results) / 60
-    return "\n".join(["| method | minutes of one core |", "|---|---|", *rows, f"| all | {total:.1f} |"]) + "\n"
+def cost_table(seconds: dict[str, list[float | None]]) -> str:
+    """Minutes of one core per method: {method: the wall seconds of each of its (method, scenario)
+    jobs, None where unknown} -> markdown. A reused job counts the time of the run that made it; a
+    method with a job of unknown time (stored by older code) shows "–", and the total says how many."""
+    rows, total, unknown = [], 0.0, 0
+    for name, times in seconds.items():
+        missing = sum(t is None for t in times)
+        unknown += missing
+        total += sum(t for t in times if t is not None)
+        rows.append(f"| {name} | {'–' if missing else f'{sum(times) / 60:.1f}'} |")
+    last = f"| all | {total / 60:.1f}{f' (+ {unknown} jobs of unknown time)' if unknown else ''} |"
+    return "\n".join(["| method | minutes of one core |", "|---|---|", *rows, last]) + "\n"
 
 
 def _write_csv(path: str, results) -> None:

@@ -60,13 +60,11 @@ class JobCache:
         path.parent.mkdir(parents=True, exist_ok=True)
         write_json(str(path), {"key": key, "metrics": metrics, "seconds": seconds})
 
-
-def job_seconds(folder: str | Path) -> dict[str, float]:
-    """{method: the summed wall seconds of its stored jobs} over the job files under ``folder`` (jobs
-    stored without a time are left out)."""
-    total: dict[str, float] = {}
-    for path in sorted(Path(folder).glob("*/*.json")):
-        seconds = json.loads(path.read_text()).get("seconds")
-        if seconds is not None:
-            total[path.parent.name] = total.get(path.parent.name, 0.0) + seconds
-    return total
+    def seconds(self, method: str, label: str) -> float | None:
+        """The stored wall time of a job, or None (absent, unreadable, or stored without one)."""
+        try:
+            saved = json.loads(self.path(method, label).read_text())
+        except (OSError, ValueError):
+            return None
+        seconds = saved.get("seconds") if isinstance(saved, dict) else None
+        return float(seconds) if isinstance(seconds, (int, float)) else None
