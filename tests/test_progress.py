@@ -39,6 +39,9 @@ def test_the_cli_prints_when_the_target_is_met_and_draws_the_curves(tmp_path, ca
     assert "fast: first meets success >= 0.99 and t_weighted <= 11.45 s at episode 200, minute 11.0" in text
     assert "| 100 | 5.5 | 0.90 | 13.00 |" in text
     assert out.read_bytes()[:4] == b"\x89PNG"
+    out.write_bytes(b"old")
+    assert progress_main([str(run), "--out", str(out)]) == 0  # an existing figure is redrawn (reruns)
+    assert out.read_bytes()[:4] == b"\x89PNG"
     assert progress_main([str(run), "--minutes", "10"]) == 0
     assert "never meets" in capsys.readouterr().out  # the second validation is past minute 10
 

@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.minutes is not None and args.minutes <= 0:
         raise ConfigError(f"--minutes: must be > 0, got {args.minutes}")
     if args.out:
-        ensure_writable(args.out)
+        ensure_writable(str(Path(args.out).resolve().parent))  # the figure's folder (the figure may exist)
     runs = {label: read_validations(run) for label, run in zip(labels, args.runs)}
     if args.summary:
         print(summary_table(runs, {label: read_test(run) for label, run in zip(labels, args.runs)}))
