@@ -21,12 +21,16 @@ runs=()
 for name in astg-s0 astg-s1 astg-s2 astg_spatial-s0 astg_temporal-s0 sarl-s0 sarl-s1 sarl-s2 rgl-s0 sgdqn-s0; do
   if [ -f "$ck/$name/summary.json" ]; then runs+=("$ck/$name"); else echo "skipping $ck/$name: not trained to the end"; fi
 done
+imitation_of() {  # the imitation optimizer a run folder was trained with (runs before the key: Adam)
+  if grep -q '^  il_optimizer: sgd' "$1/config.yaml"; then echo "SGD IL"; else echo "Adam IL"; fi
+}
 curves=() labels=()  # the time-to-quality curves that exist here
 for entry in "$ck/astg-s0|fast (astg-s0)" "$ck/astg-s1|fast (astg-s1)" "$ck/astg-s2|fast (astg-s2)" \
-             "experiments/fast-sweep/B-il500x20-rl1000x40|runner-up B: IL 500, 40 updates/ep (Adam IL)" \
-             "experiments/fast-sweep/D-il1000x20-rl2400x10|runner-up D: 10 updates/ep (Adam IL)" \
-             "experiments/fast-sweep/full-protocol|full protocol (Adam IL; launch/full_protocol_30min.sh)"; do
-  if [ -f "${entry%%|*}/log.csv" ]; then curves+=("${entry%%|*}"); labels+=("${entry#*|}"); fi
+             "experiments/fast-sweep/B-il500x20-rl1000x40|runner-up B: IL 500, 40 updates/ep" \
+             "experiments/fast-sweep/D-il1000x20-rl2400x10|runner-up D: 10 updates/ep" \
+             "experiments/fast-sweep/full-protocol|full protocol, launch/full_protocol_30min.sh"; do
+  folder=${entry%%|*}
+  if [ -f "$folder/log.csv" ]; then curves+=("$folder"); labels+=("${entry#*|} ($(imitation_of "$folder"))"); fi
 done
 mkdir -p "$out"
 start=$(date +%s)
