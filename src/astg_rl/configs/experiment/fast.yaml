@@ -1,4 +1,4 @@
 # @package _global_
-# Each method's SPEC schedule scaled to about 30 minutes of ASTG training here (issue #11): the shipped policies.
+# Each method's SPEC schedule scaled to about 22 minutes of ASTG training here (issue #11): the shipped policies.
 defaults:
   - override /algorithm: ${model}_fast   # configs/algorithm/<model>_fast.yaml
