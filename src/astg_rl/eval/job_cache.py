@@ -44,12 +44,8 @@ class JobCache:
         """The cached metrics of a job with this key, or None (absent, unreadable or another key)."""
         if not self.reuse:
             return None
-        path = self.path(method, label)
-        try:
-            saved = json.loads(path.read_text())
-        except (OSError, ValueError):
-            return None
-        if not isinstance(saved, dict) or saved.get("key") != json.loads(json.dumps(strict_json(key))):
+        saved = self._read(method, label)
+        if saved is None or saved.get("key") != json.loads(json.dumps(strict_json(key))):
             return None
         return {k: (math.nan if v is None else v) for k, v in saved["metrics"].items()}  # null: no value
 
@@ -62,9 +58,13 @@ class JobCache:
 
     def seconds(self, method: str, label: str) -> float | None:
         """The stored wall time of a job, or None (absent, unreadable, or stored without one)."""
+        seconds = (self._read(method, label) or {}).get("seconds")
+        return float(seconds) if isinstance(seconds, (int, float)) else None
+
+    def _read(self, method: str, label: str) -> dict[str, Any] | None:
+        """A stored job file as a dict, or None (absent, unreadable or not a JSON object)."""
         try:
             saved = json.loads(self.path(method, label).read_text())
         except (OSError, ValueError):
             return None
-        seconds = saved.get("seconds") if isinstance(saved, dict) else None
-        return float(seconds) if isinstance(seconds, (int, float)) else None
+        return saved if isinstance(saved, dict) else None
