@@ -12,7 +12,7 @@ from astg_rl.envs.config import load_env_config
 from astg_rl.cli.eval import main as eval_main
 from astg_rl.eval.published import published
 from astg_rl.eval.suite import PAPER_SUITE, baseline_method, evaluate, record_episode, trained_method
-from astg_rl.eval.tables import grouped_table
+from astg_rl.eval.tables import beside_paper, grouped_table, one_row_per_method
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.train import train
 
@@ -88,6 +88,18 @@ def test_published_numbers_are_the_specs():
     assert paper["RGL (paper)"]["5+8"]["discomfort"] == 0.57
     table = grouped_table(paper, ["DS", "RO", "CO"])
     assert "| SG-DQN (paper) | 0.07 | 0.07 | 0.06 | 10.96 |" in table
+
+
+def test_each_method_sits_above_its_paper_row():
+    """Seeds fold into one row where the first seed stood, and each method's "(paper)" row follows it."""
+    one = {"5": {"success": 1.0}}
+    results = {"astg-s0": one, "astg-s1": one, "astg_spatial-s0": one, "sarl-s0": one, "sarl-s1": one,
+               "sgdqn-s0": one, "orca": one}
+    ours = one_row_per_method(results)
+    assert list(ours) == ["astg (2 seeds)", "astg_spatial-s0", "sarl (2 seeds)", "sgdqn-s0", "orca"]
+    shown = beside_paper(ours, published())
+    assert list(shown) == ["astg (2 seeds)", "ASTG (paper)", "astg_spatial-s0", "sarl (2 seeds)", "SARL (paper)",
+                           "sgdqn-s0", "SG-DQN (paper)", "orca", "RGL (paper)"]
 
 
 def test_runs_of_several_seeds_get_one_mean_and_std_row(trained_run, tmp_path, capsys):

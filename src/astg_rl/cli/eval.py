@@ -35,7 +35,9 @@ from astg_rl.eval.published import published
 from astg_rl.eval.suite import (
     SCENARIO_LABELS, baseline_method, evaluate, record_episode, select_scenarios, trained_method,
 )
-from astg_rl.eval.tables import COLUMNS, grouped_table, metrics_table, outcomes_table, over_seeds, seed_groups
+from astg_rl.eval.tables import (
+    COLUMNS, beside_paper, grouped_table, metrics_table, one_row_per_method, outcomes_table, over_seeds,
+)
 from astg_rl.io import atomic_write, ensure_writable, write_json
 from astg_rl.policies.baselines import BASELINES
 
@@ -137,10 +139,9 @@ def write_report(out: Path, methods, scenarios, results, args: argparse.Namespac
     """Prints the tables and writes the tables, metrics and plots into ``out``."""
     labels = [s.label for s in scenarios]
     seeds = over_seeds(results)  # "<method> (n seeds)": mean ± std over the runs <method>-s<seed>
-    grouped = {name for names in seed_groups(results).values() for name in names}
-    ours = {**{name: r for name, r in results.items() if name not in grouped}, **seeds}  # a row per method
+    ours = one_row_per_method(results)
     paper = published() if args.published else {}
-    shown = {**ours, **paper}
+    shown = beside_paper(ours, paper)  # each method's "(paper)" row right under ours
     table1_labels = [s.label for s in scenarios if s.group in ("dynamic", "static")]
     table2_labels = [s.label for s in scenarios if s.group == "complex"]
     parts = [f"{len(methods)} methods × {len(scenarios)} scenarios, {args.episodes} test episodes each, "

@@ -69,6 +69,42 @@ def over_seeds(results: Mapping[str, Mapping[str, Mapping[str, float]]]) -> dict
     return out
 
 
+def one_row_per_method(results: Mapping[str, Mapping]) -> dict[str, Mapping]:
+    """{method: row} in the order of ``results``, the runs of each of :func:`seed_groups` replaced by their
+    :func:`over_seeds` row ("<method> (n seeds)") where the first of them stood."""
+    seeds = over_seeds(results)
+    first = {names[0]: f"{method} ({len(names)} seeds)" for method, names in seed_groups(results).items()}
+    grouped = {name for names in seed_groups(results).values() for name in names}
+    rows: dict[str, Mapping] = {}
+    for name, row in results.items():
+        if name in first:
+            rows[first[name]] = seeds[first[name]]
+        elif name not in grouped:
+            rows[name] = row
+    return rows
+
+
+def _family(name: str) -> str:
+    """"astg (3 seeds)", "astg-s0", "ASTG (paper)" -> "astg"; "SG-DQN (paper)", "sgdqn-s0" -> "sgdqn"."""
+    name = re.sub(r" \(.*\)$", "", name)
+    match = SEEDED.match(name)
+    return (match["method"] if match else name).lower().replace("-", "")
+
+
+def beside_paper(ours: Mapping[str, Mapping], paper: Mapping[str, Mapping]) -> dict[str, Mapping]:
+    """Our rows in their order, each method's paper row right after it ("astg (3 seeds)", "ASTG (paper)",
+    ...); paper rows of methods we did not run come last."""
+    by_family = {_family(name): name for name in paper}
+    shown: dict[str, Mapping] = {}
+    for name, row in ours.items():
+        shown[name] = row
+        mine = by_family.get(_family(name))
+        if mine is not None and mine not in shown:
+            shown[mine] = paper[mine]
+    shown.update({name: row for name, row in paper.items() if name not in shown})
+    return shown
+
+
 def metrics_table(rows: Mapping[str, Mapping[str, float]], columns: Sequence[tuple[str, str, str]] = COLUMNS) -> str:
     """One markdown row per method: {method: metrics} -> table text."""
     head = "| method | " + " | ".join(title for _, title, _ in columns) + " |"
