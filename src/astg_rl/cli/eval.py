@@ -168,8 +168,8 @@ def write_report(out: Path, methods, scenarios, results, args: argparse.Namespac
     cache = JobCache(out / "jobs")
     seconds = {name: [cache.seconds(name, label) for label in labels] for name in results}
     atomic_write(str(out / "cost.md"), lambda p: Path(p).write_text(cost_table(seconds)))
-    plot_outcomes(results, labels, str(out / "outcomes.png"))
-    plot_curves({**results, **paper}, str(out / "curves.png"))
+    plot_outcomes(ours, labels, str(out / "outcomes.png"))
+    plot_curves(shown, str(out / "curves.png"))
 
 
 def cost_table(seconds: dict[str, list[float | None]]) -> str:

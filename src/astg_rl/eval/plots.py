@@ -10,14 +10,23 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from astg_rl.eval.tables import method_family  # noqa: E402
 from astg_rl.io import atomic_write  # noqa: E402
 
 Results = Mapping[str, Mapping[str, Mapping[str, float]]]  # {method: {scenario label: metrics}}
 OUTCOMES = (("success", "tab:green"), ("collision", "tab:red"), ("timeout", "tab:orange"))
 
 
+def _mean_std(value) -> tuple[float, float]:
+    """A metric cell as (mean, std): a (mean, std) pair of :func:`over_seeds`, or a number with std NaN."""
+    if isinstance(value, tuple):
+        return float(value[0]), float(value[1])
+    return (np.nan if value is None else float(value)), np.nan
+
+
 def plot_outcomes(results: Results, labels: Sequence[str], path: str) -> str:
-    """One panel per scenario; per method, bars of success, collision and timeout rates."""
+    """One panel per scenario; per method, bars of success, collision and timeout rates (a row of
+    several seeds: the mean, with the std over seeds as an error bar)."""
     methods = list(results)
     cols = min(3, len(labels))
     rows = int(np.ceil(len(labels) / cols))
@@ -26,8 +35,9 @@ def plot_outcomes(results: Results, labels: Sequence[str], path: str) -> str:
     width = 0.8 / len(OUTCOMES)
     for ax, label in zip(axes.flat, labels):
         for i, (key, colour) in enumerate(OUTCOMES):
-            values = [results[m].get(label, {}).get(key, np.nan) for m in methods]
-            ax.bar(x + (i - 1) * width, values, width, color=colour, label=key)
+            cells = [_mean_std(results[m].get(label, {}).get(key)) for m in methods]
+            ax.bar(x + (i - 1) * width, [m for m, _ in cells], width, color=colour, label=key,
+                   yerr=[0.0 if np.isnan(s) else s for _, s in cells], error_kw={"elinewidth": 0.8})
         ax.set_title(f"scenario {label}")
         ax.set_xticks(x, methods, rotation=30, ha="right", fontsize=8)
         ax.set_ylim(0, 1)
@@ -46,20 +56,35 @@ CURVE_METRICS = (("success", "success"), ("discomfort", "Disc."), ("t_weighted",
 
 
 def plot_curves(results: Results, path: str) -> str:
-    """success, Disc. and t_weighted against the crowd size, for the dynamic and the static series."""
-    fig, axes = plt.subplots(len(CURVE_METRICS), len(CURVE_GROUPS), figsize=(9, 8), squeeze=False)
+    """success, Disc. and t_weighted against the crowd size, for the dynamic and the static series.
+
+    A row of several seeds is drawn as its mean with the std over seeds as error bars; a "<METHOD>
+    (paper)" row is dashed, in the colour of our row of the same method."""
+    fig, axes = plt.subplots(len(CURVE_METRICS), len(CURVE_GROUPS), figsize=(10, 9), squeeze=False)
+    colours: dict[str, str] = {}
+    cycle = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4)
+    for method in results:  # ours first, so that a paper row takes its method's colour
+        if not method.endswith(" (paper)"):
+            colours.setdefault(method_family(method), next(cycle))
+    for method in results:
+        colours.setdefault(method_family(method), next(cycle))
     for col, (title, labels, sizes) in enumerate(CURVE_GROUPS):
         for row, (key, name) in enumerate(CURVE_METRICS):
             ax = axes[row, col]
             for method, by_label in results.items():
-                values = [by_label.get(label, {}).get(key, np.nan) for label in labels]
-                if not all(np.isnan(v) for v in values):
-                    ax.plot(sizes, values, marker="o", label=method)
+                cells = [_mean_std(by_label.get(label, {}).get(key)) for label in labels]
+                if all(np.isnan(m) for m, _ in cells):
+                    continue
+                paper = method.endswith(" (paper)")
+                ax.errorbar(sizes, [m for m, _ in cells], yerr=[0.0 if np.isnan(s) else s for _, s in cells],
+                            marker="s" if paper else "o", linestyle="--" if paper else "-", capsize=2,
+                            color=colours[method_family(method)], label=method)
             ax.set_xticks(sizes)
             ax.set_xlabel(title)
             ax.set_ylabel(name)
-    axes[0, 0].legend(fontsize=8)
-    fig.tight_layout()
+    handles, names = axes[-1, 0].get_legend_handles_labels()  # t_weighted: every row, paper ones too
+    fig.legend(handles, names, loc="lower center", ncol=4, fontsize=8)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=100))
     plt.close(fig)
     return path

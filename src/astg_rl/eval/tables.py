@@ -84,7 +84,7 @@ def one_row_per_method(results: Mapping[str, Mapping]) -> dict[str, Mapping]:
     return rows
 
 
-def _family(name: str) -> str:
+def method_family(name: str) -> str:
     """"astg (3 seeds)", "astg-s0", "ASTG (paper)" -> "astg"; "SG-DQN (paper)", "sgdqn-s0" -> "sgdqn"."""
     name = re.sub(r" \(.*\)$", "", name)
     match = SEEDED.match(name)
@@ -94,11 +94,11 @@ def _family(name: str) -> str:
 def beside_paper(ours: Mapping[str, Mapping], paper: Mapping[str, Mapping]) -> dict[str, Mapping]:
     """Our rows in their order, each method's paper row right after it ("astg (3 seeds)", "ASTG (paper)",
     ...); paper rows of methods we did not run come last."""
-    by_family = {_family(name): name for name in paper}
+    by_family = {method_family(name): name for name in paper}
     shown: dict[str, Mapping] = {}
     for name, row in ours.items():
         shown[name] = row
-        mine = by_family.get(_family(name))
+        mine = by_family.get(method_family(name))
         if mine is not None and mine not in shown:
             shown[mine] = paper[mine]
     shown.update({name: row for name, row in paper.items() if name not in shown})
