@@ -235,3 +235,24 @@ def test_shipped_checkpoints_load_and_act_as_shipped(folder):
     metrics = evaluate([trained_method(str(folder))], load_env_config("train_mix"), [PAPER_SUITE[0]], episodes=2,
                        batch=2, seed=0)[folder.name]["5"]
     assert metrics["success"] + metrics["collision"] + metrics["timeout"] == pytest.approx(1.0)
+
+
+def test_the_readme_tables_are_those_of_the_shipped_checkpoints():
+    """results/fast (the README's tables, from launch/tables.sh) holds, for every shipped policy and both
+    baselines on every scenario of the suite, a 1000-episode job whose key is what astg-eval computes
+    today from the shipped weights: a retrained checkpoint or a change of the evaluation's code
+    version left unevaluated fails here, and metrics.json reports exactly those jobs."""
+    from astg_rl.eval.job_cache import JobCache
+    from astg_rl.eval.suite import job_key
+
+    results = Path(__file__).resolve().parents[1] / "results" / "fast"
+    cache, base = JobCache(results / "jobs"), load_env_config("train_mix")
+    report = json.loads((results / "metrics.json").read_text())
+    methods = [trained_method(str(folder)) for folder in SHIPPED] + [baseline_method(n) for n in ("orca", "straight")]
+    assert report["episodes"] == 1000 and sorted(report["results"]) == sorted(m.name for m in methods)
+    for method in methods:
+        for scenario in PAPER_SUITE:
+            found = cache.get(method.name, scenario.label, job_key(method, base, scenario, 1000, 0, 0.9))
+            assert found is not None, f"{method.name} on {scenario.label}: no job for the shipped weights"
+            reported = report["results"][method.name][scenario.label]
+            assert all(reported[k] == found[k] or (reported[k] is None and math.isnan(found[k])) for k in found)
