@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 import torch
+import yaml
 from hydra import compose, initialize_config_dir
 
 import astg_rl.io as io
@@ -15,6 +16,7 @@ from astg_rl.checkpoint import FORMAT, CheckpointError, load_checkpoint, save_ch
 from astg_rl.cli.eval import main as eval_main
 from astg_rl.config import CONFIG_DIR, ConfigError
 from astg_rl.io import WriteError
+from astg_rl.learning.config import defaulted_keys
 from astg_rl.learning.train import train
 
 TRAIN = [sys.executable, "-c", "from astg_rl.cli.train import main; main()"]
@@ -99,6 +101,27 @@ def test_a_failed_resume_leaves_the_folder_byte_for_byte(finished_run, tmp_path)
     with pytest.raises(CheckpointError, match="best.pt.*corrupt"):
         train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
     assert snapshot(folder) == before  # log.csv still holds its eval/test rows
+
+
+def test_a_resume_refuses_a_config_yaml_older_than_a_key(finished_run, tmp_path):
+    """A config.yaml written before a key existed (e.g. Adam-era runs, before algorithm.il_optimizer)
+    would resume with today's default, another run than the one started: refused in one line, naming
+    the keys; the folder is left as it was. With the key put back, nothing is missing."""
+    folder = tmp_path / "older"
+    folder.mkdir()
+    for p in finished_run.iterdir():
+        (folder / p.name).write_bytes(p.read_bytes())
+    config = yaml.safe_load((folder / "config.yaml").read_text())
+    used = config["algorithm"].pop("il_optimizer")
+    (folder / "config.yaml").write_text(yaml.safe_dump(config))
+    before = snapshot(folder)
+    with pytest.raises(ConfigError) as err:
+        train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
+    assert "has no algorithm.il_optimizer (newer than the run)" in str(err.value) and "\n" not in str(err.value)
+    assert snapshot(folder) == before
+    config["algorithm"]["il_optimizer"] = used
+    (folder / "config.yaml").write_text(yaml.safe_dump(config))
+    assert defaulted_keys(config) == []
 
 
 def test_a_config_that_fails_after_validation_writes_no_config_yaml(tmp_path):

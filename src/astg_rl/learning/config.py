@@ -8,7 +8,8 @@ every other key is checked here. An unknown key or a bad value raises ConfigErro
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from typing import Any, Mapping
 
 from omegaconf import OmegaConf
@@ -139,3 +140,26 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
         raise ConfigError("algorithm: expected a mapping of algorithm keys")
     cfg.algorithm = algorithm_config(sections["algorithm"])
     return cfg
+
+
+def _key_paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
+    """Dotted paths of a nested mapping's leaves (an empty mapping is a leaf)."""
+    paths: set[str] = set()
+    for key, value in mapping.items():
+        if isinstance(value, Mapping) and value:
+            paths |= _key_paths(value, f"{prefix}{key}.")
+        else:
+            paths.add(f"{prefix}{key}")
+    return paths
+
+
+def defaulted_keys(data: Mapping[str, Any]) -> list[str]:
+    """The keys a validated :func:`train_config` of ``data`` holds that ``data`` does not set, so that
+    they took today's defaults: [] for a config written by this version, e.g. ["algorithm.il_optimizer"]
+    for one written before that key existed."""
+    cfg = train_config(data)
+    typed = {f.name: getattr(cfg, f.name) for f in fields(cfg)}
+    typed = {key: asdict(v) if is_dataclass(v) else v for key, v in typed.items()}
+    name, model = model_config(data["model"])
+    typed["model"] = {"name": name, **asdict(model)}
+    return sorted(_key_paths(typed) - _key_paths(data) - {"env.seed"})  # env.seed is the run's seed

@@ -23,7 +23,7 @@ from omegaconf.errors import OmegaConfBaseException
 from astg_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError
 from astg_rl.io import atomic_write, ensure_writable
-from astg_rl.learning.config import TrainConfig, train_config
+from astg_rl.learning.config import TrainConfig, defaulted_keys, train_config
 
 LAST, BEST, CONFIG, LOG, SUMMARY = "last.pt", "best.pt", "config.yaml", "log.csv", "summary.json"
 COMMAND = "command.txt"  # the astg-train command line that started the run
@@ -45,6 +45,10 @@ def prepare_run(raw: Mapping[str, Any], run_dir: Path,
             raise ConfigError(f"resume: a resumed run takes its config from its folder (all but device=); "
                               f"drop {extra}")
         resolved = read_config(run_dir)
+        newer = defaulted_keys(resolved)
+        if newer:  # today's default would change the run silently (e.g. Adam-era runs and il_optimizer)
+            raise ConfigError(f"resume: {str(run_dir / CONFIG)!r} has no {', '.join(newer)} (newer than the run); "
+                              f"add each with the value the run was trained with")
         if any(o.startswith("device=") for o in overrides):  # continue on another machine's device
             resolved = {**resolved, "device": raw["device"]}
         cfg = train_config(resolved)
