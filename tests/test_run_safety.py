@@ -10,6 +10,7 @@ import pytest
 import torch
 import yaml
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 import astg_rl.io as io
 from astg_rl.checkpoint import FORMAT, CheckpointError, load_checkpoint, save_checkpoint
@@ -122,6 +123,24 @@ def test_a_resume_refuses_a_config_yaml_older_than_a_key(finished_run, tmp_path)
     config["algorithm"]["il_optimizer"] = used
     (folder / "config.yaml").write_text(yaml.safe_dump(config))
     assert defaulted_keys(config) == []
+
+
+def test_a_run_trained_on_a_gpu_resumes_here_with_device_cpu(finished_run, tmp_path):
+    """config.yaml says device: cuda (the run began on a GPU machine); this machine has none: with
+    device=cpu the resume takes every other key from the folder, and nothing counts as missing."""
+    from astg_rl.learning.run_folder import prepare_run
+
+    if torch.cuda.is_available():
+        pytest.skip("needs a machine without CUDA")
+    folder = tmp_path / "from-gpu"
+    folder.mkdir()
+    for p in finished_run.iterdir():
+        (folder / p.name).write_bytes(p.read_bytes())
+    config = yaml.safe_load((folder / "config.yaml").read_text())
+    (folder / "config.yaml").write_text(yaml.safe_dump({**config, "device": "cuda"}))
+    raw = OmegaConf.to_container(compose_cfg(f"resume={folder}", "device=cpu"), resolve=True)
+    resolved, cfg, _ = prepare_run(raw, folder, [f"resume={folder}", "device=cpu"])
+    assert cfg.device == "cpu" and {**resolved, "device": "cuda"} == {**config, "device": "cuda"}
 
 
 def test_a_config_that_fails_after_validation_writes_no_config_yaml(tmp_path):

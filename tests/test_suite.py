@@ -12,7 +12,7 @@ from astg_rl.envs.config import load_env_config
 from astg_rl.cli.eval import main as eval_main
 from astg_rl.eval.published import published
 from astg_rl.eval.suite import PAPER_SUITE, baseline_method, evaluate, record_episode, trained_method
-from astg_rl.eval.tables import beside_paper, grouped_table, one_row_per_method
+from astg_rl.eval.tables import beside_paper, grouped_table, one_row_per_method, outcomes_table
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.train import train
 
@@ -245,9 +245,9 @@ def test_the_readme_tables_are_those_of_the_shipped_checkpoints():
     from astg_rl.eval.job_cache import JobCache
     from astg_rl.eval.suite import job_key
 
-    results = Path(__file__).resolve().parents[1] / "results" / "fast"
-    cache, base = JobCache(results / "jobs"), load_env_config("train_mix")
-    report = json.loads((results / "metrics.json").read_text())
+    folder = Path(__file__).resolve().parents[1] / "results" / "fast"
+    cache, base = JobCache(folder / "jobs"), load_env_config("train_mix")
+    report = json.loads((folder / "metrics.json").read_text())
     methods = [trained_method(str(folder)) for folder in SHIPPED] + [baseline_method(n) for n in ("orca", "straight")]
     assert report["episodes"] == 1000 and sorted(report["results"]) == sorted(m.name for m in methods)
     for method in methods:
@@ -256,3 +256,28 @@ def test_the_readme_tables_are_those_of_the_shipped_checkpoints():
             assert found is not None, f"{method.name} on {scenario.label}: no job for the shipped weights"
             reported = report["results"][method.name][scenario.label]
             assert all(reported[k] == found[k] or (reported[k] is None and math.isnan(found[k])) for k in found)
+    # and the tables are today's report of those jobs: seeds folded, each paper row under its method
+    results = {name: {label: {k: math.nan if v is None else v for k, v in row.items()} for label, row in rows.items()}
+               for name, rows in report["results"].items()}
+    ours = one_row_per_method(results)
+    shown = beside_paper(ours, published())
+    labels = [s.label for s in PAPER_SUITE]
+    assert (folder / "table1.md").read_text() == grouped_table(shown, labels[:6]) + "\n"
+    assert (folder / "table2.md").read_text() == grouped_table(shown, labels[6:]) + "\n"
+    assert (folder / "outcomes.md").read_text() == outcomes_table(ours, labels) + "\n"
+
+
+def test_the_figures_draw_seed_means_and_paper_rows(tmp_path):
+    """curves.png and outcomes.png take the report's rows: (mean, std) pairs (NaN std for one seed with a
+    value, pairs read back from metrics.json as lists), plain numbers, and paper rows without success."""
+    from astg_rl.eval.plots import plot_curves, plot_outcomes
+
+    labels = [s.label for s in PAPER_SUITE]
+    seeds = {label: {"success": (0.9, 0.05), "collision": [0.1, None], "timeout": (0.0, math.nan),
+                     "discomfort": (0.02, 0.01), "t_weighted": (12.0, 0.5)} for label in labels}
+    single = {label: {"success": 0.8, "collision": 0.2, "timeout": 0.0, "discomfort": 0.1, "t_weighted": 14.0}
+              for label in labels}
+    ours = {"astg (3 seeds)": seeds, "rgl-s0": single}
+    for path in (plot_curves(beside_paper(ours, published()), str(tmp_path / "curves.png")),
+                 plot_outcomes(ours, labels, str(tmp_path / "outcomes.png"))):
+        assert Path(path).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and Path(path).stat().st_size > 10_000

@@ -72,6 +72,8 @@ algorithm:
   il_episodes: 3000
   il_epochs: 50
   il_lr: 0.01
+  il_optimizer: sgd
+  il_momentum: 0.9
   il_safety_space: 0.15
   rl_episodes: 10000
   lr: 0.001

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+import itertools
+from typing import Any, Mapping, Sequence
 
 import matplotlib
 
@@ -19,8 +20,9 @@ OUTCOMES = (("success", "tab:green"), ("collision", "tab:red"), ("timeout", "tab
 
 def _mean_std(value) -> tuple[float, float]:
     """A metric cell as (mean, std): a (mean, std) pair of :func:`over_seeds`, or a number with std NaN."""
-    if isinstance(value, tuple):
-        return float(value[0]), float(value[1])
+    if isinstance(value, (tuple, list)):  # a list: the pair as read back from metrics.json
+        mean, std = value
+        return (np.nan if mean is None else float(mean)), (np.nan if std is None else float(std))
     return (np.nan if value is None else float(value)), np.nan
 
 
@@ -62,7 +64,8 @@ def plot_curves(results: Results, path: str) -> str:
     (paper)" row is dashed, in the colour of our row of the same method."""
     fig, axes = plt.subplots(len(CURVE_METRICS), len(CURVE_GROUPS), figsize=(10, 9), squeeze=False)
     colours: dict[str, str] = {}
-    cycle = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4)
+    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    cycle = (palette[i % len(palette)] for i in itertools.count())
     for method in results:  # ours first, so that a paper row takes its method's colour
         if not method.endswith(" (paper)"):
             colours.setdefault(method_family(method), next(cycle))
@@ -82,8 +85,12 @@ def plot_curves(results: Results, path: str) -> str:
             ax.set_xticks(sizes)
             ax.set_xlabel(title)
             ax.set_ylabel(name)
-    handles, names = axes[-1, 0].get_legend_handles_labels()  # t_weighted: every row, paper ones too
-    fig.legend(handles, names, loc="lower center", ncol=4, fontsize=8)
+    legend: dict[str, Any] = {}  # one entry per row drawn in any panel
+    for ax in axes.flat:
+        for handle, name in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(name, handle)
+    names = [name for name in results if name in legend]  # in the rows' order: a paper row under its method
+    fig.legend([legend[name] for name in names], names, loc="lower center", ncol=4, fontsize=8)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
     atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=100))
     plt.close(fig)
