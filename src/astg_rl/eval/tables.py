@@ -121,17 +121,17 @@ RATE_METRICS = (("success", "success", "{:.2f}"), ("collision", "collision", "{:
                 ("timeout", "timeout", "{:.2f}"))
 
 
-def grouped_table(results: Mapping[str, Mapping[str, Mapping[str, float]]], labels: Sequence[str],
-                  metrics: Sequence[tuple[str, str, str]] = PAPER_METRICS) -> str:
-    """The paper's layout: one row per method, for each metric one column per scenario label.
+def grouped_table(results: Mapping[str, Mapping[str, Mapping[str, float]]], labels: Sequence[str]) -> str:
+    """The paper's layout: one row per method, for each of its metrics (Disc., t_succ.nav, t_weighted.nav) one
+    column per scenario label.
 
     results: {method: {scenario label: metrics}}; missing cells print "–".
     """
-    head = "| method | " + " | ".join(f"{title} {label}" for _, title, _ in metrics for label in labels) + " |"
-    rule = "|---|" + "---|" * (len(metrics) * len(labels))
+    head = "| method | " + " | ".join(f"{title} {label}" for _, title, _ in PAPER_METRICS for label in labels) + " |"
+    rule = "|---|" + "---|" * (len(PAPER_METRICS) * len(labels))
     lines = [head, rule]
     for method, by_label in results.items():
-        cells = [_cell(by_label.get(label, {}).get(key), fmt) for key, _, fmt in metrics for label in labels]
+        cells = [_cell(by_label.get(label, {}).get(key), fmt) for key, _, fmt in PAPER_METRICS for label in labels]
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
