@@ -17,7 +17,7 @@ from astg_rl.checkpoint import FORMAT, CheckpointError, load_checkpoint, save_ch
 from astg_rl.cli.eval import main as eval_main
 from astg_rl.config import CONFIG_DIR, ConfigError
 from astg_rl.io import WriteError
-from astg_rl.learning.config import defaulted_keys
+from astg_rl.learning.config import defaulted_keys, train_config
 from astg_rl.learning.train import train
 
 TRAIN = [sys.executable, "-c", "from astg_rl.cli.train import main; main()"]
@@ -122,7 +122,7 @@ def test_a_resume_refuses_a_config_yaml_older_than_a_key(finished_run, tmp_path)
     assert snapshot(folder) == before
     config["algorithm"]["il_optimizer"] = used
     (folder / "config.yaml").write_text(yaml.safe_dump(config))
-    assert defaulted_keys(config) == []
+    assert defaulted_keys(config, train_config(config)) == []
 
 
 def test_a_run_trained_on_a_gpu_resumes_here_with_device_cpu(finished_run, tmp_path):

@@ -26,6 +26,11 @@ def _mean_std(value) -> tuple[float, float]:
     return (np.nan if value is None else float(value)), np.nan
 
 
+def _means_and_errors(cells) -> tuple[list[float], list[float]]:
+    """(means, error bars) of :func:`_mean_std` cells; no std (one seed, a plain number) is a bar of 0."""
+    return [m for m, _ in cells], [0.0 if np.isnan(s) else s for _, s in cells]
+
+
 def plot_outcomes(results: Results, labels: Sequence[str], path: str) -> str:
     """One panel per scenario; per method, bars of success, collision and timeout rates (a row of
     several seeds: the mean, with the std over seeds as an error bar)."""
@@ -37,9 +42,9 @@ def plot_outcomes(results: Results, labels: Sequence[str], path: str) -> str:
     width = 0.8 / len(OUTCOMES)
     for ax, label in zip(axes.flat, labels):
         for i, (key, colour) in enumerate(OUTCOMES):
-            cells = [_mean_std(results[m].get(label, {}).get(key)) for m in methods]
-            ax.bar(x + (i - 1) * width, [m for m, _ in cells], width, color=colour, label=key,
-                   yerr=[0.0 if np.isnan(s) else s for _, s in cells], error_kw={"elinewidth": 0.8})
+            means, errors = _means_and_errors([_mean_std(results[m].get(label, {}).get(key)) for m in methods])
+            ax.bar(x + (i - 1) * width, means, width, color=colour, label=key, yerr=errors,
+                   error_kw={"elinewidth": 0.8})
         ax.set_title(f"scenario {label}")
         ax.set_xticks(x, methods, rotation=30, ha="right", fontsize=8)
         ax.set_ylim(0, 1)
@@ -75,11 +80,11 @@ def plot_curves(results: Results, path: str) -> str:
         for row, (key, name) in enumerate(CURVE_METRICS):
             ax = axes[row, col]
             for method, by_label in results.items():
-                cells = [_mean_std(by_label.get(label, {}).get(key)) for label in labels]
-                if all(np.isnan(m) for m, _ in cells):
+                means, errors = _means_and_errors([_mean_std(by_label.get(label, {}).get(key)) for label in labels])
+                if all(np.isnan(m) for m in means):
                     continue
                 paper = method.endswith(" (paper)")
-                ax.errorbar(sizes, [m for m, _ in cells], yerr=[0.0 if np.isnan(s) else s for _, s in cells],
+                ax.errorbar(sizes, means, yerr=errors,
                             marker="s" if paper else "o", linestyle="--" if paper else "-", capsize=2,
                             color=colours[method_family(method)], label=method)
             ax.set_xticks(sizes)

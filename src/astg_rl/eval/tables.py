@@ -72,9 +72,9 @@ def over_seeds(results: Mapping[str, Mapping[str, Mapping[str, float]]]) -> dict
 def one_row_per_method(results: Mapping[str, Mapping]) -> dict[str, Mapping]:
     """{method: row} in the order of ``results``, the runs of each of :func:`seed_groups` replaced by their
     :func:`over_seeds` row ("<method> (n seeds)") where the first of them stood."""
-    seeds = over_seeds(results)
-    first = {names[0]: f"{method} ({len(names)} seeds)" for method, names in seed_groups(results).items()}
-    grouped = {name for names in seed_groups(results).values() for name in names}
+    seeds, groups = over_seeds(results), seed_groups(results)
+    first = {names[0]: f"{method} ({len(names)} seeds)" for method, names in groups.items()}
+    grouped = {name for names in groups.values() for name in names}
     rows: dict[str, Mapping] = {}
     for name, row in results.items():
         if name in first:

@@ -8,7 +8,6 @@ every other key is checked here. An unknown key or a bad value raises ConfigErro
 
 from __future__ import annotations
 
-
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from typing import Any, Mapping
 
@@ -153,11 +152,10 @@ def _key_paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
     return paths
 
 
-def defaulted_keys(data: Mapping[str, Any]) -> list[str]:
-    """The keys a validated :func:`train_config` of ``data`` holds that ``data`` does not set, so that
-    they took today's defaults: [] for a config written by this version, e.g. ["algorithm.il_optimizer"]
-    for one written before that key existed."""
-    cfg = train_config(data)
+def defaulted_keys(data: Mapping[str, Any], cfg: TrainConfig) -> list[str]:
+    """The keys ``cfg`` (the validated :func:`train_config` of ``data``) holds that ``data`` does not set,
+    so that they took today's defaults: [] for a config written by this version, e.g.
+    ["algorithm.il_optimizer"] for one written before that key existed."""
     typed = {f.name: getattr(cfg, f.name) for f in fields(cfg)}
     typed = {key: asdict(v) if is_dataclass(v) else v for key, v in typed.items()}
     name, model = model_config(data["model"])

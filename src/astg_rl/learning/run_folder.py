@@ -47,11 +47,11 @@ def prepare_run(raw: Mapping[str, Any], run_dir: Path,
         resolved = read_config(run_dir)
         if any(o.startswith("device=") for o in overrides):  # continue on another machine's device
             resolved = {**resolved, "device": raw["device"]}
-        newer = defaulted_keys(resolved)
+        cfg = train_config(resolved)
+        newer = defaulted_keys(resolved, cfg)
         if newer:  # today's default would change the run silently (e.g. Adam-era runs and il_optimizer)
             raise ConfigError(f"resume: {str(run_dir / CONFIG)!r} has no {', '.join(newer)} (newer than the run); "
                               f"add each with the value the run was trained with")
-        cfg = train_config(resolved)
         ensure_writable(str(run_dir))
         state = load_checkpoint(run_dir / LAST, expect=resolved) if (run_dir / LAST).exists() else None
         if (run_dir / BEST).exists():
