@@ -28,7 +28,7 @@ from astg_rl.config import (
 )
 from astg_rl.envs.scenarios import SCENARIOS
 
-__all__ = ["AgentConfig", "ConfigError", "EnvConfig", "ORCAConfig", "PlacementConfig", "RewardConfig",
+__all__ = ["AgentConfig", "ConfigError", "EnvConfig", "ORCAConfig", "PlacementConfig", "REWARD_KINDS", "RewardConfig",
            "RobotConfig", "env_config_names", "load_env_config"]
 
 
@@ -59,14 +59,43 @@ class ORCAConfig:
     radius_margin: float = 0.01  # added to each body radius inside RVO2 (m)
 
 
+REWARD_KINDS = ("crowdnav", "sgd3qn")  # the reward registry (RewardConfig.kind)
+
+
 @dataclass
 class RewardConfig:
-    """Reward values of SPEC §1.4."""
+    """The reward the env pays, by ``kind`` (the defaults are SPEC §1.4's crowdnav reward).
 
+    * ``crowdnav`` (SPEC §1.4, CrowdNav's): ``success`` at the goal, ``collision`` on a collision,
+      ``timeout`` on a timeout, (d_min − discomfort_dist)·discomfort_scale·Δt on a discomfort step, else 0.
+    * ``sgd3qn`` (SG-D3QN's dense reward, its ``crowd_sim.py``): on every step the sum over the humans
+      closer than discomfort_dist of (gap − discomfort_dist)·discomfort_scale (no Δt), plus ``success``
+      or ``collision`` on those events (``timeout`` on a timeout). SG-D3QN: success 0.25,
+      collision −0.25, discomfort_scale 1.0, progress 0.2.
+    * either: plus ``progress`` × the distance to the goal gained in the step (0 in the SPEC).
+    """
+
+    kind: str = "crowdnav"  # crowdnav (SPEC §1.4) or sgd3qn (SG-D3QN's dense reward)
     success: float = 1.0  # reaching the goal
     collision: float = -0.25  # touching a human
-    discomfort_scale: float = 0.5  # discomfort reward = (d_min - discomfort_dist) * scale * dt
+    discomfort_scale: float = 0.5  # crowdnav: (d_min - discomfort_dist) * scale * dt; sgd3qn: summed gaps * scale
     timeout: float = 0.0  # running out of time
+    progress: float = 0.0  # x the distance to the goal gained in the step (SG-D3QN: 0.2)
+
+    def validate(self, prefix: str = "env.reward") -> None:
+        if self.kind not in REWARD_KINDS:
+            raise ConfigError(f"{prefix}.kind: unknown reward {self.kind!r}; known: {sorted(REWARD_KINDS)}")
+        for key in ("success", "collision", "discomfort_scale", "timeout"):
+            if not is_number(getattr(self, key)):
+                raise ConfigError(f"{prefix}.{key}: must be a number, got {getattr(self, key)!r}")
+        check_non_negative(f"{prefix}.progress", self.progress)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], prefix: str) -> "RewardConfig":
+        """A validated reward from a mapping (keys not given take the crowdnav defaults)."""
+        reward = build_dataclass(cls, data, prefix=prefix)
+        reward.validate(prefix)
+        return reward
 
 
 @dataclass
@@ -182,9 +211,7 @@ class EnvConfig:
         check_positive("env.orca.time_horizon", self.orca.time_horizon)
         check_positive("env.orca.time_horizon_obst", self.orca.time_horizon_obst)
         check_non_negative("env.orca.radius_margin", self.orca.radius_margin)
-        for key in ("success", "collision", "discomfort_scale", "timeout"):
-            if not is_number(getattr(self.reward, key)):
-                raise ConfigError(f"env.reward.{key}: must be a number")
+        self.reward.validate("env.reward")
         p = self.placement
         check_non_negative("env.placement.start_noise", p.start_noise)
         check_non_negative("env.placement.clearance", p.clearance)

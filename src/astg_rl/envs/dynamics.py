@@ -41,6 +41,8 @@ class StepParams:
     reward_collision: float
     discomfort_scale: float
     reward_timeout: float
+    reward_kind: str = "crowdnav"  # the reward registry's kind (RewardConfig.kind)
+    reward_progress: float = 0.0  # x the distance to the goal gained in the step
 
     @classmethod
     def from_config(cls, cfg: EnvConfig) -> "StepParams":
@@ -53,6 +55,8 @@ class StepParams:
             reward_collision=cfg.reward.collision,
             discomfort_scale=cfg.reward.discomfort_scale,
             reward_timeout=cfg.reward.timeout,
+            reward_kind=cfg.reward.kind,
+            reward_progress=cfg.reward.progress,
         )
 
 
@@ -113,7 +117,8 @@ def step_outcome(
     Out: reward [*L, 1] float, event [*L] int64 (EVENT_*), d_min [*L, 1] (+inf without humans),
     discomfort [*L, 1] bool (the step is a discomfort step: no other event and d_min below the
     discomfort distance), terminated, truncated [*L, 1] bool.
-    Order: timeout → collision → goal → discomfort → nothing.
+    Order: timeout → collision → goal → discomfort → nothing. The reward is ``params.reward_kind``'s
+    (see :class:`~astg_rl.envs.config.RewardConfig`).
     """
     p = params
     gap = closest_approach(human_pos - robot_pos.unsqueeze(-2), human_pos_next - robot_pos_next.unsqueeze(-2))
@@ -128,11 +133,21 @@ def step_outcome(
     reached = (robot_pos_next - goal).norm(dim=-1, keepdim=True) < p.robot_radius
     success = ~timeout & ~collision & reached
     discomfort = ~timeout & ~collision & ~success & (d_min < p.discomfort_dist)
-    reward = torch.where(discomfort, (d_min - p.discomfort_dist) * p.discomfort_scale * p.time_step,
-                         torch.zeros_like(d_min))
-    reward = torch.where(success, torch.full_like(reward, p.reward_success), reward)
-    reward = torch.where(collision, torch.full_like(reward, p.reward_collision), reward)
-    reward = torch.where(timeout, torch.full_like(reward, p.reward_timeout), reward)
+    if p.reward_kind == "sgd3qn":  # SG-D3QN: the summed discomfort of every close human on every step
+        close = torch.where(gap < p.discomfort_dist, gap - p.discomfort_dist, torch.zeros_like(gap))
+        reward = close.sum(dim=-1, keepdim=True).expand_as(d_min) * p.discomfort_scale
+        zero = torch.zeros_like(reward)
+        reward = reward + torch.where(success, p.reward_success, zero) + torch.where(collision, p.reward_collision, zero)
+        reward = reward + torch.where(timeout, p.reward_timeout, zero)
+    else:  # crowdnav (SPEC §1.4): one value per event
+        reward = torch.where(discomfort, (d_min - p.discomfort_dist) * p.discomfort_scale * p.time_step,
+                             torch.zeros_like(d_min))
+        reward = torch.where(success, torch.full_like(reward, p.reward_success), reward)
+        reward = torch.where(collision, torch.full_like(reward, p.reward_collision), reward)
+        reward = torch.where(timeout, torch.full_like(reward, p.reward_timeout), reward)
+    if p.reward_progress:  # the distance to the goal gained in the step
+        gained = (robot_pos - goal).norm(dim=-1, keepdim=True) - (robot_pos_next - goal).norm(dim=-1, keepdim=True)
+        reward = reward + p.reward_progress * gained
     event = torch.full(d_min.shape, EVENT_NONE, dtype=torch.int64)
     event = torch.where(success, EVENT_SUCCESS, event)
     event = torch.where(collision, EVENT_COLLISION, event)

@@ -21,7 +21,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from astg_rl.checkpoint import load_checkpoint
 from astg_rl.config import ConfigError
-from astg_rl.envs.config import EnvConfig
+from astg_rl.envs.config import EnvConfig, RewardConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
 from astg_rl.eval.rollout import evaluate_policy
@@ -107,6 +107,8 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
     cfg = state["config"]
     base = EnvConfig.from_dict(cfg["env"])
     model_cfg, alg = cfg["model"], cfg["algorithm"]
+    # the planner estimates the reward it was trained on; the suite's env pays (and reports) the SPEC's
+    train_reward = None if alg.get("reward") is None else RewardConfig.from_dict(alg["reward"], "algorithm.reward")
     label = name or (p.name if p.is_dir() else f"{model_cfg['name']}:{p.stem}")
 
     def make(env: CrowdNavEnv) -> LookaheadActor:
@@ -114,7 +116,8 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
         model.load_state_dict(state["model"])
         model.to(device)
         model.eval()
-        return LookaheadActor.for_env(model, env, float(alg["gamma"]), planner=alg["planner"], top_k=alg["top_k"])
+        return LookaheadActor.for_env(model, env, float(alg["gamma"]), planner=alg["planner"], top_k=alg["top_k"],
+                                      reward=train_reward)
 
     return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name, device), file_digest(ckpt), device)
 

@@ -30,9 +30,12 @@ from astg_rl.config import (
     check_one_of,
     check_positive,
 )
+from astg_rl.envs.config import RewardConfig
 from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss, TargetLoss
 from astg_rl.learning.imitation import IL_OPTIMIZERS
 from astg_rl.policies.lookahead import PLANNERS
+
+RL_OPTIMIZERS = ("adam", "sgd")  # RL's optimizers (algorithm.rl_optimizer)
 
 
 @dataclass
@@ -51,12 +54,17 @@ class DeepVConfig:
     il_momentum: float = 0.9  # SGD momentum of imitation (il_optimizer: sgd)
     il_safety_space: float = 0.15  # the demonstrator's safety space (m)
     rl_episodes: int = 10000  # reinforcement-learning episodes
-    lr: float = 0.001  # Adam learning rate of RL
+    reward: dict | None = None  # the training reward (env.reward keys: kind, ...); null: the env's own (SPEC §1.4)
+    lr: float = 0.001  # learning rate of RL
+    rl_optimizer: str = "adam"  # RL's optimizer: adam (SPEC §2), or sgd with rl_momentum (CrowdNav's trainer)
+    rl_momentum: float = 0.9  # SGD momentum of RL (rl_optimizer: sgd)
     lr_end: float | None = None  # RL learning rate at rl_episodes, linear in the episode from lr (None: constant lr)
     batch_size: int = 100  # transitions per update
     updates_per_episode: int = 100  # updates after each collected episode
     buffer_size: int = 100000  # replay memory (transitions)
     target_update_episodes: int = 50  # copy the target network every this many episodes
+    min_target_copies: int | None = None  # at least this many target copies per run (period ≤ rl_episodes / it)
+    sim_experience: int = 0  # SG-D3QN's simulated experience: a second update on each batch's top-k actions by Q (0: off)
     epsilon_start: float = 0.5  # ε-greedy exploration at the first RL episode
     epsilon_end: float = 0.1  # ... and from epsilon_decay_episodes on
     epsilon_decay_episodes: int = 4000  # linear decay length (episodes)
@@ -70,6 +78,16 @@ class DeepVConfig:
         check_one_of("algorithm.il_optimizer", self.il_optimizer, IL_OPTIMIZERS, "optimizer")
         check_in_unit_interval("algorithm.il_momentum", self.il_momentum)
         check_positive("algorithm.lr", self.lr)
+        check_one_of("algorithm.rl_optimizer", self.rl_optimizer, RL_OPTIMIZERS, "optimizer")
+        check_in_unit_interval("algorithm.rl_momentum", self.rl_momentum)
+        if self.reward is not None:
+            RewardConfig.from_dict(self.reward, "algorithm.reward")
+        if self.min_target_copies is not None:
+            check_int_at_least("algorithm.min_target_copies", self.min_target_copies, 1)
+        check_int_at_least("algorithm.sim_experience", self.sim_experience, 0)
+        if self.sim_experience and not self.q_network:
+            raise ConfigError(f"algorithm.sim_experience: simulated experience trains Q(s, a) of a Q-network "
+                              f"(algorithm double_dqn); {self.name} learns V(s)")
         if self.lr_end is not None:
             check_non_negative("algorithm.lr_end", self.lr_end)
         check_non_negative("algorithm.il_safety_space", self.il_safety_space)
@@ -80,6 +98,21 @@ class DeepVConfig:
             check_int_at_least(f"algorithm.{key}", getattr(self, key), 1)
         check_in_unit_interval("algorithm.epsilon_start", self.epsilon_start)
         check_in_unit_interval("algorithm.epsilon_end", self.epsilon_end)
+
+    q_network = False  # whether the algorithm learns Q(s, a) (an "action_value" head) rather than V(s)
+
+    @property
+    def train_reward(self) -> RewardConfig | None:
+        """The reward the run trains on (None: the env's); evaluation always uses the env's."""
+        return None if self.reward is None else RewardConfig.from_dict(self.reward, "algorithm.reward")
+
+    @property
+    def target_period(self) -> int:
+        """Episodes between target copies: ``target_update_episodes``, shortened so that a run of
+        ``rl_episodes`` copies at least ``min_target_copies`` times."""
+        if self.min_target_copies is None:
+            return self.target_update_episodes
+        return max(1, min(self.target_update_episodes, self.rl_episodes // self.min_target_copies))
 
     @property
     def imitates(self) -> bool:
@@ -108,6 +141,8 @@ class DoubleDQNConfig(DeepVConfig):
     imitation: bool = False  # no imitation phase
     updates_per_episode: int = 50  # updates after each collected episode
     target_update_episodes: int = 500  # copy the target network every this many episodes
+
+    q_network = True
 
 
 def linear_epsilon(episode: int, start: float = 0.5, end: float = 0.1, decay_episodes: int = 4000) -> float:

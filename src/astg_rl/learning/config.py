@@ -152,12 +152,21 @@ def _key_paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
     return paths
 
 
+# Keys added after runs were written whose default is what every earlier run did: a config.yaml
+# without them resumes as it was trained (the reward and the trainer choices of issue #17).
+DEFAULT_WHEN_ABSENT = frozenset({
+    "env.reward.kind", "env.reward.progress", "algorithm.reward", "algorithm.rl_optimizer",
+    "algorithm.rl_momentum", "algorithm.min_target_copies", "algorithm.sim_experience",
+})
+
+
 def defaulted_keys(data: Mapping[str, Any], cfg: TrainConfig) -> list[str]:
     """The keys ``cfg`` (the validated :func:`train_config` of ``data``) holds that ``data`` does not set,
     so that they took today's defaults: [] for a config written by this version, e.g.
-    ["algorithm.il_optimizer"] for one written before that key existed."""
+    ["algorithm.il_optimizer"] for one written before that key existed. Keys whose default is the
+    behaviour from before they existed (:data:`DEFAULT_WHEN_ABSENT`) are not counted."""
     typed = {f.name: getattr(cfg, f.name) for f in fields(cfg)}
     typed = {key: asdict(v) if is_dataclass(v) else v for key, v in typed.items()}
     name, model = model_config(data["model"])
     typed["model"] = {"name": name, **asdict(model)}
-    return sorted(_key_paths(typed) - _key_paths(data) - {"env.seed"})  # env.seed is the run's seed
+    return sorted(_key_paths(typed) - _key_paths(data) - {"env.seed"} - DEFAULT_WHEN_ABSENT)  # env.seed: the run's

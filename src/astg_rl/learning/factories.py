@@ -14,6 +14,7 @@ from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv, check_placemen
 from astg_rl.learning.algorithms import make_loss as make_algorithm_loss
 from astg_rl.learning.config import TrainConfig
 from astg_rl.learning.losses import TargetCopy
+from astg_rl.learning.simulated import SimulatedExperience
 from astg_rl.models.factory import make_model
 from astg_rl.policies.lookahead import LookaheadActor
 
@@ -29,10 +30,17 @@ def make_value_net(cfg: TrainConfig):
 
 
 def make_actor(cfg: TrainConfig, model, env: CrowdNavEnv) -> LookaheadActor:
-    """The exploring lookahead actor, seeded by the run's seed."""
+    """The exploring lookahead actor, seeded by the run's seed; its reward estimate is the training
+    reward (``env`` is a training env)."""
     alg = cfg.algorithm
     return LookaheadActor.for_env(model, env, alg.gamma, planner=alg.planner, top_k=alg.top_k,
                                   epsilon=alg.epsilon_start, seed=cfg.seed)
+
+
+def make_simulated_experience(cfg: TrainConfig, env: CrowdNavEnv) -> SimulatedExperience | None:
+    """SG-D3QN's simulated transitions over ``env``'s actions and training reward (None when off)."""
+    k = cfg.algorithm.sim_experience
+    return SimulatedExperience(env.actions, env.params, k) if k else None
 
 
 def make_loss(cfg: TrainConfig, model):
@@ -40,13 +48,17 @@ def make_loss(cfg: TrainConfig, model):
     return make_algorithm_loss(cfg.algorithm, model, cfg.env.step_discount(cfg.algorithm.gamma))
 
 
-def make_optimizer(loss, lr: float) -> torch.optim.Optimizer:
-    """Fused Adam over the loss's online parameters."""
-    return torch.optim.Adam(loss.online_parameters(), lr=lr, fused=True)
+def make_optimizer(cfg: TrainConfig, loss) -> torch.optim.Optimizer:
+    """RL's optimizer over the loss's online parameters: fused Adam (SPEC §2), or SGD with momentum
+    (``algorithm.rl_optimizer=sgd``, CrowdNav's trainer)."""
+    alg = cfg.algorithm
+    if alg.rl_optimizer == "sgd":
+        return torch.optim.SGD(loss.online_parameters(), lr=alg.lr, momentum=alg.rl_momentum)
+    return torch.optim.Adam(loss.online_parameters(), lr=alg.lr, fused=True)
 
 
 def make_target_copy(cfg: TrainConfig, loss) -> TargetCopy:
-    return TargetCopy(loss, cfg.algorithm.target_update_episodes)
+    return TargetCopy(loss, cfg.algorithm.target_period)
 
 
 def make_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
@@ -59,7 +71,7 @@ def make_collector(cfg: TrainConfig, actor: LookaheadActor):
     from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
 
     frames = cfg.env_batch * cfg.env.max_steps
-    make_env = EnvFactory(cfg.env, cfg.env_batch)
+    make_env = EnvFactory(train_env_config(cfg), cfg.env_batch)
     backend = cfg.collector.backend
     common = dict(frames_per_batch=frames, total_frames=-1, reset_at_each_iter=True,
                   auto_register_policy_transforms=False)
@@ -108,7 +120,15 @@ def check_run_placement(cfg: TrainConfig) -> None:
     check_placement(eval_env_config(cfg), ("val", "test"))
 
 
+def train_env_config(cfg: TrainConfig) -> EnvConfig:
+    """The env the run trains in (collection, imitation's returns, the lookahead's reward estimate):
+    ``cfg.env`` paying the algorithm's training reward (``algorithm.reward``; null: the env's own)."""
+    reward = cfg.algorithm.train_reward
+    return cfg.env if reward is None else dataclasses.replace(cfg.env, reward=reward)
+
+
 def eval_env_config(cfg: TrainConfig) -> EnvConfig:
-    """The env of validation and test: the training env with the fixed ``eval.seed``, so that runs
-    of any training seed are validated and tested on the same worlds."""
+    """The env of validation and test: ``cfg.env`` (its own reward, whatever the training reward) with
+    the fixed ``eval.seed``, so that runs of any training seed are validated and tested on the same
+    worlds and every method's metrics mean the same."""
     return dataclasses.replace(cfg.env, seed=cfg.eval.seed)

@@ -24,7 +24,7 @@ from astg_rl.eval.tables import metrics_table
 from astg_rl.io import write_json
 from astg_rl.learning.factories import (
     REPLAY_KEYS, check_run_placement, eval_env_config, make_actor, make_buffer, make_collector, make_loss,
-    make_optimizer, make_target_copy, make_value_net, shutting_down,
+    make_optimizer, make_simulated_experience, make_target_copy, make_value_net, shutting_down, train_env_config,
 )
 from astg_rl.learning.imitation import collect_demonstrations, fit_imitation
 from astg_rl.learning.logger import RunLogger
@@ -47,9 +47,11 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     # -- components
     model = make_value_net(cfg)
     weights = getattr(model, "_orig_mod", model)  # torch.compile wraps the module; checkpoints hold the plain one
-    actor = make_actor(cfg, model, CrowdNavEnv(cfg.env, batch_size=1))
+    train_env = CrowdNavEnv(train_env_config(cfg), batch_size=1)  # the training reward's step rules
+    actor = make_actor(cfg, model, train_env)
     loss = make_loss(cfg, model)
-    optim = make_optimizer(loss, alg.lr)
+    simulated = make_simulated_experience(cfg, train_env)  # SG-D3QN's second update per batch, or None
+    optim = make_optimizer(cfg, loss)
     target_copy = make_target_copy(cfg, loss)
     buffer = make_buffer(cfg)
     check_run_placement(cfg)  # with the env's own check: every phase's first worlds, so a misfit fails now
@@ -95,7 +97,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
         # -- imitation: fit V to the ORCA demonstrator's Monte-Carlo returns, then copy the target
         if alg.imitates and not counters["il_done"]:
             start = time.perf_counter()
-            data = collect_demonstrations(cfg.env, alg.il_episodes, loss.discount, batch_size=cfg.env_batch,
+            data = collect_demonstrations(train_env_config(cfg), alg.il_episodes, loss.discount, batch_size=cfg.env_batch,
                                           safety_space=alg.il_safety_space, phase="imitation")
             collect_s = time.perf_counter() - start
             fit_imitation(loss.value_network, data, alg.il_epochs, alg.il_lr, alg.batch_size, cfg.seed,
@@ -136,17 +138,27 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
             n_new = min(int(finished.sum()), alg.rl_episodes - counters["episodes"])
 
             start = time.perf_counter()
-            losses = []
+            losses, sim_losses = [], []
             for _ in range(n_new):
                 for group in optim.param_groups:
                     group["lr"] = alg.learning_rate(counters["episodes"])
                 for _ in range(alg.updates_per_episode):
+                    batch = buffer.sample().to(loss.device)
                     with autocast:
-                        value = loss(buffer.sample().to(loss.device)).get("loss_value")
+                        value = loss(batch).get("loss_value")
                     optim.zero_grad()
                     value.backward()
                     optim.step()
                     losses.append(value.item())
+                    if simulated is not None:  # SG-D3QN: a second step on the batch's top-k actions
+                        with autocast, torch.no_grad():
+                            q = loss.value_network(batch.clone(False)).get("action_value")
+                        with autocast:
+                            sim_value = loss(simulated(batch, q).to(loss.device)).get("loss_value")
+                        optim.zero_grad()
+                        sim_value.backward()
+                        optim.step()
+                        sim_losses.append(sim_value.item())
                     counters["updates"] += 1
                 counters["episodes"] += 1
                 if target_copy.step(counters["episodes"]):
@@ -156,6 +168,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
             log.log({
                 "train/episodes": counters["episodes"], "train/epsilon": actor.epsilon,
                 "train/loss": sum(losses) / max(len(losses), 1),
+                **({"train/sim_loss": sum(sim_losses) / max(len(sim_losses), 1)} if simulated is not None else {}),
                 **{f"train/{k}": v for k, v in outcome_rates(events).items()}, "train/buffer": len(buffer),
                 "time/collect_s": counters["collect_s"], "time/update_s": counters["update_s"],
             }, step=counters["episodes"])

@@ -10,6 +10,7 @@ under ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (or with ``epsilon
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import torch
@@ -17,6 +18,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 
+from astg_rl.envs.config import RewardConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.dynamics import StepParams, lookahead
 from astg_rl.tdutils import module_device
@@ -75,10 +77,13 @@ class LookaheadActor(TensorDictModuleBase):
 
     @classmethod
     def for_env(cls, value_net: TensorDictModuleBase, env: CrowdNavEnv, gamma: float, planner: str = "value",
-                top_k: int = 10, epsilon: float = 0.0, seed: int = 0,
-                chunk_states: int = CHUNK_STATES) -> "LookaheadActor":
-        """The actor for ``env``'s action table and step rules, with γ̄ = γ^{Δt·v_pref} from its config."""
-        return cls(value_net, env.actions, env.params, env.cfg.step_discount(gamma), planner=planner, top_k=top_k,
+                top_k: int = 10, epsilon: float = 0.0, seed: int = 0, chunk_states: int = CHUNK_STATES,
+                reward: RewardConfig | None = None) -> "LookaheadActor":
+        """The actor for ``env``'s action table and step rules, with γ̄ = γ^{Δt·v_pref} from its config;
+        ``reward`` is the reward its lookahead estimates (None: ``env``'s own), e.g. the training reward
+        of a policy evaluated in an env that pays another."""
+        params = env.params if reward is None else StepParams.from_config(dataclasses.replace(env.cfg, reward=reward))
+        return cls(value_net, env.actions, params, env.cfg.step_discount(gamma), planner=planner, top_k=top_k,
                    epsilon=epsilon, seed=seed, chunk_states=chunk_states)
 
     @property

@@ -11,12 +11,17 @@ il_optimizer: sgd                 # imitation's optimizer: sgd with il_momentum 
 il_momentum: 0.9                  # SGD momentum of imitation (il_optimizer: sgd)
 il_safety_space: 0.15             # the demonstrator's safety space (m); humans do not see the robot
 rl_episodes: 10000                # reinforcement-learning episodes
-lr: 0.001                         # Adam learning rate of RL
+reward: null                      # the training reward, as env.reward keys ({kind: sgd3qn, ...}); null: the env's own (SPEC §1.4)
+lr: 0.001                         # learning rate of RL
+rl_optimizer: adam                # RL's optimizer: adam (SPEC §2), or sgd with rl_momentum (CrowdNav's trainer)
+rl_momentum: 0.9                  # SGD momentum of RL (rl_optimizer: sgd)
 lr_end: null                      # RL learning rate at rl_episodes, linear in the episode from lr (null: constant lr)
 batch_size: 100                   # transitions per update
 updates_per_episode: 100          # updates after each collected episode
 buffer_size: 100000               # replay memory (transitions)
 target_update_episodes: 50        # copy the target network every this many episodes
+min_target_copies: null           # at least this many target copies per run: period <= rl_episodes / it (null: no floor)
+sim_experience: 0                 # SG-D3QN's simulated experience: a 2nd update per batch on its top-k actions by Q (0: off)
 epsilon_start: 0.5                # ε-greedy exploration at the first RL episode
 epsilon_end: 0.1                  # ... and from epsilon_decay_episodes on
 epsilon_decay_episodes: 4000      # linear decay length (episodes)

@@ -5,3 +5,4 @@ rl_episodes: 1300                 # RL episodes: x0.13 of the SPEC's 10 000 (an 
 updates_per_episode: 20           # updates after each collected episode: x1/5 of the SPEC's 100
 epsilon_decay_episodes: 500       # exploration decays over the first 500 RL episodes: x1/8 of the SPEC's 4000
 val_every_episodes: 100           # validate every 100 RL episodes (time-to-quality curves)
+min_target_copies: 20             # every method copies its target at least 20 times (RGL 1 -> 20, SG-DQN 2 -> 20; ASTG/SARL keep 26)

@@ -26,10 +26,12 @@ orca:
   time_horizon_obst: 5.0   # RVO2 obstacle horizon (s)
   radius_margin: 0.01      # added to every body radius inside RVO2 (m)
 reward:
+  kind: crowdnav           # reward registry: crowdnav (SPEC §1.4) or sgd3qn (SG-D3QN's dense reward; see RewardConfig)
   success: 1.0             # reward for reaching the goal
   collision: -0.25         # reward for touching a human
   discomfort_scale: 0.5    # discomfort reward is (d_min - discomfort_dist) * scale * time_step
   timeout: 0.0             # reward when the time runs out
+  progress: 0.0            # x the distance to the goal gained in each step (SG-D3QN: 0.2)
 placement:
   start_noise: 0.5         # each start coordinate gets U(-noise, noise) * v_pref (m)
   clearance: 0.2           # extra gap between bodies when placing starts and goals (m)

@@ -1,0 +1,193 @@
+"""The baselines trained as their own papers train them (issue #17): the reward registry, SG-D3QN's
+simulated experience, the floor on target copies, RL's optimizer, and their one-line errors."""
+
+import dataclasses
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from astg_rl.checkpoint import load_checkpoint
+from astg_rl.config import CONFIG_DIR, ConfigError, read_yaml
+from astg_rl.envs.config import EnvConfig, RewardConfig
+from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_NONE, EVENT_SUCCESS, StepParams
+from astg_rl.eval.suite import trained_method
+from astg_rl.learning import algorithm_config
+from astg_rl.learning.config import defaulted_keys, train_config
+from astg_rl.learning.factories import eval_env_config, make_actor, make_simulated_experience, train_env_config
+from astg_rl.learning.simulated import SimulatedExperience
+from astg_rl.learning.train import train
+from tests.helpers import action_index, place_humans, set_robot
+
+SGD3QN = {"kind": "sgd3qn", "success": 0.25, "collision": -0.25, "discomfort_scale": 1.0, "progress": 0.2}
+
+
+def compose_cfg(*overrides):
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        return OmegaConf.to_container(compose("train", overrides=list(overrides)), resolve=True)
+
+
+def _env(reward, n_humans=2):
+    env = CrowdNavEnv(batch_size=1, scenario="circle_crossing", n_dynamic=n_humans, reward=reward or {})
+    return env, env.reset()
+
+
+def _step(env, td, velocity):
+    td = td.clone()
+    td.set("action", torch.tensor([action_index(env, velocity)]))
+    return env.step(td).get("next")
+
+
+# ---------------------------------------------------------------- the reward registry
+def test_sgd3qn_reward_sums_every_close_humans_gap_and_pays_progress():
+    """Two static humans at body gaps 0.1 and 0.05 after a 0.25 m step towards the goal: SG-D3QN pays
+    0.2·0.25 + 1.0·((0.1 − 0.2) + (0.05 − 0.2)) (no Δt), CrowdNav pays (d_min − 0.2)·0.5·Δt."""
+    env, td = _env(SGD3QN)
+    place_humans(td, [[0.7, -3.75], [-0.65, -3.75]], static=[True, True])
+    nxt = _step(env, td, (0.0, 1.0))
+    expected = 0.2 * 0.25 + 1.0 * ((0.1 - 0.2) + (0.05 - 0.2))
+    assert nxt.get("reward").item() == pytest.approx(expected, abs=1e-5)
+    assert nxt.get(("info", "event")).item() == EVENT_NONE and nxt.get(("info", "discomfort")).item()
+    env, td = _env(None)
+    place_humans(td, [[0.7, -3.75], [-0.65, -3.75]], static=[True, True])
+    assert _step(env, td, (0.0, 1.0)).get("reward").item() == pytest.approx((0.05 - 0.2) * 0.5 * 0.25, abs=1e-6)
+
+
+def test_sgd3qn_reward_at_the_goal_and_on_a_collision():
+    env, td = _env(SGD3QN, n_humans=1)
+    set_robot(td, (0.0, 3.9))
+    place_humans(td, [[3.0, -3.0]], static=[True])
+    nxt = _step(env, td, (0.0, 1.0))  # 3.9 -> 4.15: 0.1 m of progress (the goal is at 4.0), then past it
+    assert nxt.get(("info", "event")).item() == EVENT_SUCCESS
+    assert nxt.get("reward").item() == pytest.approx(0.25 + 0.2 * (0.1 - 0.15), abs=1e-5)
+    env, td = _env(SGD3QN, n_humans=1)
+    place_humans(td, [[0.0, -3.5]], static=[True])  # right where the robot goes
+    nxt = _step(env, td, (0.0, 1.0))
+    gap = nxt.get(("info", "d_min")).item()
+    assert nxt.get(("info", "event")).item() == EVENT_COLLISION and nxt.get("terminated").item()
+    assert nxt.get("reward").item() == pytest.approx(-0.25 + 0.2 * 0.25 + (gap - 0.2), abs=1e-5)
+
+
+def test_a_progress_term_on_the_crowdnav_reward_and_none_by_default():
+    env, td = _env({"progress": 0.5}, n_humans=1)
+    place_humans(td, [[3.0, 3.0]], static=[True])
+    assert _step(env, td, (1.0, 0.0)).get("reward").item() == pytest.approx(0.5 * (8.0 - 64.0625 ** 0.5), abs=1e-5)
+    env, td = _env(None, n_humans=1)
+    place_humans(td, [[3.0, 3.0]], static=[True])
+    assert _step(env, td, (0.0, 1.0)).get("reward").item() == 0.0
+
+
+@pytest.mark.parametrize("reward,message", [
+    ({"kind": "dense"}, "env.reward.kind: unknown reward 'dense'; known: ['crowdnav', 'sgd3qn']"),
+    ({"progress": -0.2}, "env.reward.progress: must be a non-negative number, got -0.2"),
+    ({"success": "big"}, "env.reward.success: must be a number"),
+    ({"bonus": 1.0}, "env.reward.bonus: unknown key"),
+])
+def test_bad_rewards_fail_in_one_line(reward, message):
+    with pytest.raises(ConfigError) as err:
+        EnvConfig.from_dict({"reward": reward})
+    assert str(err.value).startswith(message) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("override,message", [
+    ({"reward": {"kind": "dense"}}, "algorithm.reward.kind: unknown reward 'dense'"),
+    ({"reward": {"progress": -1}}, "algorithm.reward.progress: must be a non-negative number"),
+    ({"sim_experience": 5}, "algorithm.sim_experience: simulated experience trains Q(s, a) of a Q-network"),
+    ({"sim_experience": -1}, "algorithm.sim_experience: must be an integer >= 0"),
+    ({"min_target_copies": 0}, "algorithm.min_target_copies: must be an integer >= 1"),
+    ({"rl_optimizer": "rmsprop"}, "algorithm.rl_optimizer: unknown optimizer 'rmsprop'"),
+])
+def test_bad_recipe_keys_fail_in_one_line(override, message):
+    with pytest.raises(ConfigError) as err:
+        algorithm_config({"name": "deep_v", **override})
+    assert str(err.value).startswith(message) and "\n" not in str(err.value)
+
+
+def test_sgdqn_trains_on_its_reward_and_is_validated_on_the_spec_reward():
+    """The SG-DQN schedule names SG-D3QN's reward: collection and the planner's estimate use it, validation
+    and test pay the env's own, so every method's metrics mean the same."""
+    cfg = train_config(compose_cfg("model=sgdqn"))
+    assert dataclasses.asdict(cfg.algorithm.train_reward) == {**dataclasses.asdict(RewardConfig()), **SGD3QN}
+    assert cfg.algorithm.sim_experience == 5
+    assert train_env_config(cfg).reward.kind == "sgd3qn"
+    assert eval_env_config(cfg).reward == RewardConfig()
+    actor = make_actor(cfg, torch.nn.Identity(), CrowdNavEnv(train_env_config(cfg), batch_size=1))
+    assert (actor.params.reward_kind, actor.params.reward_progress) == ("sgd3qn", 0.2)
+    default = train_config(compose_cfg("model=astg"))
+    assert default.algorithm.train_reward is None and train_env_config(default) is default.env
+
+
+# ---------------------------------------------------------------- simulated experience
+def test_simulated_experience_against_a_hand_computed_batch():
+    """One stored transition: robot at (0, −4), a static human at (0, −3.3) ahead (body gap 0.1). The top-2
+    actions by Q are 'up at 1 m/s' and 'left at 1 m/s'; each moves the robot from s for one step with the
+    stored next humans, rewarded and terminated by the training reward (SG-D3QN's)."""
+    env, td = _env(SGD3QN, n_humans=1)
+    place_humans(td, [[0.0, -3.3]], static=[True])
+    up, left = action_index(env, (0.0, 1.0)), action_index(env, (-1.0, 0.0))
+    stepped = td.clone()
+    stepped.set("action", torch.tensor([action_index(env, (1.0, 0.0))]))
+    batch = env.step(stepped)  # the action taken: right; s' holds where the humans really went
+    q = torch.zeros(1, env.actions.shape[0])
+    q[0, up], q[0, left] = 2.0, 1.0
+    sim = SimulatedExperience(env.actions, env.params, top_k=2)(batch, q)
+    assert sim.shape == (2,) and sim.get("action").tolist() == [up, left]
+    assert torch.allclose(sim.get(("next", "robot", "state"))[:, 0:2], torch.tensor([[0.0, -3.75], [-0.25, -4.0]]))
+    assert torch.equal(sim.get(("next", "humans", "state")), batch.get(("next", "humans", "state")).expand(2, 1, 5))
+    assert torch.equal(sim.get(("robot", "state")), batch.get(("robot", "state")).expand(2, 9))
+    assert torch.equal(sim.get(("next", "step_count")), torch.ones(2, 1, dtype=torch.int64))
+    assert sim.get(("next", "terminated")).squeeze(-1).tolist() == [True, False]
+    # up: gap 0.45 − 0.6 = −0.15, a collision, 0.25 m of progress; left: gap 0.1 (discomfort), progress 8 − √64.0625
+    up_reward = -0.25 + 0.2 * 0.25 + 1.0 * (-0.15 - 0.2)
+    left_reward = 0.2 * (8.0 - 64.0625 ** 0.5) + 1.0 * (0.1 - 0.2)
+    assert sim.get(("next", "reward")).squeeze(-1).tolist() == pytest.approx([up_reward, left_reward], abs=1e-5)
+
+
+def test_sgdqn_smoke_run_makes_the_second_update(tmp_path):
+    run_dir = tmp_path / "run"
+    summary = train(compose_cfg("experiment=smoke", "model=sgdqn", "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
+    keys = {line.split(",")[1] for line in (run_dir / "log.csv").read_text().splitlines()[1:]}
+    assert "train/sim_loss" in keys and summary["episodes"] == 8
+    cfg = train_config(compose_cfg("experiment=smoke", "model=sgdqn"))
+    assert isinstance(make_simulated_experience(cfg, CrowdNavEnv(train_env_config(cfg), batch_size=1)),
+                      SimulatedExperience)
+    method = trained_method(str(run_dir))  # the suite's actor estimates SG-D3QN's reward, in an env paying the SPEC's
+    actor = method.make(CrowdNavEnv(EnvConfig.from_dict({"scenario": "train_mix"}), batch_size=1))
+    assert actor.params.reward_kind == "sgd3qn" and method.env_cfg.reward == RewardConfig()
+
+
+# ---------------------------------------------------------------- schedules
+def test_the_fast_schedule_gives_every_method_at_least_20_target_copies():
+    periods = {m: train_config(compose_cfg("experiment=fast", f"model={m}")).algorithm.target_period
+               for m in ("astg", "sarl", "rgl", "sgdqn")}
+    assert periods == {"astg": 50, "sarl": 50, "rgl": 65, "sgdqn": 65}  # 1300 episodes / 20 = 65
+    assert train_config(compose_cfg("model=rgl")).algorithm.target_period == 1000  # the SPEC schedules keep theirs
+
+
+def test_sgd_rl_optimizer_is_used(tmp_path):
+    run_dir = tmp_path / "run"
+    train(compose_cfg("experiment=smoke", "model=sarl", "algorithm.rl_optimizer=sgd", "algorithm.rl_momentum=0.5",
+                      "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
+    optim = load_checkpoint(run_dir / "last.pt")["optim"]
+    assert optim["param_groups"][0]["momentum"] == 0.5 and "momentum_buffer" in next(iter(optim["state"].values()))
+
+
+def test_configs_written_before_the_recipe_keys_resume_as_they_were_trained():
+    """A config.yaml without the new keys means what runs did before them (crowdnav reward, Adam, no floor, no
+    simulated experience), so it resumes; a key whose default changed still has to be there."""
+    data = compose_cfg("experiment=fast", "model=rgl")
+    for key in ("reward", "rl_optimizer", "rl_momentum", "min_target_copies", "sim_experience"):
+        del data["algorithm"][key]
+    del data["env"]["reward"]["kind"], data["env"]["reward"]["progress"]
+    cfg = train_config(data)
+    assert defaulted_keys(data, cfg) == [] and cfg.algorithm.target_period == 1000
+    del data["algorithm"]["il_optimizer"]
+    assert defaulted_keys(data, train_config(data)) == ["algorithm.il_optimizer"]
+
+
+def test_shipped_sgdqn_yaml_follows_sg_d3qn():
+    sgdqn = algorithm_config(read_yaml(CONFIG_DIR / "algorithm" / "sgdqn.yaml"))
+    assert sgdqn.reward == SGD3QN and sgdqn.sim_experience == 5 and not sgdqn.imitates
+    assert StepParams.from_config(EnvConfig(reward=sgdqn.train_reward)).reward_kind == "sgd3qn"
