@@ -191,3 +191,123 @@ def test_shipped_sgdqn_yaml_follows_sg_d3qn():
     sgdqn = algorithm_config(read_yaml(CONFIG_DIR / "algorithm" / "sgdqn.yaml"))
     assert sgdqn.reward == SGD3QN and sgdqn.sim_experience == 5 and not sgdqn.imitates
     assert StepParams.from_config(EnvConfig(reward=sgdqn.train_reward)).reward_kind == "sgd3qn"
+
+
+# ---------------------------------------------------------------- demonstrations kept in the buffer
+def _resume_args():
+    from tests.test_resume import ARGS
+    return [*ARGS, "algorithm.keep_demonstrations=true"]
+
+
+@pytest.mark.parametrize("buffer_size", [2000, 500], ids=["demonstrations-left", "overwritten"])
+def test_the_rebuilt_buffer_with_demonstrations_equals_the_stored_one(buffer_size, tmp_path):
+    """With the demonstrations first in the buffer, replaying the compact state gives the stored buffer
+    back: rows, fixed targets, length and write position, whether RL has overwritten them or not."""
+    from astg_rl.learning.factories import make_buffer, make_loss, make_value_net
+    from astg_rl.learning.imitation import collect_demonstrations
+    from astg_rl.learning.replay_log import RoundLog
+    from astg_rl.learning.target_cache import TargetCache
+    from astg_rl.learning.train import refill_buffer
+    from tests.test_resume import assert_same_tensors
+
+    run_dir = tmp_path / "run"
+    train(compose_cfg(*_resume_args(), "checkpoint_buffer=true", f"algorithm.buffer_size={buffer_size}",
+                      "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
+    state = load_checkpoint(run_dir / "last.pt")
+    cfg = train_config(state["config"])
+    log = RoundLog(cfg.algorithm.buffer_size, cfg.env_batch * cfg.env.max_steps)
+    log.load_state_dict(state["round_log"])
+    assert (log.first_round > 0) == (buffer_size == 500) and state["counters"]["demo_rows"] > 100
+    stored = state["buffer"]["_storage"]["_storage"]
+    demo = stored["demonstration"][:state["buffer"]["_storage"]["_len"]].squeeze(-1)
+    assert int(demo.sum()) == (state["counters"]["demo_rows"] if buffer_size == 2000 else 0)
+    loss = make_loss(cfg, make_value_net(cfg))
+    loss.load_state_dict(state["loss"])
+    collected = []
+
+    def demonstrations():
+        collected.append(1)
+        alg = cfg.algorithm
+        return collect_demonstrations(cfg.env, alg.il_episodes, loss.discount, batch_size=cfg.env_batch,
+                                      safety_space=alg.il_safety_space, phase="imitation", transitions=True)
+
+    buffer = make_buffer(cfg)
+    refill_buffer(cfg, buffer, log, state["counters"]["demo_rows"], demonstrations)
+    TargetCache(loss).refresh(buffer)
+    assert len(collected) == (buffer_size == 2000)  # collected again only while some are left
+    rebuilt = buffer.state_dict()
+    assert rebuilt["_writer"] == state["buffer"]["_writer"]
+    assert rebuilt["_storage"]["_len"] == state["buffer"]["_storage"]["_len"]
+    n = rebuilt["_storage"]["_len"]  # the rows past it are unwritten memory
+    assert_same_tensors(_rows(rebuilt["_storage"]["_storage"], n), _rows(stored, n), "rows")
+
+
+def _rows(storage, n):
+    """The first n rows of every tensor of a stored buffer's nested dict."""
+    if isinstance(storage, torch.Tensor):
+        return storage[:n]
+    return {key: _rows(value, n) for key, value in storage.items()}
+
+
+def test_a_run_keeping_demonstrations_resumes_exactly(tmp_path, monkeypatch):
+    from tests.test_resume import Crash, _between_rl_checkpoints, assert_same_tensors, log_rows, resume_cfg
+
+    straight, run_dir = tmp_path / "straight", tmp_path / "run"
+    train(compose_cfg(*_resume_args(), f"run_dir={straight}"), straight)
+    with monkeypatch.context() as patch:
+        _between_rl_checkpoints(patch)
+        with pytest.raises(Crash):
+            train(compose_cfg(*_resume_args(), f"run_dir={run_dir}"), run_dir)
+    train(resume_cfg(run_dir), run_dir, [f"resume={run_dir}"])
+    a, b = load_checkpoint(straight / "last.pt"), load_checkpoint(run_dir / "last.pt")
+    for key in ("model", "loss", "optim", "target_copy", "counters", "best", "rng", "actor_rng", "round_log"):
+        assert_same_tensors(a[key], b[key], key)
+    assert log_rows(straight) == log_rows(run_dir)
+
+
+def test_demonstration_rows_keep_their_monte_carlo_target():
+    """A kept demonstration is fitted to its return, not bootstrapped; an RL row is bootstrapped."""
+    from astg_rl.learning.losses import DeepVLoss
+    from astg_rl.learning.imitation import collect_demonstrations, demonstration_rows, mark_collected
+    from astg_rl.learning.factories import REPLAY_KEYS
+    from astg_rl.models.factory import make_model
+
+    env_cfg = EnvConfig.from_dict({"scenario": "circle_crossing", "n_dynamic": 2})
+    data = collect_demonstrations(env_cfg, 2, 0.9, batch_size=2, transitions=True)
+    rows = demonstration_rows(data, REPLAY_KEYS, capacity=10)
+    assert rows.shape == (10,) and torch.equal(rows.get("value_target"), data.get("value_target")[-10:])
+    env = CrowdNavEnv(env_cfg, batch_size=1)
+    taken = data.get("action")[:5]
+    assert torch.equal(taken, (env.actions[None] - env.actions[taken][:, None]).norm(dim=-1).argmin(-1))
+    loss = DeepVLoss(make_model({"name": "sarl"}, action_count=81), discount=0.9)
+    assert torch.equal(loss.td_target(rows), rows.get("value_target"))
+    rl = mark_collected(rows.clone())
+    assert not torch.equal(loss.td_target(rl), rows.get("value_target"))
+
+
+@pytest.mark.parametrize("override,message", [
+    (["algorithm.imitation=false"], "algorithm.keep_demonstrations: there are no demonstrations to keep without imitation"),
+])
+def test_keep_demonstrations_needs_imitation(override, message):
+    with pytest.raises(ConfigError) as err:
+        train_config(compose_cfg("algorithm.keep_demonstrations=true", *override))
+    assert str(err.value).startswith(message)
+
+
+def test_a_q_network_imitates_q_of_the_demonstrated_action():
+    """SG-DQN's imitation fits Q(s, a_demo), so the advantage head moves; V-networks fit V(s)."""
+    from astg_rl.learning.imitation import collect_demonstrations, fit_imitation
+    from astg_rl.models.factory import make_model
+
+    env_cfg = EnvConfig.from_dict({"scenario": "circle_crossing", "n_dynamic": 2})
+    data = collect_demonstrations(env_cfg, 2, 0.9, batch_size=2)
+    torch.manual_seed(0)
+    net = make_model({"name": "sgdqn"}, action_count=81)
+    advantage = [p.clone() for n, p in net.named_parameters() if "advantage" in n]
+    assert advantage
+    fit_imitation(net, data, epochs=3, lr=0.01, batch_size=16, seed=0, q_network=True)
+    moved = [p for n, p in net.named_parameters() if "advantage" in n]
+    assert any(not torch.equal(a, b) for a, b in zip(advantage, moved))
+    q = net(data.clone(False)).get("action_value").gather(-1, data.get("action").unsqueeze(-1))
+    before = torch.nn.functional.mse_loss(torch.zeros_like(q), data.get("value_target"))
+    assert torch.nn.functional.mse_loss(q, data.get("value_target")) < before

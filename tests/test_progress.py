@@ -66,3 +66,13 @@ def test_the_summary_row_picks_the_best_validation_as_the_trainer_does(tmp_path,
     assert progress_main([str(run), "--summary"]) == 0
     line = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| run |")][-1]
     assert line == "| run | 300 | 16.5 | 1.00 / 12.00 (300, 16.5) | 1.00 / 12.00 | 0.97 / 0.03 / 0.00, – (200) |"
+
+
+def test_runs_sharing_a_folder_name_need_their_own_labels(tmp_path, capsys):
+    """Two folders both named rgl-s0 (shipped and candidate) would give one row: refused, naming it."""
+    a, b = write_log(tmp_path / "a" / "rgl-s0"), write_log(tmp_path / "b" / "rgl-s0")
+    assert progress_main([str(a), str(b), "--summary"]) == 2
+    assert "runs share the label(s) ['rgl-s0']" in capsys.readouterr().err
+    assert progress_main([str(a), str(b), "--summary", "--labels", "shipped", "candidate"]) == 0
+    text = capsys.readouterr().out
+    assert "| shipped |" in text and "| candidate |" in text

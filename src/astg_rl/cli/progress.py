@@ -39,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     labels = args.labels or [Path(r).name for r in args.runs]
     if len(labels) != len(args.runs):
         raise ConfigError(f"--labels: {len(labels)} labels for {len(args.runs)} runs")
+    repeated = sorted({label for label in labels if labels.count(label) > 1})
+    if repeated:  # one row per label: a repeated one would hide a run
+        raise ConfigError(f"--labels: runs share the label(s) {repeated}; give each run its own with --labels")
     if args.minutes is not None and args.minutes <= 0:
         raise ConfigError(f"--minutes: must be > 0, got {args.minutes}")
     if args.out:

@@ -53,6 +53,7 @@ class DeepVConfig:
     il_optimizer: str = "sgd"  # imitation's optimizer: sgd with il_momentum (CrowdNav's), or adam
     il_momentum: float = 0.9  # SGD momentum of imitation (il_optimizer: sgd)
     il_safety_space: float = 0.15  # the demonstrator's safety space (m)
+    keep_demonstrations: bool = False  # RL starts with the demonstrations in the buffer, on their fixed returns (CrowdNav)
     rl_episodes: int = 10000  # reinforcement-learning episodes
     reward: dict | None = None  # the training reward (env.reward keys: kind, ...); null: the env's own (SPEC §1.4)
     lr: float = 0.001  # learning rate of RL
@@ -85,6 +86,9 @@ class DeepVConfig:
         if self.min_target_copies is not None:
             check_int_at_least("algorithm.min_target_copies", self.min_target_copies, 1)
         check_int_at_least("algorithm.sim_experience", self.sim_experience, 0)
+        if self.keep_demonstrations and not self.imitates:
+            raise ConfigError("algorithm.keep_demonstrations: there are no demonstrations to keep without imitation "
+                              f"(imitation: {self.imitation}, il_episodes: {self.il_episodes})")
         if self.sim_experience and not self.q_network:
             raise ConfigError(f"algorithm.sim_experience: simulated experience trains Q(s, a) of a Q-network "
                               f"(algorithm double_dqn); {self.name} learns V(s)")

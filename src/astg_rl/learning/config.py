@@ -157,6 +157,7 @@ def _key_paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
 DEFAULT_WHEN_ABSENT = frozenset({
     "env.reward.kind", "env.reward.progress", "algorithm.reward", "algorithm.rl_optimizer",
     "algorithm.rl_momentum", "algorithm.min_target_copies", "algorithm.sim_experience",
+    "algorithm.keep_demonstrations",
 })
 
 

@@ -18,10 +18,10 @@ from torchrl.envs.utils import step_mdp
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS
+from astg_rl.learning.losses import DEMONSTRATION, VALUE_TARGET
 from astg_rl.policies.baselines import make_baseline
 from astg_rl.tdutils import module_device
 
-VALUE_TARGET = "value_target"  # [N, 1]
 
 
 def discounted_returns(reward: torch.Tensor, done: torch.Tensor, discount: float) -> torch.Tensor:
@@ -34,19 +34,26 @@ def discounted_returns(reward: torch.Tensor, done: torch.Tensor, discount: float
     return out
 
 
+NEXT_KEYS = [("next", *((k,) if isinstance(k, str) else k)) for k in OBSERVATION_KEYS]
+
+
 @torch.no_grad()
 def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, batch_size: int = 32,
-                           safety_space: float = 0.15, first_episode: int = 0, phase: str = "train") -> TensorDict:
+                           safety_space: float = 0.15, first_episode: int = 0, phase: str = "train",
+                           transitions: bool = False) -> TensorDict:
     """States of the first ``num_episodes`` ORCA-robot episodes that end in success or collision.
 
     The worlds are episodes ``first_episode, first_episode + 1, ...`` of ``phase``, run ``batch_size``
     at a time, each to its end (finished worlds idle until the batch is done), so the data do not
-    depend on ``batch_size``. Returns a flat TensorDict [N] of OBSERVATION_KEYS, "value_target" and "episode",
-    ordered by episode and time.
+    depend on ``batch_size``. Returns a flat TensorDict [N] of OBSERVATION_KEYS, "value_target",
+    "episode" and "action" (the discrete action nearest to the demonstrator's velocity, for a
+    Q-network's imitation), ordered by episode and time; with ``transitions`` also what followed each
+    state (("next", ·) observation, "reward", "terminated"), to store them in a replay buffer.
     """
     demo_cfg = EnvConfig.from_dict({**dataclasses.asdict(cfg), "action_mode": "continuous"})
     env = CrowdNavEnv(demo_cfg, batch_size=batch_size, phase=phase)
     policy = make_baseline("orca", demo_cfg, safety_space=safety_space)
+    followed = [*NEXT_KEYS, ("next", "reward"), ("next", "terminated")] if transitions else [("next", "reward")]
     kept: list[TensorDict] = []
     next_episode = first_episode
     while len(kept) < num_episodes:
@@ -55,8 +62,10 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
         steps, finished = [], torch.zeros(batch_size, dtype=torch.bool)
         while not finished.all():
             stepped = env.step(policy(td))
-            steps.append(stepped.select(*OBSERVATION_KEYS, ("info", "episode"), ("next", "reward"), ("next", "done"),
-                                        ("next", "info", "event")).clone())
+            step = stepped.select(*OBSERVATION_KEYS, ("info", "episode"), ("next", "done"), ("next", "info", "event"),
+                                  *followed).clone()
+            step.set("action", nearest_action(env.actions, stepped.get("action")))
+            steps.append(step)
             finished |= stepped.get(("next", "done")).squeeze(-1)
             td = step_mdp(stepped)
         chunk = torch.stack(steps, dim=1)  # [B, T]
@@ -67,7 +76,7 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
             end = int(length[b]) - 1
             if int(chunk.get(("next", "info", "event"))[b, end]) not in (EVENT_SUCCESS, EVENT_COLLISION):
                 continue
-            part = chunk[b, : end + 1].select(*OBSERVATION_KEYS).clone()
+            part = chunk[b, : end + 1].select(*OBSERVATION_KEYS, "action", *(followed if transitions else ())).clone()
             part.set(VALUE_TARGET, values[b, : end + 1].unsqueeze(-1))
             part.set("episode", chunk.get(("info", "episode"))[b, : end + 1])
             kept.append(part)
@@ -76,14 +85,36 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
     return torch.cat(kept)
 
 
+def nearest_action(actions: torch.Tensor, velocity: torch.Tensor) -> torch.Tensor:
+    """The index of the action-table row [A, 2] nearest to each velocity [B, 2]: [B] int64."""
+    return (actions.unsqueeze(0) - velocity.unsqueeze(-2)).norm(dim=-1).argmin(dim=-1)
+
+
+def demonstration_rows(data: TensorDict, keys, capacity: int) -> TensorDict:
+    """Demonstrations (collected with ``transitions``) as replay rows (``keys``), each with its fixed
+    Monte-Carlo target: "value_target" and DEMONSTRATION true. The last ``capacity`` of them, what a
+    buffer of that size keeps (CrowdNav keeps them in its replay memory until RL overwrites them)."""
+    rows = data[-capacity:].select(*keys, VALUE_TARGET).clone()
+    rows.set(DEMONSTRATION, torch.ones(rows.shape[0], 1, dtype=torch.bool))
+    return rows
+
+
+def mark_collected(rows: TensorDict) -> TensorDict:
+    """RL transitions in a buffer that also holds demonstrations: no fixed target (their TD target)."""
+    rows.set(VALUE_TARGET, torch.zeros(rows.shape[0], 1))
+    rows.set(DEMONSTRATION, torch.zeros(rows.shape[0], 1, dtype=torch.bool))
+    return rows
+
+
 IL_OPTIMIZERS = ("adam", "sgd")  # imitation's optimizers (algorithm.il_optimizer)
 
 
 def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_size: int, seed: int,
                   on_epoch: Callable[[int, float], None] | None = None, optimizer: str = "sgd",
-                  momentum: float = 0.9) -> None:
+                  momentum: float = 0.9, q_network: bool = False) -> None:
     """Fits ``value_net``'s "state_value" to the demonstrations' "value_target" (MSE; SGD with
-    ``momentum``, or Adam).
+    ``momentum``, or Adam); a Q-network (``q_network``) fits Q(s, a_demo) ("action_value" at the
+    demonstration's "action"), as SG-D3QN's imitation loss does, so its advantage head learns too.
 
     The batches of each epoch are a permutation drawn from a generator seeded with ``seed``, so the fit
     is reproducible; ``on_epoch(epoch, mean_loss)`` is called after every epoch (1-based). The
@@ -104,7 +135,10 @@ def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_siz
         total = 0.0
         for i in range(0, n, batch_size):
             part = data[order[i:i + batch_size].to(device)]
-            loss = torch.nn.functional.mse_loss(value_net(part.clone(False)).get("state_value"), part.get(VALUE_TARGET))
+            out = value_net(part.clone(False))
+            predicted = (out.get("action_value").gather(-1, part.get("action").unsqueeze(-1)) if q_network
+                         else out.get("state_value"))
+            loss = torch.nn.functional.mse_loss(predicted, part.get(VALUE_TARGET))
             optim.zero_grad()
             loss.backward()
             optim.step()

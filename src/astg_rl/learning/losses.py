@@ -6,6 +6,9 @@
 * :class:`DoubleDQNLoss` — SG-DQN: y = r + γ̄·Q_target(s', argmax_a Q(s', a))·(1 − terminated); MSE on
   Q(s, a).
 
+Demonstrations kept in the buffer (``algorithm.keep_demonstrations``) keep their Monte-Carlo return as a
+fixed target, as in CrowdNav's replay memory (:func:`with_fixed_targets`).
+
 Between two target copies the target network is constant, so its output at s' is computed once per
 copy for the whole buffer and for new transitions as they are stored (:mod:`astg_rl.learning.target_cache`),
 not on every sampled batch; a batch without the cached entry computes it on the spot (same value).
@@ -30,6 +33,15 @@ from astg_rl.tdutils import module_device
 
 
 TARGET_OUTPUT = ("next", "target_output")  # the cached target-network output at s' (see TargetLoss.target_outputs)
+VALUE_TARGET = "value_target"  # [N, 1] a demonstration's Monte-Carlo return (imitation's target)
+DEMONSTRATION = "demonstration"  # [N, 1] bool: a replay row whose target is its fixed VALUE_TARGET
+
+
+def with_fixed_targets(batch: TensorDictBase, target: torch.Tensor) -> torch.Tensor:
+    """``target`` [N, 1], but the rows marked DEMONSTRATION take their fixed VALUE_TARGET (a buffer
+    without demonstrations has no such entry and is returned as it is)."""
+    fixed = batch.get(DEMONSTRATION, None)
+    return target if fixed is None else torch.where(fixed, batch.get(VALUE_TARGET).to(target.dtype), target)
 
 
 class TargetLoss(LossModule):
@@ -79,7 +91,7 @@ class DeepVLoss(TargetLoss):
         """r + γ̄·V_target(s')·(1 − terminated): [N, 1]."""
         next_value = self.cached_target(batch)
         not_terminal = (~batch.get(("next", "terminated"))).to(next_value.dtype)
-        return batch.get(("next", "reward")) + self.discount * next_value * not_terminal
+        return with_fixed_targets(batch, batch.get(("next", "reward")) + self.discount * next_value * not_terminal)
 
     def forward(self, batch: TensorDictBase) -> TensorDict:
         target = self.td_target(batch)
@@ -101,7 +113,7 @@ class DoubleDQNLoss(TargetLoss):
         best = self.value_network(nxt.clone(False)).get("action_value").argmax(-1, keepdim=True)
         q_next = self.cached_target(batch).gather(-1, best)
         not_terminal = (~batch.get(("next", "terminated"))).to(q_next.dtype)
-        return batch.get(("next", "reward")) + self.discount * q_next * not_terminal
+        return with_fixed_targets(batch, batch.get(("next", "reward")) + self.discount * q_next * not_terminal)
 
     def forward(self, batch: TensorDictBase) -> TensorDict:
         target = self.td_target(batch)

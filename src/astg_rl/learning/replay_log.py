@@ -11,7 +11,7 @@ equals the original bit for bit (tested), in seconds.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import torch
 from tensordict import TensorDictBase
@@ -85,18 +85,22 @@ class ReplayActions(TensorDictModuleBase):
         return td
 
 
-def rebuild_buffer(log: RoundLog, buffer, make_collector, replay_keys) -> None:
-    """Refills an empty ``buffer`` by replaying the logged rounds through ``make_collector(policy)``.
+def rebuild_buffer(log: RoundLog, buffer, make_collector, replay_keys, start_frame: int = 0,
+                   prepare: Callable[[TensorDictBase], TensorDictBase] | None = None) -> None:
+    """Refills ``buffer`` by replaying the logged rounds through ``make_collector(policy)``.
 
     Each round is written where it was: the writer starts at (frames before the oldest kept round)
-    mod capacity, so positions, length and cursor equal the original buffer's.
+    mod capacity, so positions, length and cursor equal the original buffer's. ``start_frame`` rows
+    were written before the first round (kept demonstrations, already back in the buffer while the
+    first round is still logged); ``prepare`` adds what the trainer adds to a round's rows before
+    storing them.
     """
     if not log.actions:
         return
     policy = ReplayActions()
     collector = make_collector(policy)
     writer = buffer._writer  # the round-robin position is part of what sampling sees
-    first_frame = log.first_round * log.frames_per_round
+    first_frame = start_frame + log.first_round * log.frames_per_round
     writer._cursor = first_frame % log.capacity
     writer._write_count = first_frame
     try:
@@ -110,6 +114,7 @@ def rebuild_buffer(log: RoundLog, buffer, make_collector, replay_keys) -> None:
             logged = data.get("action")
             if not torch.equal(logged, actions.long().reshape(-1)):
                 raise CheckpointError("replay log: the replayed actions differ from the logged ones")
-            buffer.extend(data.select(*replay_keys).clone())
+            rows = data.select(*replay_keys).clone()
+            buffer.extend(rows if prepare is None else prepare(rows))
     finally:
         collector.shutdown()

@@ -26,11 +26,22 @@ from astg_rl.learning.factories import (
     REPLAY_KEYS, check_run_placement, eval_env_config, make_actor, make_buffer, make_collector, make_loss,
     make_optimizer, make_simulated_experience, make_target_copy, make_value_net, shutting_down, train_env_config,
 )
-from astg_rl.learning.imitation import collect_demonstrations, fit_imitation
+from astg_rl.learning.imitation import collect_demonstrations, demonstration_rows, fit_imitation, mark_collected
 from astg_rl.learning.logger import RunLogger
 from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
 from astg_rl.learning.target_cache import TargetCache
 from astg_rl.learning.run_folder import LAST, load_best_weights, prepare_run, restore, save_if_better, start_run
+
+
+def refill_buffer(cfg, buffer, round_log: RoundLog, demo_rows: int, demonstrations) -> None:
+    """Rebuilds the replay buffer of a compact checkpoint: the ``demo_rows`` kept demonstrations
+    (``demonstrations()`` collects them again) while the first RL round is still logged (so not all of
+    them are overwritten yet), then the logged rounds replayed where they were written."""
+    keep = cfg.algorithm.keep_demonstrations
+    if keep and demo_rows and round_log.first_round == 0:
+        buffer.extend(demonstration_rows(demonstrations(), REPLAY_KEYS, cfg.algorithm.buffer_size))
+    rebuild_buffer(round_log, buffer, lambda policy: make_collector(cfg, policy), REPLAY_KEYS,
+                   start_frame=demo_rows if keep else 0, prepare=mark_collected if keep else None)
 
 
 def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None = None) -> dict[str, Any]:
@@ -59,6 +70,12 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     cache = TargetCache(loss)  # the target network's output at s', per target copy
     counters = {"episodes": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
     best: dict[str, float] | None = None
+    keep_demos = alg.keep_demonstrations  # RL starts with the demonstrations in the buffer (CrowdNav)
+
+    def demonstrations():  # imitation's data: a function of the worlds, the same whenever collected
+        return collect_demonstrations(train_env_config(cfg), alg.il_episodes, loss.discount, batch_size=cfg.env_batch,
+                                      safety_space=alg.il_safety_space, phase="imitation", transitions=keep_demos)
+
     # built before any state is restored: building runs the actor once, which draws from its generator
     collector = make_collector(cfg, actor)
     sync = cfg.collector.backend == "sync"
@@ -72,7 +89,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
             if state["buffer"] is not None:
                 restore(buffer, state, "buffer", last)
             else:  # the compact state: replay the logged rounds through the env
-                rebuild_buffer(round_log, buffer, lambda policy: make_collector(cfg, policy), REPLAY_KEYS)
+                refill_buffer(cfg, buffer, round_log, state["counters"].get("demo_rows", 0), demonstrations)
             cache.refresh(buffer)
             counters, best = state["counters"], state["best"]
             restore(GlobalRNGState(), state, "rng", last)
@@ -97,13 +114,16 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
         # -- imitation: fit V to the ORCA demonstrator's Monte-Carlo returns, then copy the target
         if alg.imitates and not counters["il_done"]:
             start = time.perf_counter()
-            data = collect_demonstrations(train_env_config(cfg), alg.il_episodes, loss.discount, batch_size=cfg.env_batch,
-                                          safety_space=alg.il_safety_space, phase="imitation")
+            data = demonstrations()
             collect_s = time.perf_counter() - start
             fit_imitation(loss.value_network, data, alg.il_epochs, alg.il_lr, alg.batch_size, cfg.seed,
                           on_epoch=lambda epoch, mse: log.log({"train/il_loss": mse, "train/il_epoch": epoch}, step=0),
-                          optimizer=alg.il_optimizer, momentum=alg.il_momentum)
+                          optimizer=alg.il_optimizer, momentum=alg.il_momentum, q_network=alg.q_network)
             loss.copy_target()
+            if keep_demos:
+                rows = demonstration_rows(data, REPLAY_KEYS, alg.buffer_size)
+                buffer.extend(cache.annotate(rows))
+                counters["demo_rows"] = rows.shape[0]
             log.log({"time/il_collect_s": collect_s, "time/il_total_s": time.perf_counter() - start,
                      "train/il_transitions": data.shape[0]}, step=0)
             counters["il_done"] = True
@@ -132,7 +152,8 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
             if sync:
                 round_log.record(at_start, data.get("action"))
             data = data.reshape(-1)
-            buffer.extend(cache.annotate(data.select(*REPLAY_KEYS).clone()))
+            rows = data.select(*REPLAY_KEYS).clone()
+            buffer.extend(cache.annotate(mark_collected(rows) if keep_demos else rows))
             finished = data.get(("next", "done")).squeeze(-1)
             events = data.get(("next", "info", "event"))[finished]
             n_new = min(int(finished.sum()), alg.rl_episodes - counters["episodes"])

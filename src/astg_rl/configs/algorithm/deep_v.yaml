@@ -10,6 +10,7 @@ il_lr: 0.01                       # learning rate of imitation
 il_optimizer: sgd                 # imitation's optimizer: sgd with il_momentum (CrowdNav's; SPEC leaves it open), or adam
 il_momentum: 0.9                  # SGD momentum of imitation (il_optimizer: sgd)
 il_safety_space: 0.15             # the demonstrator's safety space (m); humans do not see the robot
+keep_demonstrations: false        # RL starts with the demonstrations in the buffer, on their fixed returns (CrowdNav)
 rl_episodes: 10000                # reinforcement-learning episodes
 reward: null                      # the training reward, as env.reward keys ({kind: sgd3qn, ...}); null: the env's own (SPEC §1.4)
 lr: 0.001                         # learning rate of RL
