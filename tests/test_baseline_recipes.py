@@ -311,3 +311,12 @@ def test_a_q_network_imitates_q_of_the_demonstrated_action():
     q = net(data.clone(False)).get("action_value").gather(-1, data.get("action").unsqueeze(-1))
     before = torch.nn.functional.mse_loss(torch.zeros_like(q), data.get("value_target"))
     assert torch.nn.functional.mse_loss(q, data.get("value_target")) < before
+
+
+def test_suite_jobs_stored_before_the_reward_keys_stay_valid_and_a_new_reward_is_a_new_job():
+    from astg_rl.eval.suite import env_key
+
+    default = env_key(EnvConfig())
+    assert "kind" not in default["reward"] and "progress" not in default["reward"]  # the key jobs were stored with
+    assert env_key(EnvConfig.from_dict({"reward": {"kind": "sgd3qn"}}))["reward"]["kind"] == "sgd3qn"
+    assert env_key(EnvConfig.from_dict({"reward": {"progress": 0.2}}))["reward"]["progress"] == 0.2

@@ -200,7 +200,21 @@ def job_key(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: 
             gamma: float) -> dict:
     """What one job's metrics depend on (see :mod:`astg_rl.eval.job_cache`)."""
     return {"code": CACHE_VERSION, "method": method.digest, "device": method.device,
-            "episodes": episodes, "gamma": gamma, "env": dataclasses.asdict(scenario_config(method, base, scenario, seed))}
+            "episodes": episodes, "gamma": gamma, "env": env_key(scenario_config(method, base, scenario, seed))}
+
+
+# env keys added after jobs were stored, with the value every earlier job ran with: left out of a key
+# while they hold it, so those jobs stay valid (the worlds and the metrics are the same)
+ENV_KEYS_ADDED = {("reward", "kind"): "crowdnav", ("reward", "progress"): 0.0}
+
+
+def env_key(cfg: EnvConfig) -> dict:
+    """An env config as a job's key: its fields, less :data:`ENV_KEYS_ADDED` at their old value."""
+    data = dataclasses.asdict(cfg)
+    for (section, key), old in ENV_KEYS_ADDED.items():
+        if data[section][key] == old:
+            del data[section][key]
+    return data
 
 
 def _evaluate_one(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: int, batch: int, seed: int,

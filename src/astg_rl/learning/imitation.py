@@ -64,7 +64,7 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
             stepped = env.step(policy(td))
             step = stepped.select(*OBSERVATION_KEYS, ("info", "episode"), ("next", "done"), ("next", "info", "event"),
                                   *followed).clone()
-            step.set("action", nearest_action(env.actions, stepped.get("action")))
+            step.set("action", nearest_action(env.actions, env.robot_velocity(stepped.get("action"))))  # as executed
             steps.append(step)
             finished |= stepped.get(("next", "done")).squeeze(-1)
             td = step_mdp(stepped)

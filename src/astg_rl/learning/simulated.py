@@ -10,7 +10,8 @@ relies on are corrected, not only the taken action's.
 
 One difference from the reference: its simulated transitions never terminate (it tests the reward
 estimator's ``info is ReachGoal()``, a fresh object, so always False); here a simulated collision or
-arrival terminates, as in the env.
+arrival terminates, as in the env; and a simulated step that is the episode's last pays the timeout's
+reward (the simulator's order of events), where the reference's reward estimate knows no time limit.
 """
 
 from __future__ import annotations
@@ -44,8 +45,9 @@ class SimulatedExperience:
         """Replay batch [N] and the online Q(s, ·) [N, A] -> simulated transitions [N·k], in the
         replay layout (observation, "action", ("next", ·) observation, "reward", "terminated"), the
         k transitions of a state next to each other, best action first."""
+        batch, q_values = batch.to(self.actions.device), q_values.to(self.actions.device).float()  # as the lookahead: on the CPU
         n, k = batch.shape[0], self.top_k
-        top = q_values.topk(k, dim=-1).indices.to(self.actions.device)  # [N, k]
+        top = q_values.topk(k, dim=-1).indices  # [N, k]
         robot = batch.get(("robot", "state")).unsqueeze(1)  # [N, 1, 9]
         robot_next = robot_next_state(robot, self.actions[top], self.params.time_step)  # [N, k, 9]
         humans = batch.get(("humans", "state"))

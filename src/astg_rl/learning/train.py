@@ -172,7 +172,7 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
                     optim.step()
                     losses.append(value.item())
                     if simulated is not None:  # SG-D3QN: a second step on the batch's top-k actions
-                        with autocast, torch.no_grad():
+                        with torch.no_grad():  # full precision: the top k are taken from it
                             q = loss.value_network(batch.clone(False)).get("action_value")
                         with autocast:
                             sim_value = loss(simulated(batch, q).to(loss.device)).get("loss_value")
