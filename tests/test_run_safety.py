@@ -283,3 +283,43 @@ def test_a_wandb_that_cannot_start_is_one_line_and_leaves_the_log(finished_run, 
     with pytest.raises(ConfigError, match=r"logger: wandb could not start \(could not reach api.wandb.ai\)$"):
         train(compose_cfg("model=rgl", "logger=wandb", "algorithm.rl_episodes=4", f"run_dir={run_dir}"), run_dir)
     assert not run_dir.exists()  # config.yaml taken back too
+
+
+# ------------------------------------------------------------------ one writer per folder
+HOLD = """
+import sys, time
+from pathlib import Path
+from astg_rl.learning.run_folder import hold_run_folder
+with hold_run_folder(Path(sys.argv[1])):
+    print("held", flush=True)
+    time.sleep(120)
+"""
+
+
+def test_a_second_process_on_a_held_run_folder_fails_at_once_and_touches_nothing(tmp_path):
+    """Issue #19: two astg-train on one folder. The holder's OS lock makes the second fail in one line
+    (fresh or resumed), leaving the folder as it was; kill -9 of the holder leaves no stale lock."""
+    import signal
+
+    folder = tmp_path / "run"
+    train(compose_cfg("experiment=smoke", "eval.episodes=0", f"run_dir={folder}"), folder)
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    holder = subprocess.Popen([sys.executable, "-c", HOLD, str(folder)], env=ENV, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(ConfigError) as err:
+            train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
+        assert str(err.value) == (f"run_dir: {str(folder)!r} is in use by another astg-train (pid {holder.pid}); "
+                                  f"wait for it to end or use another run_dir")
+        out = subprocess.run([*TRAIN, "experiment=smoke", f"run_dir={folder}"], env=ENV, capture_output=True,
+                             text=True, timeout=120)
+        lines = [line for line in out.stderr.splitlines() if line.strip()]
+        assert out.returncode == 2 and len(lines) == 1 and "is in use by another astg-train" in lines[0], out.stderr
+        after = {p.name: p.read_bytes() for p in folder.iterdir() if p.name != ".astg-train.lock"}
+        assert after == before
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    with pytest.raises(ConfigError, match="already holds a run"):  # the lock is gone with its holder
+        train(compose_cfg("experiment=smoke", f"run_dir={folder}"), folder)
+    assert {p.name for p in folder.iterdir()} - {".astg-train.lock"} == set(before)

@@ -12,6 +12,7 @@ corrupt checkpoint leaves the folder byte for byte as it was.
 
 from __future__ import annotations
 
+import os
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator, Mapping
@@ -22,12 +23,58 @@ from omegaconf.errors import OmegaConfBaseException
 
 from astg_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError
-from astg_rl.io import atomic_write, ensure_writable
+from astg_rl.io import WriteError, atomic_write, ensure_writable
 from astg_rl.learning.config import TrainConfig, defaulted_keys, train_config
 
 LAST, BEST, CONFIG, LOG, SUMMARY = "last.pt", "best.pt", "config.yaml", "log.csv", "summary.json"
+LOCK = ".astg-train.lock"  # flock-ed by the one process that writes the folder (see hold_run_folder)
 COMMAND = "command.txt"  # the astg-train command line that started the run
 RUN_FILES = (CONFIG, COMMAND, LAST, BEST, LOG, SUMMARY)
+
+
+@contextmanager
+def hold_run_folder(run_dir: Path) -> Iterator[None]:
+    """Holds ``run_dir`` for this process: one writer per run folder.
+
+    An OS lock (``flock``) on ``run_dir/.astg-train.lock`` is taken before anything is checked or
+    written; the kernel releases it when the process ends, however it ends (kill -9 leaves no stale
+    lock). A second ``astg-train`` on the same folder, fresh or resumed, raises ConfigError at once and
+    touches nothing. The lock file goes when the holder is done, and so do the folders made for it if
+    nothing else was written into them.
+    """
+    import fcntl
+
+    run_dir = Path(run_dir)
+    made, parent = [], run_dir.resolve()
+    while not parent.exists():
+        made.append(parent)
+        parent = parent.parent
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        fd = os.open(run_dir / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as err:
+        raise WriteError(f"{str(run_dir)!r} is not writable ({err.strerror or err})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        if os.fstat(fd).st_ino != os.stat(run_dir / LOCK).st_ino:  # its holder removed it as we opened it
+            raise BlockingIOError
+    except OSError:
+        holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+        os.close(fd)
+        raise ConfigError(f"run_dir: {str(run_dir)!r} is in use by another astg-train (pid {holder}); wait for "
+                          f"it to end or use another run_dir") from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, str(os.getpid()).encode(), 0)
+    try:
+        yield
+    finally:
+        (run_dir / LOCK).unlink(missing_ok=True)
+        os.close(fd)  # releases the lock
+        for folder in made:  # deepest first, while empty
+            try:
+                folder.rmdir()
+            except OSError:
+                break
 
 
 def prepare_run(raw: Mapping[str, Any], run_dir: Path,

@@ -30,7 +30,9 @@ from astg_rl.learning.imitation import collect_demonstrations, demonstration_row
 from astg_rl.learning.logger import RunLogger
 from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
 from astg_rl.learning.target_cache import TargetCache
-from astg_rl.learning.run_folder import LAST, load_best_weights, prepare_run, restore, save_if_better, start_run
+from astg_rl.learning.run_folder import (
+    LAST, hold_run_folder, load_best_weights, prepare_run, restore, save_if_better, start_run,
+)
 
 
 def refill_buffer(cfg, buffer, round_log: RoundLog, demo_rows: int, demonstrations) -> None:
@@ -45,10 +47,15 @@ def refill_buffer(cfg, buffer, round_log: RoundLog, demo_rows: int, demonstratio
 
 
 def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None = None) -> dict[str, Any]:
-    """Runs (or resumes) one training run in ``run_dir``; returns a summary with the test metrics."""
+    """Runs (or resumes) one training run in ``run_dir``; returns a summary with the test metrics.
+    The run holds its folder: a second one on the same folder fails at once, touching nothing."""
+    with hold_run_folder(Path(run_dir)):
+        return _train_held(config, Path(run_dir), overrides)
+
+
+def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None) -> dict[str, Any]:
     # -- config and run folder
     raw = OmegaConf.to_container(config, resolve=True) if isinstance(config, DictConfig) else dict(config)
-    run_dir = Path(run_dir)
     resolved, cfg, state = prepare_run(raw, run_dir, overrides or [])
     resolved_from_folder = bool(raw.get("resume"))
     torch.set_num_threads(cfg.threads)
