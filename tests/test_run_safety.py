@@ -323,3 +323,31 @@ def test_a_second_process_on_a_held_run_folder_fails_at_once_and_touches_nothing
     with pytest.raises(ConfigError, match="already holds a run"):  # the lock is gone with its holder
         train(compose_cfg("experiment=smoke", f"run_dir={folder}"), folder)
     assert {p.name for p in folder.iterdir()} - {".astg-train.lock"} == set(before)
+
+
+@pytest.mark.parametrize("args,message", [
+    (["experiment=quikstart"], "astg-train: experiment=quikstart: no such config; available: fast, quickstart, smoke"),
+    (["experiment=smoke", "run_dir="], "astg-train: run_dir: must name a folder, got ''"),
+])
+def test_a_misspelled_experiment_or_an_empty_run_dir_is_one_line(args, message, tmp_path):
+    """Issue #19 item 5: 'experiment=quikstart' used to start the full protocol silently, 'run_dir=' to
+    write a whole run into the current directory; both exit 2 in one line and write nothing."""
+    out = subprocess.run([*TRAIN, *args], env=ENV, capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert out.returncode == 2 and lines == [message], out.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_eval_refuses_a_safety_space_that_is_not_a_number(tmp_path, capsys):
+    assert eval_main(["--baselines", "orca", "--safety-space", "nan", "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.strip() == "astg-eval: --safety-space: must be a non-negative number, got nan"
+
+
+def test_an_empty_checkpoint_file_is_one_line(tmp_path):
+    """Issue #19 item 6: a 0-byte .pt crashed the error handler itself (the first line of an empty message)."""
+    empty = tmp_path / "best.pt"
+    empty.write_bytes(b"")
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(empty)
+    assert str(err.value).startswith(f"checkpoint {str(empty)!r} is corrupt or not a checkpoint (")
+    assert "\n" not in str(err.value)

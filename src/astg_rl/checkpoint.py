@@ -25,6 +25,11 @@ def save_checkpoint(path: Path | str, state: dict[str, Any]) -> None:
     atomic_write(str(path), lambda tmp: torch.save({"format": FORMAT, **state}, tmp))
 
 
+def _first_line(err: BaseException) -> str:
+    """The first line of an error's message (its type's name when the message is empty)."""
+    return (str(err).strip().splitlines() or [type(err).__name__])[0][:120]
+
+
 def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -> dict[str, Any]:
     """Loads a checkpoint; with ``expect``, checks that it was written under the same env, model,
     algorithm and seed."""
@@ -38,10 +43,10 @@ def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -
             raise CheckpointError(f"checkpoint {str(path)!r} holds objects other than tensors and plain containers; "
                                   f"refused (a checkpoint is loaded with weights_only=True, never as code)") from None
         raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or not a checkpoint "
-                              f"({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
+                              f"({type(err).__name__}: {_first_line(err)})") from None
     except Exception as err:  # torch raises several types for truncated or foreign files
         raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or not a checkpoint "
-                              f"({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
+                              f"({type(err).__name__}: {_first_line(err)})") from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {str(path)!r}: not an astg-rl checkpoint of format {FORMAT}")
     if expect is not None:

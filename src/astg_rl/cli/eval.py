@@ -26,7 +26,7 @@ import torch
 import yaml
 
 from astg_rl.cli import one_line_errors
-from astg_rl.config import ConfigError, check_device
+from astg_rl.config import ConfigError, check_device, check_non_negative
 from astg_rl.envs.config import load_env_config
 from astg_rl.envs.render import render_gif, render_png
 from astg_rl.eval.job_cache import JobCache
@@ -104,6 +104,7 @@ def _main(args: argparse.Namespace) -> int:
         raise ConfigError(f"--workers: must be >= 1, got {args.workers}")
     if args.render is not None and args.render < 0:
         raise ConfigError(f"--render: must be a test episode >= 0, got {args.render}")
+    check_non_negative("--safety-space", args.safety_space)  # nan or a negative margin would be silently wrong
     if args.render_only and args.render is None:
         raise ConfigError("--render-only: give the episode to render with --render EPISODE")
     scenarios = select_scenarios(args.scenarios)

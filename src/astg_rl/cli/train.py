@@ -42,6 +42,9 @@ def _hydra_main(cfg: DictConfig) -> None:
             if run_dir.is_dir() and not any(run_dir.iterdir()):
                 run_dir.rmdir()
         return
+    if not str(cfg.run_dir or "").strip():  # Path("") is the current directory: refused before any folder is held
+        print("astg-train: run_dir: must name a folder, got ''", file=sys.stderr)
+        sys.exit(2)
     code = _train(cfg, Path(cfg.run_dir), overrides, "astg-train")  # the trainer makes its folder itself
     if code:
         sys.exit(code)  # SystemExit passes through Hydra

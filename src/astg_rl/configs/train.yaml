@@ -5,7 +5,7 @@ defaults:
   - algorithm: ${model}           # training schedule; each model has its SPEC schedule
   - logger: csv                   # csv always; logger=wandb adds wandb (offline unless logger.mode=online)
   - _self_                        # this file's keys, over the groups above
-  - optional experiment: null     # presets such as experiment=quickstart (applied over this file)
+  - experiment: null              # presets such as experiment=quickstart (applied over this file); an unknown one fails
   - override hydra/job_logging: stdout  # log to the terminal, no empty train.log in the run folder
 
 seed: 0                           # seeds the worlds, the networks, exploration and sampling

@@ -102,6 +102,8 @@ class TrainConfig:
         check_int_at_least("env_batch", self.env_batch, 1)
         check_int_at_least("threads", self.threads, 1)
         check_int_at_least("checkpoint_every_episodes", self.checkpoint_every_episodes, 1)
+        if self.run_dir is not None and not self.run_dir.strip():  # '' would be the current directory
+            raise ConfigError("run_dir: must name a folder, got ''")
         self.collector.validate()
         check_device("device", self.device)
         if self.device != "cpu" and self.collector.backend != "sync":
