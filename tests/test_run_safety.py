@@ -351,3 +351,33 @@ def test_an_empty_checkpoint_file_is_one_line(tmp_path):
         load_checkpoint(empty)
     assert str(err.value).startswith(f"checkpoint {str(empty)!r} is corrupt or not a checkpoint (")
     assert "\n" not in str(err.value)
+
+
+def test_ctrl_c_is_one_line_saying_how_to_resume(tmp_path):
+    """Issue #19 item 9: Ctrl-C printed a 63-line traceback; now one line with the checkpoint's episode."""
+    import signal
+    import time
+
+    run_dir = tmp_path / "run"
+    proc = subprocess.Popen([*TRAIN, "experiment=smoke", "algorithm.rl_episodes=400", f"run_dir={run_dir}"],
+                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (run_dir / "last.pt").exists():
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    lines = [line for line in err.splitlines() if line.strip() and "[torchrl]" not in line]
+    assert proc.returncode == 130 and len(lines) == 1, err
+    assert lines[0].startswith("astg-train: interrupted; the last checkpoint is at ")
+    assert lines[0].endswith(f"continue exactly with astg-train resume={run_dir}")
+
+
+def test_holding_a_folder_removes_the_half_written_files_of_a_killed_writer(tmp_path):
+    from astg_rl.learning.run_folder import hold_run_folder
+
+    (tmp_path / ".tmp-abc123.pt").write_bytes(b"half")
+    (tmp_path / "log.csv").write_text("step,key,value,wall_s\n")
+    with hold_run_folder(tmp_path):
+        assert not (tmp_path / ".tmp-abc123.pt").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["log.csv"]

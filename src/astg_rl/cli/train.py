@@ -53,13 +53,38 @@ def _hydra_main(cfg: DictConfig) -> None:
 _FAILED_JOBS: list[int] = []
 
 
+EXIT_INTERRUPTED = 130  # the shell's code for a run ended by Ctrl-C (SIGINT)
+
+
 def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str) -> int:
     @one_line_errors(prog, extra=(OSError, OmegaConfBaseException))
     def run() -> int:
-        train(cfg, run_dir, overrides)
+        try:
+            train(cfg, run_dir, overrides)
+        except KeyboardInterrupt:  # the state on disk is exact: say where it stands, in one line
+            print(f"{prog}: interrupted; {interrupted_at(run_dir)}", file=sys.stderr)
+            return EXIT_INTERRUPTED
         return 0
 
     return run()
+
+
+def interrupted_at(run_dir: Path) -> str:
+    """Where an interrupted run can continue from: its last checkpoint's episode and the command."""
+    from astg_rl.checkpoint import CheckpointError, load_checkpoint
+    from astg_rl.learning.run_folder import CONFIG, LAST
+
+    if not (run_dir / CONFIG).exists():
+        return "nothing was written"
+    resume = f"astg-train resume={run_dir}"
+    try:
+        counters = load_checkpoint(run_dir / LAST)["counters"] if (run_dir / LAST).exists() else None
+    except CheckpointError:
+        counters = None
+    if counters is None:
+        return f"no checkpoint yet; {resume} starts it again"
+    where = f"RL episode {counters['episodes']}" if counters.get("il_done") else "imitation"
+    return f"the last checkpoint is at {where}; continue exactly with {resume}"
 
 
 def hydra_error_line(err: BaseException) -> str:

@@ -39,8 +39,9 @@ def hold_run_folder(run_dir: Path) -> Iterator[None]:
     An OS lock (``flock``) on ``run_dir/.astg-train.lock`` is taken before anything is checked or
     written; the kernel releases it when the process ends, however it ends (kill -9 leaves no stale
     lock). A second ``astg-train`` on the same folder, fresh or resumed, raises ConfigError at once and
-    touches nothing. The lock file goes when the holder is done, and so do the folders made for it if
-    nothing else was written into them.
+    touches nothing. The holder first removes the ``.tmp-*`` files that a writer killed mid-write left
+    (atomic writes go through them). The lock file goes when the holder is done, and so do the folders
+    made for it if nothing else was written into them.
     """
     import fcntl
 
@@ -65,6 +66,8 @@ def hold_run_folder(run_dir: Path) -> Iterator[None]:
                           f"it to end or use another run_dir") from None
     os.ftruncate(fd, 0)
     os.pwrite(fd, str(os.getpid()).encode(), 0)
+    for stale in run_dir.glob(".tmp-*"):  # half-written files of a writer killed mid-write (only a holder writes)
+        stale.unlink(missing_ok=True)
     try:
         yield
     finally:
