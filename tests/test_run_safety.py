@@ -381,3 +381,37 @@ def test_holding_a_folder_removes_the_half_written_files_of_a_killed_writer(tmp_
     with hold_run_folder(tmp_path):
         assert not (tmp_path / ".tmp-abc123.pt").exists()
     assert [p.name for p in tmp_path.iterdir()] == ["log.csv"]
+
+
+@pytest.mark.parametrize("args,message", [
+    (["algorithm.lr=1e12", "algorithm.il_lr=1e12"], "astg-train: training diverged: the imitation loss is "),
+    (["algorithm.lr=1e12"], "astg-train: training diverged: the RL loss is nan at update 2 (RL episode 0); "),
+])
+def test_a_diverging_run_stops_in_one_line_and_keeps_its_last_good_checkpoint(args, message, tmp_path):
+    """Issue #19 item 3: lr 1e12 used to log NaN losses, write a best.pt of NaN weights and exit 0."""
+    run_dir = tmp_path / "run"
+    out = subprocess.run([*TRAIN, "experiment=smoke", *args, f"run_dir={run_dir}"], env=ENV, capture_output=True,
+                         text=True, timeout=300)
+    lines = [line for line in out.stderr.splitlines() if line.strip() and "[torchrl]" not in line]
+    assert out.returncode == 2 and len(lines) == 1 and lines[0].startswith(message), out.stderr
+    assert not (run_dir / "best.pt").exists() and not (run_dir / "summary.json").exists()
+    if (run_dir / "last.pt").exists():  # the imitation checkpoint, before the first RL update: finite
+        load_checkpoint(run_dir / "last.pt")
+
+
+def test_a_checkpoint_with_non_finite_weights_is_refused(tmp_path, capsys):
+    from astg_rl.checkpoint import NonFiniteError
+
+    run_dir = tmp_path / "run"
+    train(compose_cfg("eval.episodes=0", f"run_dir={run_dir}"), run_dir)
+    state = torch.load(run_dir / "best.pt", weights_only=True)
+    name = next(iter(state["model"]))
+    with pytest.raises(NonFiniteError, match="training diverged: weights"):
+        save_checkpoint(run_dir / "bad.pt", {**state, "model": {**state["model"], name: state["model"][name] * float("nan")}})
+    assert not (run_dir / "bad.pt").exists()
+    state["model"][name] = state["model"][name] * float("nan")
+    torch.save(state, run_dir / "best.pt")  # written by hand, as a diverged run of older code left it
+    with pytest.raises(CheckpointError, match="are not finite"):
+        load_checkpoint(run_dir / "best.pt")
+    assert eval_main([str(run_dir), "--scenarios", "5", "--episodes", "2", "--out", str(tmp_path / "o")]) == 2
+    assert "are not finite (a diverged run); refused" in capsys.readouterr().err

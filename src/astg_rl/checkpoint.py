@@ -20,8 +20,25 @@ class CheckpointError(RuntimeError):
     """A checkpoint is missing, corrupt, of another format, or from a different config."""
 
 
+class NonFiniteError(RuntimeError):
+    """A loss or a network's weights are not finite numbers: the training diverged."""
+
+
+def non_finite_weights(weights: Any) -> list[str]:
+    """The names of the tensors of a state dict that hold a NaN or an infinity."""
+    if not isinstance(weights, dict):
+        return []
+    return [name for name, t in weights.items()
+            if isinstance(t, torch.Tensor) and t.is_floating_point() and not bool(torch.isfinite(t).all())]
+
+
 def save_checkpoint(path: Path | str, state: dict[str, Any]) -> None:
-    """torch.save through a temporary file and a rename: a kill leaves the old file or the new one."""
+    """torch.save through a temporary file and a rename: a kill leaves the old file or the new one.
+    Weights (``state["model"]``) that are not finite are refused: the previous file stays."""
+    bad = non_finite_weights(state.get("model"))
+    if bad:
+        raise NonFiniteError(f"training diverged: weights {bad[:3]} are not finite; {str(path)!r} was not "
+                             f"written (its previous version, if any, is intact)")
     atomic_write(str(path), lambda tmp: torch.save({"format": FORMAT, **state}, tmp))
 
 
@@ -49,6 +66,9 @@ def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -
                               f"({type(err).__name__}: {_first_line(err)})") from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {str(path)!r}: not an astg-rl checkpoint of format {FORMAT}")
+    bad = non_finite_weights(state.get("model"))
+    if bad:
+        raise CheckpointError(f"checkpoint {str(path)!r}: weights {bad[:3]} are not finite (a diverged run); refused")
     if expect is not None:
         want = OmegaConf.to_container(expect, resolve=True) if isinstance(expect, DictConfig) else expect
         have = state.get("config", {})

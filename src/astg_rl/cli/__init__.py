@@ -20,12 +20,12 @@ import functools
 import sys
 from typing import Callable
 
-from astg_rl.checkpoint import CheckpointError
+from astg_rl.checkpoint import CheckpointError, NonFiniteError
 from astg_rl.config import ConfigError
 from astg_rl.envs.scenarios import PlacementError
 from astg_rl.io import WriteError
 
-KNOWN_ERRORS = (ConfigError, CheckpointError, PlacementError, WriteError)
+KNOWN_ERRORS = (ConfigError, CheckpointError, NonFiniteError, PlacementError, WriteError)
 EXIT_BAD_INPUT = 2
 
 

@@ -9,12 +9,14 @@ that end in success or collision are kept (a timeout's return says little about 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Callable
 
 import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import step_mdp
 
+from astg_rl.checkpoint import NonFiniteError
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS
@@ -139,9 +141,13 @@ def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_siz
             predicted = (out.get("action_value").gather(-1, part.get("action").unsqueeze(-1)) if q_network
                          else out.get("state_value"))
             loss = torch.nn.functional.mse_loss(predicted, part.get(VALUE_TARGET))
+            mse = loss.item()
+            if not math.isfinite(mse):
+                raise NonFiniteError(f"training diverged: the imitation loss is {mse} in epoch {epoch + 1} "
+                                     f"(lower algorithm.il_lr?)")
             optim.zero_grad()
             loss.backward()
             optim.step()
-            total += loss.item() * min(batch_size, n - i)
+            total += mse * min(batch_size, n - i)
         if on_epoch is not None:
             on_epoch(epoch + 1, total / n)

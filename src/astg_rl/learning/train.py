@@ -6,6 +6,7 @@ between rounds holds everything the next round depends on: a resumed run continu
 
 from __future__ import annotations
 
+import math
 import shlex
 import time
 from pathlib import Path
@@ -16,7 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
-from astg_rl.checkpoint import save_checkpoint
+from astg_rl.checkpoint import NonFiniteError, save_checkpoint
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.eval.metrics import outcome_rates
 from astg_rl.eval.rollout import evaluate_policy
@@ -33,6 +34,16 @@ from astg_rl.learning.target_cache import TargetCache
 from astg_rl.learning.run_folder import (
     LAST, hold_run_folder, load_best_weights, prepare_run, restore, save_if_better, start_run,
 )
+
+
+def finite_loss(value: float, what: str, counters: dict) -> float:
+    """``value``, or NonFiniteError naming the update when it is NaN or infinite (before the step, so
+    the weights and every checkpoint on disk are the last good ones)."""
+    if not math.isfinite(value):
+        raise NonFiniteError(f"training diverged: the {what} is {value} at update {counters['updates'] + 1} "
+                             f"(RL episode {counters['episodes']}); last.pt holds the last checkpoint before it "
+                             f"(lower algorithm.lr?)")
+    return value
 
 
 def refill_buffer(cfg, buffer, round_log: RoundLog, demo_rows: int, demonstrations) -> None:
@@ -174,19 +185,19 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
                     batch = buffer.sample().to(loss.device)
                     with autocast:
                         value = loss(batch).get("loss_value")
+                    losses.append(finite_loss(value.item(), "RL loss", counters))
                     optim.zero_grad()
                     value.backward()
                     optim.step()
-                    losses.append(value.item())
                     if simulated is not None:  # SG-D3QN: a second step on the batch's top-k actions
                         with torch.no_grad():  # full precision: the top k are taken from it
                             q = loss.value_network(batch.clone(False)).get("action_value")
                         with autocast:
                             sim_value = loss(simulated(batch, q).to(loss.device)).get("loss_value")
+                        sim_losses.append(finite_loss(sim_value.item(), "simulated-experience loss", counters))
                         optim.zero_grad()
                         sim_value.backward()
                         optim.step()
-                        sim_losses.append(sim_value.item())
                     counters["updates"] += 1
                 counters["episodes"] += 1
                 if target_copy.step(counters["episodes"]):
