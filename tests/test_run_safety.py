@@ -415,3 +415,32 @@ def test_a_checkpoint_with_non_finite_weights_is_refused(tmp_path, capsys):
         load_checkpoint(run_dir / "best.pt")
     assert eval_main([str(run_dir), "--scenarios", "5", "--episodes", "2", "--out", str(tmp_path / "o")]) == 2
     assert "are not finite (a diverged run); refused" in capsys.readouterr().err
+
+
+def _finished_smoke_run(tmp_path):
+    folder = tmp_path / "run"
+    train(compose_cfg("eval.episodes=0", f"run_dir={folder}"), folder)
+    return folder
+
+
+def test_a_resume_refuses_environment_resolvers_and_yaml_aliases(tmp_path):
+    """Issue #19 items 11 and 13: ${oc.env:NAME} in a config.yaml was resolved on resume (and the secret
+    stored in last.pt); nested YAML aliases (an alias bomb) hung a resume at > 1 GB. Both are one line,
+    and the folder stays as it was."""
+    folder = _finished_smoke_run(tmp_path)
+    config = folder / "config.yaml"
+    text = config.read_text()
+    config.write_text(text.replace("project: astg-rl", "project: ${oc.env:HOME}"))
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    with pytest.raises(ConfigError) as err:
+        train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
+    assert str(err.value) == (f"resume: {str(config)!r} key 'logger.project' calls a resolver (${{oc.env:HOME}}); "
+                              f"a run config holds plain values")
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n" for p, c in zip("abcdefgh", "bcdefghi"))
+    config.write_text(text + bomb)
+    with pytest.raises(ConfigError, match=r"uses YAML aliases \(\*name\); a run config holds plain values"):
+        train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
+    config.write_text(text)
+    assert {p.name: p.read_bytes() for p in folder.iterdir() if p.name != "config.yaml"} == \
+        {k: v for k, v in before.items() if k != "config.yaml"}

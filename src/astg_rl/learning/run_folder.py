@@ -13,6 +13,7 @@ corrupt checkpoint leaves the folder byte for byte as it was.
 from __future__ import annotations
 
 import os
+import re
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator, Mapping
@@ -123,13 +124,45 @@ def read_config(run_dir: Path) -> dict[str, Any]:
     if not saved.is_file():
         raise ConfigError(f"resume: {str(run_dir)!r} is not a run folder (no config.yaml)")
     try:
-        data = OmegaConf.to_container(OmegaConf.load(saved), resolve=True)
+        if saved.stat().st_size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"resume: {str(saved)!r} is {saved.stat().st_size} bytes, more than a run config "
+                              f"({MAX_CONFIG_BYTES}); refused")
+        text = saved.read_text()
+        if any(isinstance(event, yaml.AliasEvent) for event in yaml.parse(text, Loader=yaml.SafeLoader)):
+            raise ConfigError(f"resume: {str(saved)!r} uses YAML aliases (*name); a run config holds plain values")
+        raw = OmegaConf.create(text)
+        resolver = _resolver_call(OmegaConf.to_container(raw, resolve=False))
+        if resolver is not None:  # e.g. ${oc.env:SECRET}: it would be resolved and stored in last.pt
+            raise ConfigError(f"resume: {str(saved)!r} key {resolver[0]!r} calls a resolver ({resolver[1]}); a run "
+                              f"config holds plain values")
+        data = OmegaConf.to_container(raw, resolve=True)
     except (OmegaConfBaseException, yaml.YAMLError, UnicodeDecodeError) as err:
         raise ConfigError(f"resume: {str(saved)!r} is not a readable config "
                           f"({str(err).strip().splitlines()[0][:120]})") from None
     if not isinstance(data, dict):
         raise ConfigError(f"resume: {str(saved)!r} is not a config mapping")
     return data
+
+
+MAX_CONFIG_BYTES = 1 << 20  # a run's config.yaml is a few kB
+_RESOLVER = re.compile(r"\$\{\s*[\w.]+\s*:")  # ${name:...}, a resolver call (oc.env, oc.decode, ...)
+
+
+def _resolver_call(node: Any, path: str = "") -> tuple[str, str] | None:
+    """(dotted key, the value) of the first string value of a config that calls a resolver, or None."""
+    if isinstance(node, Mapping):
+        for key, value in node.items():
+            found = _resolver_call(value, f"{path}{key}." if isinstance(value, (Mapping, list)) else f"{path}{key}")
+            if found:
+                return found
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            found = _resolver_call(value, f"{path}{i}")
+            if found:
+                return found
+    elif isinstance(node, str) and _RESOLVER.search(node):
+        return path.rstrip("."), node
+    return None
 
 
 @contextmanager
