@@ -444,3 +444,24 @@ def test_a_resume_refuses_environment_resolvers_and_yaml_aliases(tmp_path):
     config.write_text(text)
     assert {p.name: p.read_bytes() for p in folder.iterdir() if p.name != "config.yaml"} == \
         {k: v for k, v in before.items() if k != "config.yaml"}
+
+
+@pytest.mark.parametrize("edit,message", [
+    (lambda s: s.pop("logger"), "no 'logger' entry; it cannot be resumed"),
+    (lambda s: s["counters"].update(episodes="12"), "counters['episodes'] must be int, got str"),
+    (lambda s: s["counters"].pop("il_done"), "no counters['il_done']; it cannot be resumed"),
+    (lambda s: s.update(actor_rng=[1, 2]), "actor_rng must be Tensor, got list"),
+])
+def test_a_last_pt_that_cannot_be_resumed_is_refused_before_anything_is_written(edit, message, tmp_path):
+    """Issue #19 item 2: a last.pt without its logger entry restarted log.csv (losing every row); wrong
+    counter types failed with a traceback after log.csv had changed. The whole state is checked first."""
+    folder = tmp_path / "run"
+    train(compose_cfg("eval.episodes=0", f"run_dir={folder}"), folder)
+    state = torch.load(folder / "last.pt", weights_only=True)
+    edit(state)
+    torch.save(state, folder / "last.pt")
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    with pytest.raises(CheckpointError) as err:
+        train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
+    assert str(err.value) == f"checkpoint {str(folder / 'last.pt')!r}: {message}"
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before

@@ -18,6 +18,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator, Mapping
 
+import torch
 import yaml
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -105,6 +106,8 @@ def prepare_run(raw: Mapping[str, Any], run_dir: Path,
                               f"add each with the value the run was trained with")
         ensure_writable(str(run_dir))
         state = load_checkpoint(run_dir / LAST, expect=resolved) if (run_dir / LAST).exists() else None
+        if state is not None:
+            check_resume_state(state, run_dir / LAST)
         if (run_dir / BEST).exists():
             load_checkpoint(run_dir / BEST, expect=resolved)  # the final test needs it: fail now, not then
         return resolved, cfg, state
@@ -116,6 +119,35 @@ def prepare_run(raw: Mapping[str, Any], run_dir: Path,
                           f"use resume={run_dir} to continue it, or another run_dir")
     ensure_writable(str(run_dir))
     return resolved, cfg, None
+
+
+# what a resume reads of last.pt: key -> the types its value may have (None: may be null)
+RESUME_STATE = {"model": (dict,), "loss": (dict,), "optim": (dict,), "target_copy": (dict,), "round_log": (dict,),
+                "buffer": (dict, None), "counters": (dict,), "best": (dict, None), "rng": (dict,),
+                "actor_rng": (torch.Tensor,), "env_counters": (dict, None), "logger": (dict,)}
+COUNTERS = {"episodes": (int,), "updates": (int,), "il_done": (bool,), "collect_s": (int, float),
+            "update_s": (int, float)}
+
+
+def check_resume_state(state: Mapping[str, Any], path: Path) -> None:
+    """Raises CheckpointError naming the first entry of a last.pt that a resume cannot use (missing, or
+    of the wrong type), before anything in the folder is written."""
+    def check(where: str, value: Any, types: tuple) -> None:
+        if not (value is None and None in types) and not isinstance(value, tuple(t for t in types if t)):
+            names = " or ".join("null" if t is None else t.__name__ for t in types)
+            raise CheckpointError(f"checkpoint {str(path)!r}: {where} must be {names}, got {type(value).__name__}")
+
+    for key, types in RESUME_STATE.items():
+        if key not in state:
+            raise CheckpointError(f"checkpoint {str(path)!r}: no {key!r} entry; it cannot be resumed")
+        check(key, state[key], types)
+    for key, types in COUNTERS.items():
+        if key not in state["counters"]:
+            raise CheckpointError(f"checkpoint {str(path)!r}: no counters[{key!r}]; it cannot be resumed")
+        value = state["counters"][key]
+        check(f"counters[{key!r}]", value, types)
+        if types == (int,) and (isinstance(value, bool) or value < 0):
+            raise CheckpointError(f"checkpoint {str(path)!r}: counters[{key!r}] must be >= 0, got {value!r}")
 
 
 def read_config(run_dir: Path) -> dict[str, Any]:
