@@ -465,3 +465,20 @@ def test_a_last_pt_that_cannot_be_resumed_is_refused_before_anything_is_written(
         train(compose_cfg(f"resume={folder}"), folder, [f"resume={folder}"])
     assert str(err.value) == f"checkpoint {str(folder / 'last.pt')!r}: {message}"
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+
+
+@pytest.mark.parametrize("edit,message", [
+    (lambda s: s.pop("config"), "no 'config' or 'model' entry; not a trained run's checkpoint"),
+    (lambda s: s["config"]["algorithm"].update(gamma="abc"), "its config is not valid (algorithm.gamma: must lie in (0, 1]"),
+    (lambda s: s["model"].update({k: v[:1] for k, v in list(s["model"].items())[:1]}), "its weights do not fit its model ("),
+])
+def test_eval_refuses_a_checkpoint_it_cannot_act_with_in_one_line(edit, message, tmp_path, capsys):
+    """Issue #19 item 8: astg-eval on a checkpoint without config, with gamma 'abc' or with wrong tensor
+    shapes crashed with a traceback."""
+    folder = _finished_smoke_run(tmp_path)
+    state = torch.load(folder / "best.pt", weights_only=True)
+    edit(state)
+    torch.save(state, folder / "best.pt")
+    assert eval_main([str(folder), "--scenarios", "5", "--episodes", "2", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"astg-eval: checkpoint {str(folder / 'best.pt')!r}: {message}") and "\n" not in err

@@ -11,7 +11,7 @@ import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import torch
 from tensordict import TensorDictBase
@@ -19,15 +19,15 @@ from tqdm import tqdm
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from astg_rl.checkpoint import load_checkpoint
-from astg_rl.config import ConfigError
+from astg_rl.checkpoint import CheckpointError, load_checkpoint
+from astg_rl.config import ConfigError, check_in_unit_interval, check_int_at_least, check_one_of
 from astg_rl.envs.config import EnvConfig, RewardConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
 from astg_rl.eval.rollout import evaluate_policy
-from astg_rl.models.factory import make_model
+from astg_rl.models.factory import make_model, model_config
 from astg_rl.policies.baselines import BASELINES, make_baseline
-from astg_rl.policies.lookahead import LookaheadActor, to_device
+from astg_rl.policies.lookahead import PLANNERS, LookaheadActor, to_device
 
 
 @dataclass(frozen=True)
@@ -104,9 +104,25 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
     else:
         ckpt = p
     state = load_checkpoint(ckpt)
+    if not isinstance(state.get("config"), Mapping) or not isinstance(state.get("model"), Mapping):
+        raise CheckpointError(f"checkpoint {str(ckpt)!r}: no 'config' or 'model' entry; not a trained run's checkpoint")
     cfg = state["config"]
-    base = EnvConfig.from_dict(cfg["env"])
-    model_cfg, alg = cfg["model"], cfg["algorithm"]
+    try:  # what acting needs of the config, typed and range-checked
+        base = EnvConfig.from_dict(cfg.get("env"))
+        model_cfg, alg = cfg.get("model"), cfg.get("algorithm")
+        model_config(model_cfg)
+        if not isinstance(alg, Mapping):
+            raise ConfigError("algorithm: missing section")
+        check_in_unit_interval("algorithm.gamma", alg.get("gamma"), open_low=True)
+        check_one_of("algorithm.planner", alg.get("planner"), PLANNERS, "planner")
+        check_int_at_least("algorithm.top_k", alg.get("top_k"), 1)
+    except ConfigError as err:
+        raise CheckpointError(f"checkpoint {str(ckpt)!r}: its config is not valid ({err})") from None
+    try:  # the weights must fit the network its config describes: fail now, not in a worker
+        make_model(model_cfg, action_count=base.action_count).load_state_dict(state["model"])
+    except (RuntimeError, KeyError, TypeError) as err:
+        raise CheckpointError(f"checkpoint {str(ckpt)!r}: its weights do not fit its model "
+                              f"({(str(err).strip().splitlines() or [type(err).__name__])[0][:160]})") from None
     # the planner estimates the reward it was trained on; the suite's env pays (and reports) the SPEC's
     train_reward = None if alg.get("reward") is None else RewardConfig.from_dict(alg["reward"], "algorithm.reward")
     label = name or (p.name if p.is_dir() else f"{model_cfg['name']}:{p.stem}")
