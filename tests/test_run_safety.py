@@ -482,3 +482,35 @@ def test_eval_refuses_a_checkpoint_it_cannot_act_with_in_one_line(edit, message,
     assert eval_main([str(folder), "--scenarios", "5", "--episodes", "2", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"astg-eval: checkpoint {str(folder / 'best.pt')!r}: {message}") and "\n" not in err
+
+
+def test_eval_workers_die_with_their_parent(tmp_path):
+    """Issue #19 item 10: astg-eval --workers 2 killed with kill -9 left its two workers blocked forever."""
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())",
+                             "checkpoints/sarl-s0", "checkpoints/rgl-s0", "--baselines", "--scenarios", "15",
+                             "--episodes", "1000",
+                             "--workers", "2", "--no-progress", "--out", str(tmp_path / "o")],
+                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            cwd=Path(__file__).resolve().parents[1])  # jobs of minutes: the workers are busy
+
+    def children():
+        out = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True)
+        return [int(pid) for pid in out.stdout.split()]
+
+    deadline = time.time() + 60
+    while time.time() < deadline and len(children()) < 2:
+        time.sleep(0.2)
+    workers = children()
+    assert len(workers) >= 2
+    time.sleep(12.0)  # the workers have imported torch and are inside their jobs (an idle one exits on its own)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and any(Path(f"/proc/{pid}").exists() for pid in workers):
+        time.sleep(0.2)
+    alive = [pid for pid in workers if Path(f"/proc/{pid}").exists()
+             and "Z" not in Path(f"/proc/{pid}/stat").read_text().split()[2]]
+    assert alive == []

@@ -8,6 +8,8 @@ every scenario under one seed, so the worlds are identical across methods.
 from __future__ import annotations
 
 import dataclasses
+import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -188,7 +190,7 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(min(workers, len(todo)), mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=torch.set_num_threads, initargs=(1,)) as pool:
+                                 initializer=_init_worker, initargs=(os.getpid(),)) as pool:
             running = {pool.submit(_evaluate_job, (jobs[i][0].spec, base, jobs[i][1], episodes, batch, seed, gamma)): i
                        for i in todo}
             failure: BaseException | None = None
@@ -210,6 +212,20 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
     for (method, scenario), values in zip(jobs, metrics):
         results[method.name][scenario.label] = values
     return results
+
+
+def _init_worker(parent: int) -> None:
+    """A worker of the suite: one thread, and it dies with its parent (a kill -9 of ``astg-eval`` would
+    otherwise leave its workers blocked forever). Linux: the kernel sends SIGKILL when the parent ends."""
+    torch.set_num_threads(1)
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
 
 
 def job_key(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: int, seed: int,
