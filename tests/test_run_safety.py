@@ -514,3 +514,31 @@ def test_eval_workers_die_with_their_parent(tmp_path):
     alive = [pid for pid in workers if Path(f"/proc/{pid}").exists()
              and "Z" not in Path(f"/proc/{pid}/stat").read_text().split()[2]]
     assert alive == []
+
+
+def test_one_flipped_byte_in_a_checkpoint_is_refused(tmp_path):
+    """Issue #19 item 4: checkpoints carry a digest of their content, checked on load. A byte flipped in
+    a weight is refused; a flip anywhere else is refused too, or lands in the zip container's padding
+    and loads the very same content."""
+    from astg_rl.checkpoint import state_digest
+
+    folder = _finished_smoke_run(tmp_path)
+    data = bytearray((folder / "best.pt").read_bytes())
+    original = load_checkpoint(folder / "best.pt")
+    weight = next(t for t in original["model"].values() if t.numel() >= 64).numpy().tobytes()
+    at = data.find(weight[:64])
+    assert at > 0
+    flipped = bytearray(data)
+    flipped[at + 10] ^= 0x08
+    (folder / "bad.pt").write_bytes(flipped)
+    with pytest.raises(CheckpointError, match="does not match its digest"):
+        load_checkpoint(folder / "bad.pt")
+    for offset in range(0, len(data), max(1, len(data) // 200)):  # 200 places through the file
+        flipped = bytearray(data)
+        flipped[offset] ^= 0x08
+        (folder / "bad.pt").write_bytes(flipped)
+        try:
+            loaded = load_checkpoint(folder / "bad.pt")
+        except CheckpointError:
+            continue
+        assert state_digest(loaded) == state_digest(original), offset

@@ -281,3 +281,23 @@ def test_the_figures_draw_seed_means_and_paper_rows(tmp_path):
     for path in (plot_curves(beside_paper(ours, published()), str(tmp_path / "curves.png")),
                  plot_outcomes(ours, labels, str(tmp_path / "outcomes.png"))):
         assert Path(path).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and Path(path).stat().st_size > 10_000
+
+
+def test_an_edited_or_incomplete_job_file_is_run_again_not_trusted(tmp_path):
+    """Issue #19 item 4: a job file carries a digest of its key and metrics; one whose numbers were
+    edited, or without metrics (which crashed), is treated as absent."""
+    import json
+
+    from astg_rl.eval.job_cache import JobCache
+
+    cache = JobCache(tmp_path)
+    cache.put("astg", "5", {"k": 1}, {"success": 0.9, "t_weighted": float("nan")}, 10.0)
+    assert cache.get("astg", "5", {"k": 1})["success"] == 0.9
+    path = cache.path("astg", "5")
+    saved = json.loads(path.read_text())
+    path.write_text(json.dumps({**saved, "metrics": {**saved["metrics"], "success": 1.0}}))
+    assert cache.get("astg", "5", {"k": 1}) is None
+    path.write_text(json.dumps({k: v for k, v in saved.items() if k != "metrics"}))
+    assert cache.get("astg", "5", {"k": 1}) is None
+    path.write_text(json.dumps(saved))
+    assert cache.get("astg", "5", {"k": 1})["success"] == 0.9

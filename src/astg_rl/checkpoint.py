@@ -3,6 +3,7 @@ evaluation reads them)."""
 
 from __future__ import annotations
 
+import hashlib
 import pickle
 from pathlib import Path
 from typing import Any
@@ -39,7 +40,37 @@ def save_checkpoint(path: Path | str, state: dict[str, Any]) -> None:
     if bad:
         raise NonFiniteError(f"training diverged: weights {bad[:3]} are not finite; {str(path)!r} was not "
                              f"written (its previous version, if any, is intact)")
-    atomic_write(str(path), lambda tmp: torch.save({"format": FORMAT, **state}, tmp))
+    atomic_write(str(path), lambda tmp: torch.save({"format": FORMAT, **state, DIGEST: state_digest(state)}, tmp))
+
+
+DIGEST = "digest"  # sha256 of everything else in the checkpoint (checked on load; older files have none)
+
+
+def state_digest(state: Any) -> str:
+    """A sha256 over a checkpoint's content: every tensor's dtype, shape and bytes and every plain value,
+    in key order, so that one flipped byte anywhere in it shows."""
+    h = hashlib.sha256()
+
+    def feed(node: Any) -> None:
+        if isinstance(node, torch.Tensor):
+            t = node.detach().cpu().contiguous()
+            h.update(f"T{t.dtype}{tuple(t.shape)}".encode())
+            h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes() if t.numel() else b"")
+        elif isinstance(node, dict):
+            keys = sorted((k for k in node if node is not state or k not in ("format", DIGEST)), key=repr)
+            h.update(f"D{len(keys)}".encode())
+            for key in keys:
+                h.update(repr(key).encode())
+                feed(node[key])
+        elif isinstance(node, (list, tuple)):
+            h.update(f"L{len(node)}".encode())
+            for item in node:
+                feed(item)
+        else:
+            h.update(f"V{node!r}".encode())
+
+    feed(state)
+    return h.hexdigest()
 
 
 def _first_line(err: BaseException) -> str:
@@ -66,6 +97,10 @@ def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -
                               f"({type(err).__name__}: {_first_line(err)})") from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {str(path)!r}: not an astg-rl checkpoint of format {FORMAT}")
+    saved = state.pop(DIGEST, None)
+    if saved is not None and saved != state_digest(state):
+        raise CheckpointError(f"checkpoint {str(path)!r}: its content does not match its digest (the file was "
+                              f"changed or damaged after it was written); refused")
     bad = non_finite_weights(state.get("model"))
     if bad:
         raise CheckpointError(f"checkpoint {str(path)!r}: weights {bad[:3]} are not finite (a diverged run); refused")
