@@ -410,7 +410,8 @@ def test_a_checkpoint_with_non_finite_weights_is_refused(tmp_path, capsys):
         save_checkpoint(run_dir / "bad.pt", {**state, "model": {**state["model"], name: state["model"][name] * float("nan")}})
     assert not (run_dir / "bad.pt").exists()
     state["model"][name] = state["model"][name] * float("nan")
-    torch.save(state, run_dir / "best.pt")  # written by hand, as a diverged run of older code left it
+    state.pop("digest")  # written by hand, as a diverged run of older code (no digest) left it
+    torch.save(state, run_dir / "best.pt")
     with pytest.raises(CheckpointError, match="are not finite"):
         load_checkpoint(run_dir / "best.pt")
     assert eval_main([str(run_dir), "--scenarios", "5", "--episodes", "2", "--out", str(tmp_path / "o")]) == 2
@@ -459,6 +460,7 @@ def test_a_last_pt_that_cannot_be_resumed_is_refused_before_anything_is_written(
     train(compose_cfg("eval.episodes=0", f"run_dir={folder}"), folder)
     state = torch.load(folder / "last.pt", weights_only=True)
     edit(state)
+    state.pop("digest")  # a file of older code (no digest), or one whose digest was forged with it
     torch.save(state, folder / "last.pt")
     before = {p.name: p.read_bytes() for p in folder.iterdir()}
     with pytest.raises(CheckpointError) as err:
@@ -478,6 +480,7 @@ def test_eval_refuses_a_checkpoint_it_cannot_act_with_in_one_line(edit, message,
     folder = _finished_smoke_run(tmp_path)
     state = torch.load(folder / "best.pt", weights_only=True)
     edit(state)
+    state.pop("digest", None)  # a file of older code (no digest)
     torch.save(state, folder / "best.pt")
     assert eval_main([str(folder), "--scenarios", "5", "--episodes", "2", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
