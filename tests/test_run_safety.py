@@ -545,3 +545,30 @@ def test_one_flipped_byte_in_a_checkpoint_is_refused(tmp_path):
         except CheckpointError:
             continue
         assert state_digest(loaded) == state_digest(original), offset
+
+
+@pytest.mark.parametrize("override,message", [
+    ("env.time_limit=1e9", "env.time_limit: a collection round of 4 worlds × 4000000000 steps needs at least "),
+    ("algorithm.buffer_size=1000000000000", "algorithm.buffer_size: a replay buffer of 1000000000000 transitions needs "),
+    ("env.n_headings=1000000", "env.n_headings: the lookahead over 5000001 actions in 4 worlds needs at least "),
+    ("env.history=100000000", "env.history: a replay buffer of 2000 transitions with a window of 100000000 frames "),
+    ("seed=99999999999999999999", "seed: must be at most 9223372036854775807 (a 64-bit integer)"),
+])
+def test_values_that_would_exhaust_memory_are_refused_up_front(override, message, tmp_path):
+    """Issue #19 item 7: these passed validation and then exhausted memory or overflowed (one of them after
+    imitation, leaving a half-written folder); now they fail before anything is written."""
+    run_dir = tmp_path / "run"
+    with pytest.raises(ConfigError) as err:
+        train(compose_cfg(override, f"run_dir={run_dir}"), run_dir)
+    assert str(err.value).startswith(message) and "\n" not in str(err.value), str(err.value)
+    assert not run_dir.exists()
+
+
+def test_the_shipped_schedules_fit_a_small_machine():
+    """The memory check refuses nothing a shipped schedule needs, on a machine of 4 GiB."""
+    from astg_rl.learning.config import check_memory
+
+    for model in ("astg", "sarl", "rgl", "sgdqn"):
+        for extra in ([], ["experiment=fast"], ["env.n_dynamic=15", "env.n_static=0"]):
+            check_memory(train_config(OmegaConf.to_container(compose_cfg(f"model={model}", "~experiment", *extra),
+                                                             resolve=True)), available=4 * 2**30)

@@ -15,6 +15,7 @@ from omegaconf import OmegaConf
 
 from astg_rl.config import ConfigError, build_dataclass, check_device, check_int_at_least, check_one_of
 from astg_rl.envs.config import EnvConfig
+from astg_rl.envs.scenarios import SCENARIOS
 from astg_rl.learning.algorithms import DeepVConfig, algorithm_config
 from astg_rl.models.factory import model_config
 
@@ -140,7 +141,49 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
     if not isinstance(sections["algorithm"], Mapping):
         raise ConfigError("algorithm: expected a mapping of algorithm keys")
     cfg.algorithm = algorithm_config(sections["algorithm"])
+    check_memory(cfg)
     return cfg
+
+
+MAX_SEED = 2**63 - 1  # torch.manual_seed and the episode seeds take 64-bit integers
+
+
+def check_memory(cfg: TrainConfig, available: int | None = None) -> None:
+    """Refuses, naming the key, a run whose replay buffer, collection round or lookahead would need
+    more than half the machine's memory (``available`` bytes; default: its physical memory) — values that
+    pass every range check and then exhaust memory hours in (issue #19 item 7). The estimates are
+    lower bounds: float32 entries of one transition (s and s'), one round of env_batch × max_steps
+    steps, and the lookahead's [worlds, actions, humans] tensors."""
+    import os
+
+    if cfg.seed > MAX_SEED:
+        raise ConfigError(f"seed: must be at most {MAX_SEED} (a 64-bit integer), got {cfg.seed}")
+    if available is None:
+        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    env = cfg.env
+    humans = sum(SCENARIOS[env.scenario].counts(env))
+    target = env.action_count if cfg.algorithm.q_network else 1  # the cached target output per transition
+    worlds = max(cfg.env_batch, cfg.eval.batch)
+
+    def needs(history: int) -> dict[str, tuple[float, str]]:  # key to blame -> (bytes, what)
+        observation = 4 * (9 + humans * 5 * (1 + history) + 2) + 2 * humans  # robot, humans, window, flags
+        transition = 2 * observation + 16 + 4 * target  # s, s', action, reward, done, cached target
+        return {
+            "algorithm.buffer_size": (cfg.algorithm.buffer_size * transition,
+                                      f"a replay buffer of {cfg.algorithm.buffer_size} transitions"),
+            "env.time_limit": (cfg.env_batch * env.max_steps * transition,
+                               f"a collection round of {cfg.env_batch} worlds × {env.max_steps} steps"),
+            "env.n_headings": (worlds * env.action_count * (humans * 96 + observation),  # ~a dozen [B, A, N] temporaries
+                               f"the lookahead over {env.action_count} actions in {worlds} worlds"),
+        }
+
+    budget = available / 2  # the rest of the run (networks, optimizer, ORCA, Python) needs its share
+    key, (size, what) = max(needs(env.history).items(), key=lambda item: item[1][0])
+    if size > budget:
+        if env.history > 4 and max(v[0] for v in needs(4).values()) <= budget:  # the window is the cause
+            key, what = "env.history", f"{what} with a window of {env.history} frames"
+        raise ConfigError(f"{key}: {what} needs at least {size / 2**30:.1f} GiB, more than half of this "
+                          f"machine's {available / 2**30:.1f} GiB")
 
 
 def _key_paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
