@@ -212,7 +212,7 @@ def test_every_run_of_launch_fast_sh_ships_trained_to_the_end():
     """checkpoints/ holds exactly the ten runs that launch/fast.sh trains (issue #11), each finished."""
     import re
 
-    script = (Path(__file__).resolve().parents[1] / "launch" / "fast.sh").read_text()
+    script = (Path(__file__).resolve().parents[1] / "launch" / "train_runs.sh").read_text()
     runs = re.search(r"^runs=\((.*)\)$", script, re.MULTILINE).group(1).split()
     assert len(runs) == 10 and {"astg-s0", "sarl-s2", "sgdqn-s0"} <= set(runs)
     assert sorted(p.name for p in SHIPPED) == sorted(runs)

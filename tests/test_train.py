@@ -2,6 +2,7 @@
 
 import csv
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -192,19 +193,30 @@ def test_wandb_logger_path_runs_disabled(tmp_path):
     assert not (run_dir / "wandb").exists()
 
 
-def test_paper_script_trains_two_at_a_time_and_skips_or_resumes(tmp_path):
+def test_paper_script_trains_the_ten_runs_on_the_spec_schedules_and_skips_or_resumes(tmp_path):
+    """launch/paper.sh: the ten runs of the fast set on each method's SPEC schedule as it is (no
+    experiment=fast); a finished folder is skipped, one started on the paper schedule resumes, one
+    started on the fast schedule is refused."""
+    from omegaconf import OmegaConf
+
     runs = tmp_path / "paper"
     (runs / "astg-s0").mkdir(parents=True)
     (runs / "astg-s0" / "summary.json").write_text("{}")
-    (runs / "sarl-s0").mkdir()
-    (runs / "sarl-s0" / "last.pt").write_bytes(b"")
+    for name, experiment in (("sarl-s0", []), ("rgl-s0", ["experiment=fast"])):
+        (runs / name).mkdir()
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+            cfg = compose("train", overrides=[*experiment, f"model={name[:-3]}"])
+        data = OmegaConf.to_container(cfg, resolve=False)
+        OmegaConf.save(OmegaConf.create(data), runs / name / "config.yaml")
     script = Path(__file__).resolve().parents[1] / "launch" / "paper.sh"
     out = subprocess.run(["bash", str(script), str(runs)], env={**ENV, "DRY_RUN": "1"}, capture_output=True,
-                         text=True, timeout=60)
+                         text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert "2 at a time (one thread each)" in out.stdout
-    assert f"astg-s0 finished" in out.stdout and f"resume={runs}/sarl-s0" in out.stdout
-    assert f"model=sgdqn seed=0 run_dir={runs}/sgdqn-s0" in out.stdout and "astg-eval" in out.stdout
+    assert "training 10 runs on the paper schedule" in out.stdout and "2 at a time (one thread each)" in out.stdout
+    assert f"{runs}/astg-s0 finished" in out.stdout and f"resume={runs}/sarl-s0" in out.stdout
+    assert f"{runs}/rgl-s0 was started on another schedule than today's paper schedule" in out.stdout
+    assert f"+ .venv/bin/astg-train model=sgdqn seed=0 run_dir={runs}/sgdqn-s0 progress=false" in out.stdout
+    assert f"model=sarl seed=2 run_dir={runs}/sarl-s2" in out.stdout and "experiment=fast" not in out.stdout
 
 
 def test_fast_script_skips_resumes_or_refuses_and_checks_its_input(tmp_path):
@@ -257,3 +269,15 @@ def test_the_logs_wall_time_continues_across_a_resume(tmp_path):
     with open(tmp_path / "log.csv") as f:
         walls = [float(r["wall_s"]) for r in csv.DictReader(f)]
     assert len(walls) == 2 and walls[1] >= 0.3 and walls[1] >= walls[0]
+
+
+def test_a_run_records_the_code_it_started_and_resumed_on(tmp_path):
+    """provenance.log: one line per start and resume, with the episode, the git commit and the load."""
+    run_dir = tmp_path / "run"
+    train(compose_cfg("model=sarl", "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
+    train(compose_cfg(f"resume={run_dir}"), run_dir)
+    lines = (run_dir / "provenance.log").read_text().splitlines()
+    assert [line.split()[1:3] for line in lines] == [["start", "episode=0"], ["resume", "episode=8"]]
+    commit = lines[0].split("commit=")[1].split()[0]
+    assert re.fullmatch(r"[0-9a-f]{40}(\+dirty)?|unknown", commit), commit
+    assert re.search(r" load=\d+\.\d\d/\d+$", lines[1])

@@ -1,7 +1,8 @@
 """The run folder: a fresh run writes its resolved config; a resumed run reads it and its checkpoints.
 
 A run folder describes itself: ``config.yaml`` (the resolved config), ``command.txt`` (the
-``astg-train`` command that started it), ``last.pt`` (everything a resume needs), ``best.pt`` (the
+``astg-train`` command that started it), ``provenance.log`` (one line per start and resume: the
+code's commit, torch, the machine's load), ``last.pt`` (everything a resume needs), ``best.pt`` (the
 best validated weights), ``log.csv`` and ``summary.json``.
 
 Nothing is written before everything has been checked: :func:`prepare_run` validates the config, the
@@ -14,6 +15,8 @@ from __future__ import annotations
 
 import os
 import re
+import subprocess
+import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator, Mapping
@@ -31,7 +34,8 @@ from astg_rl.learning.config import TrainConfig, defaulted_keys, train_config
 LAST, BEST, CONFIG, LOG, SUMMARY = "last.pt", "best.pt", "config.yaml", "log.csv", "summary.json"
 LOCK = ".astg-train.lock"  # flock-ed by the one process that writes the folder (see hold_run_folder)
 COMMAND = "command.txt"  # the astg-train command line that started the run
-RUN_FILES = (CONFIG, COMMAND, LAST, BEST, LOG, SUMMARY)
+PROVENANCE = "provenance.log"  # one line per start or resume: when, at which episode, on which code
+RUN_FILES = (CONFIG, COMMAND, PROVENANCE, LAST, BEST, LOG, SUMMARY)
 
 
 @contextmanager
@@ -216,6 +220,38 @@ def start_run(run_dir: Path, resolved: Mapping[str, Any], fresh: bool, command: 
             if not existed and run_dir.is_dir() and not any(run_dir.iterdir()):
                 run_dir.rmdir()
         raise
+
+
+def code_commit() -> str:
+    """The git commit of the code that runs (``+dirty`` when tracked files differ from it), or
+    ``unknown`` outside a git checkout (an installed wheel)."""
+    src = Path(__file__).resolve().parent
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(src), *args], capture_output=True, text=True, timeout=10,
+                              check=True).stdout.strip()
+    try:
+        commit = git("rev-parse", "HEAD")
+        dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return commit + ("+dirty" if dirty else "")
+
+
+def provenance_line(what: str, episodes: int) -> str:
+    """``<UTC time> <start|resume> episode=<N> commit=<sha> torch=<version> load=<1-min load>/<cores>``."""
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    return (f"{stamp} {what} episode={episodes} commit={code_commit()} torch={torch.__version__} "
+            f"load={load:.2f}/{os.cpu_count()}")
+
+
+def record_provenance(run_dir: Path, what: str, episodes: int) -> None:
+    """Appends one :func:`provenance_line` to the run's ``provenance.log`` (rewritten atomically)."""
+    path = run_dir / PROVENANCE
+    before = path.read_text() if path.exists() else ""
+    line = provenance_line(what, episodes)
+    atomic_write(str(path), lambda p: Path(p).write_text(before + line + "\n"))
 
 
 def restore(component, state: Mapping[str, Any], key: str, path: Path) -> None:
