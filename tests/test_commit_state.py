@@ -1,0 +1,69 @@
+"""launch/commit_state.sh: one state commit per checkout, replaced in place, the work tree untouched."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parents[1] / "launch" / "commit_state.sh"
+GIT_ENV = {"GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@x", "GIT_COMMITTER_NAME": "t",
+           "GIT_COMMITTER_EMAIL": "t@x", "PATH": "/usr/bin:/bin", "HOME": "/nonexistent"}
+
+
+def git(repo: Path, *args: str) -> str:
+    return subprocess.run(["git", "-C", str(repo), *args], env=GIT_ENV, capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
+def commit_state(repo: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["bash", str(repo / "launch" / "commit_state.sh"), *args], env=GIT_ENV,
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_the_state_commit_is_replaced_not_stacked_and_the_work_tree_is_left_alone(tmp_path):
+    repo = tmp_path / "repo"
+    (repo / "launch").mkdir(parents=True)
+    shutil.copy(SCRIPT, repo / "launch" / "commit_state.sh")
+    (repo / "code.py").write_text("x = 1\n")
+    git(repo, "init", "-q")
+    git(repo, "add", ".")
+    git(repo, "commit", "-qm", "landed")
+    run = repo / "checkpoints" / "paper" / "astg-s0"
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text("seed: 0\n")
+    (run / "last.pt").write_bytes(b"state 1")
+    (run / "log.csv").write_text("step,key,value,wall_s\n10,train/episodes,10,1.0\n")
+    (run / "buffer.pt").write_bytes(b"never committed")
+    first = commit_state(repo)
+    assert first.returncode == 0, first.stderr + first.stdout
+
+    (repo / "code.py").write_text("x = 2\n")  # foreground work lands between two state commits
+    git(repo, "commit", "-qam", "code change")
+    (run / "last.pt").write_bytes(b"state 2")
+    with open(run / "log.csv", "a") as log:  # a run appending to its log while the commit is replaced
+        inode = (run / "log.csv").stat().st_ino
+        second = commit_state(repo)
+        log.write("20,train/episodes,20,2.0\n")
+    assert second.returncode == 0, second.stderr + second.stdout
+    assert (run / "log.csv").stat().st_ino == inode and (run / "log.csv").read_text().endswith("20,2.0\n")
+
+    subjects = git(repo, "log", "--format=%s").splitlines()
+    assert subjects == ["state: run folders of checkpoints/paper", "code change", "landed"]
+    assert "RL episodes logged: astg-s0 10" in git(repo, "log", "-1", "--format=%b")
+    assert git(repo, "show", "HEAD:checkpoints/paper/astg-s0/last.pt") == "state 2"
+    assert git(repo, "show", "HEAD~1:code.py") == "x = 2"
+    assert git(repo, "ls-tree", "-r", "--name-only", "HEAD~1") == "code.py\nlaunch/commit_state.sh"
+    assert "buffer.pt" not in git(repo, "ls-tree", "-r", "--name-only", "HEAD")
+    # the index follows the new HEAD: only what the run wrote after the commit differs
+    assert git(repo, "status", "--porcelain", "--untracked-files=no") == "M checkpoints/paper/astg-s0/log.csv"
+
+    (run / "last.pt").write_bytes(b"state 3")  # the state commit is HEAD: amended
+    assert commit_state(repo).returncode == 0
+    assert git(repo, "log", "--format=%s").splitlines() == subjects
+    assert git(repo, "show", "HEAD:checkpoints/paper/astg-s0/last.pt") == "state 3"
+
+    (run / "last.pt").write_bytes(b"x" * 5_000_000)
+    big = commit_state(repo)
+    assert big.returncode == 1 and "over the 5 MB limit" in big.stdout
+    assert git(repo, "show", "HEAD:checkpoints/paper/astg-s0/last.pt") == "state 3"
