@@ -1,4 +1,5 @@
-"""Copies generated tables into the README (issue #11: every number there comes from a command).
+"""Copies generated tables into the README and docs/results.md (issue #11: every number there comes
+from a command).
 
 A block of the README written as
 
@@ -10,7 +11,7 @@ gets the current text of that file (a path relative to the repository root) betw
 lines; the rest of the README is left as it is. The README is rewritten atomically, and not at all
 when a named file is missing or a block is not closed (a one-line error names it).
 
-    python launch/sync_readme.py [README]   (default README.md)
+    python launch/sync_readme.py [PAGE ...]   (default README.md docs/results.md docs/training.md)
 """
 
 from __future__ import annotations
@@ -51,13 +52,17 @@ def synced(text: str, root: Path) -> str:
     return "".join(out)
 
 
+PAGES = ("README.md", "docs/results.md", "docs/training.md")  # the pages with generated blocks
+
+
 def main(argv: list[str]) -> int:
-    readme = Path(argv[0]) if argv else ROOT / "README.md"
-    text = readme.read_text()
-    new = synced(text, ROOT)
-    if new != text:
-        atomic_write(str(readme), lambda p: Path(p).write_text(new))
-    print(f"{readme}: {'updated' if new != text else 'unchanged'}")
+    pages = [Path(a) for a in argv] if argv else [ROOT / p for p in PAGES]
+    new = {page: synced(page.read_text(), ROOT) for page in pages}  # every page checked before any is written
+    for page, text in new.items():
+        changed = text != page.read_text()
+        if changed:
+            atomic_write(str(page), lambda p, text=text: Path(p).write_text(text))
+        print(f"{page}: {'updated' if changed else 'unchanged'}")
     return 0
 
 

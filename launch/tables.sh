@@ -4,7 +4,7 @@
 # episodes, the same worlds for every method, the paper's rows alongside), the ablation render (one test
 # episode of ASTG, spatial-only and temporal-only side by side, humans coloured by attention) and the
 # time-to-quality curves; then, for the shipped checkpoints into results/fast with 1000 episodes, the
-# README's generated blocks are refilled from them (launch/sync_readme.py). Resumable: finished
+# generated blocks of README.md and docs/results.md are refilled from them (launch/sync_readme.py). Resumable: finished
 # (method, scenario) jobs are kept in <out>/jobs and reused after a kill (results/fast/ is tracked by
 # git: commit it to continue in another session). Only runs trained to the end (summary.json) are
 # evaluated.
@@ -37,13 +37,13 @@ start=$(date +%s)
 set -x
 .venv/bin/astg-eval "${runs[@]}" --baselines orca straight --published --episodes "$episodes" \
   --workers "$workers" --out "$out" --resume --no-progress
-.venv/bin/astg-eval "$ck/astg-s0" "$ck/astg_spatial-s0" "$ck/astg_temporal-s0" --baselines \
+.venv/bin/astg-eval "$ck/astg-s0" "$ck/astg_spatial-s0" "$ck/astg_temporal-s0" --no-baselines \
   --render "$render_episode" --render-scenario 5 --render-only --no-gif --out "$out/ablation"
 .venv/bin/astg-progress "${curves[@]}" --labels "${labels[@]}" --minutes 30 --out "$out/time_to_quality.png" \
   > "$out/time_to_quality.md"
 .venv/bin/astg-progress "${runs[@]}" --summary > "$out/training.md"
 if [ "$ck" = checkpoints ] && [ "$out" = results/fast ] && [ "$episodes" = 1000 ]; then
-  .venv/bin/python launch/sync_readme.py README.md  # the README's generated blocks (<!-- from results/fast/... -->)
+  .venv/bin/python launch/sync_readme.py  # the generated blocks of README.md and docs/ (<!-- from results/fast/... -->)
 fi
 set +x
 echo "written to $out/ in $(( $(date +%s) - start )) s"

@@ -33,8 +33,20 @@ def test_a_missing_file_or_an_open_block_is_one_line_and_leaves_the_readme_as_it
         sync["synced"]("<!-- from m.md -->\n<!-- end -->\n", tmp_path)
 
 
-def test_the_readme_shows_the_results_as_generated():
-    """Every generated block of README.md equals its file under results/ (rerun launch/sync_readme.py)."""
-    text = (REPO / "README.md").read_text()
-    assert "<!-- from results/fast/training.md -->" in text
+@pytest.mark.parametrize("page,block", [("README.md", "table1.md"), ("docs/results.md", "table2.md"),
+                                        ("docs/training.md", "training.md")])
+def test_the_pages_show_the_results_as_generated(page, block):
+    """Every generated block of README.md and docs/results.md equals its file under results/ (rerun
+    launch/sync_readme.py)."""
+    assert page in sync["PAGES"]
+    text = (REPO / page).read_text()
+    assert f"<!-- from results/fast/{block} -->" in text
     assert sync["synced"](text, REPO) == text
+
+
+def test_the_readme_is_a_front_door():
+    """About 200 lines, and every docs/ page it links to exists."""
+    text = (REPO / "README.md").read_text()
+    assert len(text.splitlines()) <= 200
+    for target in __import__("re").findall(r"\]\((docs/[^)#]+)\)", text):
+        assert (REPO / target).is_file(), target

@@ -493,7 +493,7 @@ def test_eval_workers_die_with_their_parent(tmp_path):
     import time
 
     proc = subprocess.Popen([sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())",
-                             "checkpoints/sarl-s0", "checkpoints/rgl-s0", "--baselines", "--scenarios", "15",
+                             "checkpoints/sarl-s0", "checkpoints/rgl-s0", "--no-baselines", "--scenarios", "15",
                              "--episodes", "1000",
                              "--workers", "2", "--no-progress", "--out", str(tmp_path / "o")],
                             env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

@@ -117,7 +117,7 @@ def test_runs_of_several_seeds_get_one_mean_and_std_row(trained_run, tmp_path, c
         state["model"] = {k: v * scale if v.is_floating_point() else v for k, v in state["model"].items()}
         save_checkpoint(folder / "best.pt", state)
     out = tmp_path / "eval"
-    assert eval_main([str(tmp_path / "astgx-s0"), str(tmp_path / "astgx-s1"), "--baselines", "--scenarios", "5",
+    assert eval_main([str(tmp_path / "astgx-s0"), str(tmp_path / "astgx-s1"), "--no-baselines", "--scenarios", "5",
                       "--episodes", "6", "--batch", "3", "--workers", "1", "--out", str(out), "--no-progress"]) == 0
     saved = json.loads((out / "metrics.json").read_text())
     per_seed = [saved["results"][f"astgx-s{s}"]["5"]["discomfort"] for s in (0, 1)]  # defined even with no success

@@ -281,3 +281,31 @@ def test_a_run_records_the_code_it_started_and_resumed_on(tmp_path):
     commit = lines[0].split("commit=")[1].split()[0]
     assert re.fullmatch(r"[0-9a-f]{40}(\+dirty)?|unknown", commit), commit
     assert re.search(r" load=\d+\.\d\d/\d+$", lines[1])
+
+
+def test_plugins_make_components_registered_in_python_nameable_from_the_cli(tmp_path):
+    """plugins=[module] imports a user module from the current folder before the config is checked, so
+    the graph layer it registers can be named; a module that fails to import is one line naming it."""
+    (tmp_path / "my_layers.py").write_text(
+        "from astg_rl.models import register_graph_layer\n"
+        "from astg_rl.models.layers import RelationGCNLayer\n"
+        "class HalfGCN(RelationGCNLayer):\n"
+        "    pass\n"
+        "register_graph_layer('half_gcn', HalfGCN)\n")
+    run_dir = tmp_path / "run"
+    args = [*TRAIN, "experiment=smoke", "plugins=[my_layers]", "model.spatial_layer=half_gcn", "eval.episodes=0",
+            "algorithm.rl_episodes=2", f"run_dir={run_dir}"]
+    without = subprocess.run([a for a in args if not a.startswith("plugins")], env=ENV, cwd=tmp_path,
+                             capture_output=True, text=True, timeout=300)
+    assert without.returncode == 2 and "half_gcn" in without.stderr and not run_dir.exists()
+    out = subprocess.run(args, env=ENV, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "plugins:\n- my_layers" in (run_dir / "config.yaml").read_text()
+    resumed = subprocess.run([*TRAIN, f"resume={run_dir}"], env=ENV, cwd=tmp_path, capture_output=True, text=True,
+                             timeout=300)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    (tmp_path / "broken.py").write_text("raise RuntimeError('boom')\n")
+    bad = subprocess.run([*TRAIN, "experiment=smoke", "plugins=[broken]", f"run_dir={tmp_path / 'b'}"], env=ENV,
+                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == "astg-train: plugins: cannot import 'broken' (RuntimeError: boom)"

@@ -2,8 +2,8 @@
 
     astg-eval runs/astg-... runs/sarl-...              # trained runs (best.pt) + ORCA + straight, 9 scenarios
     astg-eval --scenarios 5 RO --episodes 200          # a subset, fewer episodes
-    astg-eval runs/astg-... --baselines --published    # no baselines; the paper's numbers alongside
-    astg-eval runs/astg-... --render 3 --render-scenario CO   # also render test episode 3 for every method
+    astg-eval runs/astg-... --no-baselines --published # no baselines; the paper's numbers alongside
+    astg-eval runs/astg-... --render 3 --render-scenario CO --scenarios CO   # CO only, and its test episode 3 drawn
     astg-eval --render 3 --render-scenario CO --render-only   # only the render (here: the two baselines)
 
 Writes into ``--out`` (default results/eval-<time>): table1.md and table2.md (the layout of the paper's
@@ -56,8 +56,10 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="astg-eval", description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="*", help="run folders or checkpoint files of trained models")
-    parser.add_argument("--baselines", nargs="*", default=["orca", "straight"], metavar="NAME",
-                        help=f"untrained baselines to include ({', '.join(sorted(BASELINES))}); none if empty")
+    parser.add_argument("--baselines", nargs="+", default=None, metavar="NAME",
+                        help=f"the untrained baselines to include ({', '.join(sorted(BASELINES))}; default orca "
+                             f"straight)")
+    parser.add_argument("--no-baselines", action="store_true", help="evaluate the given runs only, no baseline")
     parser.add_argument("--scenarios", nargs="+", default=None, metavar="LABEL",
                         help=f"suite columns to run (default all): {' '.join(SCENARIO_LABELS)}")
     parser.add_argument("--episodes", type=int, default=1000, help="test episodes per scenario")
@@ -111,9 +113,12 @@ def _main(args: argparse.Namespace) -> int:
     base = load_env_config(args.env, parse_overrides(args.set))
     check_device("--device", args.device)
     methods = [trained_method(run, device=args.device) for run in args.runs]
-    methods += [baseline_method(name, args.safety_space) for name in args.baselines]
+    if args.no_baselines and args.baselines is not None:
+        raise ConfigError("--no-baselines: drop it or --baselines, not both")
+    baselines = [] if args.no_baselines else args.baselines or ["orca", "straight"]
+    methods += [baseline_method(name, args.safety_space) for name in baselines]
     if not methods:
-        raise ConfigError("nothing to evaluate: give run folders or --baselines")
+        raise ConfigError("nothing to evaluate: give run folders or baseline names")
     names = [m.name for m in methods]
     if len(set(names)) != len(names):
         raise ConfigError(f"methods: two methods share a name in {names}; rename a run folder")

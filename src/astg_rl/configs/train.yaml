@@ -24,6 +24,7 @@ eval:
   episodes: 200                   # test episodes evaluated with the best checkpoint at the end (0: skip)
   batch: 100                      # worlds per evaluation batch
   seed: 0                         # seed of the validation and test worlds (the same for every training seed)
+plugins: []                       # modules imported first, so the models, layers, algorithms they register can be named here
 resume: null                      # a run folder to continue from its last checkpoint (other overrides not allowed)
 run_dir: ${astg_run_dir:${resume},runs/${model.name}-${env.scenario}-s${seed}-${now:%Y%m%d-%H%M%S}}  # run folder
 

@@ -127,7 +127,7 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
                               f"({(str(err).strip().splitlines() or [type(err).__name__])[0][:160]})") from None
     # the planner estimates the reward it was trained on; the suite's env pays (and reports) the SPEC's
     train_reward = None if alg.get("reward") is None else RewardConfig.from_dict(alg["reward"], "algorithm.reward")
-    label = name or (p.name if p.is_dir() else f"{model_cfg['name']}:{p.stem}")
+    label = name or (p.name if p.is_dir() else f"{model_cfg['name']}-{p.stem}")  # a file name: no ':' or '/'
 
     def make(env: CrowdNavEnv) -> LookaheadActor:
         model = make_model(model_cfg, action_count=env.cfg.action_count)

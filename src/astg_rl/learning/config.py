@@ -8,6 +8,10 @@ every other key is checked here. An unknown key or a bad value raises ConfigErro
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
+import os
+import sys
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from typing import Any, Mapping
 
@@ -90,6 +94,7 @@ class TrainConfig:
     bf16: bool = False  # bfloat16 autocast for the value network's forward passes
     device: str = "cpu"  # where the value network, the lookahead's scoring and the updates run
     resume: str | None = None  # a run folder to continue
+    plugins: tuple[str, ...] = ()  # modules imported before the config is checked (their register_* calls)
     run_dir: str | None = None  # the run folder
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
@@ -128,6 +133,7 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
     sections = {key: data.pop(key) for key in SECTIONS}
     cfg = build_dataclass(TrainConfig, data, prefix="")
     cfg.validate()
+    import_plugins(cfg.plugins)  # before the sections are checked: a plugin may register their names
     if not isinstance(sections["env"], Mapping):
         raise ConfigError("env: expected a mapping of env keys")
     cfg.env = EnvConfig.from_dict({**sections["env"], "seed": cfg.seed})
@@ -143,6 +149,26 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
     cfg.algorithm = algorithm_config(sections["algorithm"])
     check_memory(cfg)
     return cfg
+
+
+def import_plugins(modules: tuple[str, ...]) -> None:
+    """Imports each module of ``plugins`` (a dotted name, found on sys.path or in the current folder),
+    so that the models, graph layers, algorithms and scenarios it registers can be named in a config;
+    ConfigError naming the module when it cannot be imported."""
+    for name in modules:
+        if not name or not all(part.isidentifier() for part in name.split(".")):
+            raise ConfigError(f"plugins: {name!r} is not a module name (e.g. my_layers or mypkg.layers)")
+        added = os.getcwd() not in sys.path  # console scripts do not put the current folder on sys.path
+        if added:
+            sys.path.append(os.getcwd())
+        try:
+            importlib.import_module(name)
+        except Exception as err:  # noqa: BLE001 - any failure of a user module is one line naming it
+            first = str(err).strip().splitlines()[0] if str(err).strip() else ""
+            raise ConfigError(f"plugins: cannot import {name!r} ({type(err).__name__}: {first})") from None
+        finally:
+            if added:
+                sys.path.remove(os.getcwd())
 
 
 MAX_SEED = 2**63 - 1  # torch.manual_seed and the episode seeds take 64-bit integers
@@ -202,7 +228,7 @@ def _key_paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
 DEFAULT_WHEN_ABSENT = frozenset({
     "env.reward.kind", "env.reward.progress", "algorithm.reward", "algorithm.rl_optimizer",
     "algorithm.rl_momentum", "algorithm.min_target_copies", "algorithm.sim_experience",
-    "algorithm.keep_demonstrations",
+    "algorithm.keep_demonstrations", "plugins",
 })
 
 
