@@ -275,6 +275,7 @@ def test_a_run_records_the_code_it_started_and_resumed_on(tmp_path):
     """provenance.log: one line per start and resume, with the episode, the git commit and the load."""
     run_dir = tmp_path / "run"
     train(compose_cfg("model=sarl", "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
+    (run_dir / "summary.json").unlink()  # as if killed during its final test
     train(compose_cfg(f"resume={run_dir}"), run_dir)
     lines = (run_dir / "provenance.log").read_text().splitlines()
     assert [line.split()[1:3] for line in lines] == [["start", "episode=0"], ["resume", "episode=8"]]
@@ -309,3 +310,26 @@ def test_plugins_make_components_registered_in_python_nameable_from_the_cli(tmp_
                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2
     assert bad.stderr.strip() == "astg-train: plugins: cannot import 'broken' (RuntimeError: boom)"
+
+
+def test_training_says_where_it_stands_and_a_finished_run_is_left_alone(tmp_path):
+    """The run folder is printed first (fresh, resumed at episode N, or resumed with no last.pt yet);
+    resume= of a finished run says so and changes nothing."""
+    run_dir = tmp_path / "run"
+    fresh = subprocess.run([*TRAIN, "experiment=smoke", "model=rgl", "eval.episodes=2", f"run_dir={run_dir}"],
+                           env=ENV, capture_output=True, text=True, timeout=300)
+    assert fresh.returncode == 0, fresh.stderr[-2000:]
+    assert fresh.stdout.splitlines()[0] == f"run folder {run_dir}: a fresh run"
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()}
+    again = subprocess.run([*TRAIN, f"resume={run_dir}"], env=ENV, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert again.stdout.strip() == (f"run folder {run_dir}: finished (summary.json is there); nothing to do "
+                                    f"(delete summary.json to run its final test again)")
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()} == before
+    early = tmp_path / "early"  # killed during imitation: a config.yaml and no last.pt
+    early.mkdir()
+    (early / "config.yaml").write_bytes(before["config.yaml"])
+    restart = subprocess.run([*TRAIN, f"resume={early}"], env=ENV, capture_output=True, text=True, timeout=300)
+    assert restart.returncode == 0, restart.stderr[-2000:]
+    assert restart.stdout.splitlines()[0] == (f"run folder {early}: resumed, but there is no last.pt yet (stopped "
+                                              f"before its first checkpoint): from the start")

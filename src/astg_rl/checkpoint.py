@@ -11,7 +11,7 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from astg_rl.io import atomic_write
+from astg_rl.io import atomic_write, first_line
 
 FORMAT = 3  # bump when the layout changes (2: typed algorithm section; 3: compact state with a replay log)
 MUST_MATCH = ("env", "model", "algorithm", "seed")  # config sections a checkpoint is bound to
@@ -73,11 +73,6 @@ def state_digest(state: Any) -> str:
     return h.hexdigest()
 
 
-def _first_line(err: BaseException) -> str:
-    """The first line of an error's message (its type's name when the message is empty)."""
-    return (str(err).strip().splitlines() or [type(err).__name__])[0][:120]
-
-
 def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -> dict[str, Any]:
     """Loads a checkpoint; with ``expect``, checks that it was written under the same env, model,
     algorithm and seed."""
@@ -91,10 +86,10 @@ def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -
             raise CheckpointError(f"checkpoint {str(path)!r} holds objects other than tensors and plain containers; "
                                   f"refused (a checkpoint is loaded with weights_only=True, never as code)") from None
         raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or not a checkpoint "
-                              f"({type(err).__name__}: {_first_line(err)})") from None
+                              f"({type(err).__name__}: {first_line(err)})") from None
     except Exception as err:  # torch raises several types for truncated or foreign files
         raise CheckpointError(f"checkpoint {str(path)!r} is corrupt or not a checkpoint "
-                              f"({type(err).__name__}: {_first_line(err)})") from None
+                              f"({type(err).__name__}: {first_line(err)})") from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {str(path)!r}: not an astg-rl checkpoint of format {FORMAT}")
     saved = state.pop(DIGEST, None)

@@ -31,7 +31,22 @@ def _reason(err: BaseException, folder: str) -> str:
         pass
     if isinstance(err, OSError) and err.strerror:
         return err.strerror
-    return str(err).strip().splitlines()[-1][:160] if str(err).strip() else type(err).__name__
+    return shortened(str(err).strip().splitlines()[-1], 160) if str(err).strip() else type(err).__name__
+
+
+def shortened(text: str, limit: int = 120) -> str:
+    """``text``, cut at a word boundary with "…" when longer than ``limit`` characters."""
+    if len(text) <= limit:
+        return text
+    head = text[:limit]
+    cut = head.rsplit(" ", 1)[0] if " " in head else head
+    return cut.rstrip(" ,;:") + "…"
+
+
+def first_line(err: BaseException, limit: int = 120) -> str:
+    """The first line of an error's message (its type's name when the message is empty), shortened to
+    ``limit`` characters at a word boundary: what a one-line error quotes of the error behind it."""
+    return shortened((str(err).strip().splitlines() or [type(err).__name__])[0], limit)
 
 
 def write_error(path: str, err: BaseException, intact: bool = False) -> WriteError:

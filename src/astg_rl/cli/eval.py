@@ -162,8 +162,11 @@ def write_report(out: Path, methods, scenarios, results, args: argparse.Namespac
     write_json(str(out / "metrics.json"), {"episodes": args.episodes, "seed": args.seed, "scenarios": labels,
                                            "methods": {m.name: m.source for m in methods}, "results": results,
                                            "over_seeds": seeds})
-    atomic_write(str(out / "table1.md"), lambda p: Path(p).write_text(grouped_table(shown, table1_labels) + "\n"))
-    atomic_write(str(out / "table2.md"), lambda p: Path(p).write_text(grouped_table(shown, table2_labels) + "\n"))
+    for name, table_labels in (("table1.md", table1_labels), ("table2.md", table2_labels)):
+        if table_labels:  # a layout none of whose scenarios ran is not written (nor left from an earlier run)
+            atomic_write(str(out / name), lambda p, ls=table_labels: Path(p).write_text(grouped_table(shown, ls) + "\n"))
+        else:
+            (out / name).unlink(missing_ok=True)
     atomic_write(str(out / "outcomes.md"),
                  lambda p: Path(p).write_text(outcomes_table(ours, labels) + "\n"))
     for label in labels:

@@ -26,6 +26,7 @@ from astg_rl.config import ConfigError, check_in_unit_interval, check_int_at_lea
 from astg_rl.envs.config import EnvConfig, RewardConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
+from astg_rl.io import first_line
 from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.models.factory import make_model, model_config
 from astg_rl.policies.baselines import BASELINES, make_baseline
@@ -124,7 +125,7 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
         make_model(model_cfg, action_count=base.action_count).load_state_dict(state["model"])
     except (RuntimeError, KeyError, TypeError) as err:
         raise CheckpointError(f"checkpoint {str(ckpt)!r}: its weights do not fit its model "
-                              f"({(str(err).strip().splitlines() or [type(err).__name__])[0][:160]})") from None
+                              f"({first_line(err, 160)})") from None
     # the planner estimates the reward it was trained on; the suite's env pays (and reports) the SPEC's
     train_reward = None if alg.get("reward") is None else RewardConfig.from_dict(alg["reward"], "algorithm.reward")
     label = name or (p.name if p.is_dir() else f"{model_cfg['name']}-{p.stem}")  # a file name: no ':' or '/'

@@ -19,6 +19,7 @@ from omegaconf import OmegaConf
 
 from astg_rl.config import ConfigError, build_dataclass, check_device, check_int_at_least, check_one_of
 from astg_rl.envs.config import EnvConfig
+from astg_rl.io import first_line
 from astg_rl.envs.scenarios import SCENARIOS
 from astg_rl.learning.algorithms import DeepVConfig, algorithm_config
 from astg_rl.models.factory import model_config
@@ -164,8 +165,7 @@ def import_plugins(modules: tuple[str, ...]) -> None:
         try:
             importlib.import_module(name)
         except Exception as err:  # noqa: BLE001 - any failure of a user module is one line naming it
-            first = str(err).strip().splitlines()[0] if str(err).strip() else ""
-            raise ConfigError(f"plugins: cannot import {name!r} ({type(err).__name__}: {first})") from None
+            raise ConfigError(f"plugins: cannot import {name!r} ({type(err).__name__}: {first_line(err)})") from None
         finally:
             if added:
                 sys.path.remove(os.getcwd())

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from astg_rl.checkpoint import CheckpointError
+from astg_rl.io import first_line
 from astg_rl.config import ConfigError
 from astg_rl.io import write_error
 
@@ -85,5 +86,4 @@ def _start_wandb(logger, run_dir: Path, run_id: str | None, config: Mapping[str,
         return wandb.init(project=logger.project, mode=logger.mode, dir=str(run_dir), name=Path(run_dir).name,
                           id=run_id, resume="allow", config=dict(config))
     except Exception as err:  # wandb raises its own types (no network, bad settings)
-        first = str(err).strip().splitlines()[0][:160] if str(err).strip() else type(err).__name__
-        raise ConfigError(f"logger: wandb could not start ({first})") from None
+        raise ConfigError(f"logger: wandb could not start ({first_line(err, 160)})") from None

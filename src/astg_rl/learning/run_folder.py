@@ -28,7 +28,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from astg_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError
-from astg_rl.io import WriteError, atomic_write, ensure_writable
+from astg_rl.io import WriteError, atomic_write, ensure_writable, first_line
 from astg_rl.learning.config import TrainConfig, defaulted_keys, train_config
 
 LAST, BEST, CONFIG, LOG, SUMMARY = "last.pt", "best.pt", "config.yaml", "log.csv", "summary.json"
@@ -174,7 +174,7 @@ def read_config(run_dir: Path) -> dict[str, Any]:
         data = OmegaConf.to_container(raw, resolve=True)
     except (OmegaConfBaseException, yaml.YAMLError, UnicodeDecodeError) as err:
         raise ConfigError(f"resume: {str(saved)!r} is not a readable config "
-                          f"({str(err).strip().splitlines()[0][:120]})") from None
+                          f"({first_line(err)})") from None
     if not isinstance(data, dict):
         raise ConfigError(f"resume: {str(saved)!r} is not a config mapping")
     return data
@@ -260,7 +260,7 @@ def restore(component, state: Mapping[str, Any], key: str, path: Path) -> None:
         component.load_state_dict(state[key])
     except (KeyError, RuntimeError, ValueError, TypeError) as err:
         raise CheckpointError(f"checkpoint {str(path)!r}: its {key!r} does not fit this run "
-                              f"({type(err).__name__}: {str(err).strip().splitlines()[0][:120]})") from None
+                              f"({type(err).__name__}: {first_line(err)})") from None
 
 
 def save_if_better(run_dir: Path, resolved: Mapping[str, Any], weights, metrics: dict[str, float],
@@ -273,6 +273,17 @@ def save_if_better(run_dir: Path, resolved: Mapping[str, Any], weights, metrics:
     best = {**metrics, "episode": episode}
     save_checkpoint(run_dir / BEST, {"config": dict(resolved), "model": weights.state_dict(), "best": best})
     return best
+
+
+def read_summary(run_dir: Path) -> dict[str, Any]:
+    """The ``summary.json`` of a finished run (ConfigError naming it when it is not readable JSON)."""
+    import json
+
+    path = run_dir / SUMMARY
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ConfigError(f"resume: {str(path)!r} is not a readable summary ({first_line(err)})") from None
 
 
 def load_best_weights(run_dir: Path, resolved: Mapping[str, Any]) -> dict | None:

@@ -32,7 +32,8 @@ from astg_rl.learning.logger import RunLogger
 from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
 from astg_rl.learning.target_cache import TargetCache
 from astg_rl.learning.run_folder import (
-    LAST, hold_run_folder, load_best_weights, prepare_run, record_provenance, restore, save_if_better, start_run,
+    LAST, SUMMARY, hold_run_folder, load_best_weights, prepare_run, read_summary, record_provenance, restore,
+    save_if_better, start_run,
 )
 
 
@@ -69,6 +70,18 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
     raw = OmegaConf.to_container(config, resolve=True) if isinstance(config, DictConfig) else dict(config)
     resolved, cfg, state = prepare_run(raw, run_dir, overrides or [])
     resolved_from_folder = bool(raw.get("resume"))
+    if resolved_from_folder and state is not None and (run_dir / SUMMARY).exists() \
+            and state["counters"]["episodes"] >= cfg.algorithm.rl_episodes:
+        print(f"run folder {run_dir}: finished ({SUMMARY} is there); nothing to do (delete {SUMMARY} to run its "
+              f"final test again)", flush=True)
+        return read_summary(run_dir)
+    if not resolved_from_folder:
+        started = "a fresh run"
+    elif state is None:
+        started = f"resumed, but there is no {LAST} yet (stopped before its first checkpoint): from the start"
+    else:
+        started = f"resumed at RL episode {state['counters']['episodes']}"
+    print(f"run folder {run_dir}: {started}", flush=True)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     alg = cfg.algorithm
@@ -135,9 +148,14 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
             start = time.perf_counter()
             data = demonstrations()
             collect_s = time.perf_counter() - start
-            fit_imitation(loss.value_network, data, alg.il_epochs, alg.il_lr, alg.batch_size, cfg.seed,
-                          on_epoch=lambda epoch, mse: log.log({"train/il_loss": mse, "train/il_epoch": epoch}, step=0),
+            il_bar = tqdm(total=alg.il_epochs, desc="imitation epochs", disable=not cfg.progress, leave=False)
+
+            def on_epoch(epoch: int, mse: float) -> None:
+                log.log({"train/il_loss": mse, "train/il_epoch": epoch}, step=0)
+                il_bar.update(1)
+            fit_imitation(loss.value_network, data, alg.il_epochs, alg.il_lr, alg.batch_size, cfg.seed, on_epoch=on_epoch,
                           optimizer=alg.il_optimizer, momentum=alg.il_momentum, q_network=alg.q_network)
+            il_bar.close()
             loss.copy_target()
             if keep_demos:
                 rows = demonstration_rows(data, REPLAY_KEYS, alg.buffer_size)
@@ -240,7 +258,7 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
         name = cfg.model["name"]
         print(f"\n{name} on {cfg.env.scenario}, {cfg.eval.episodes} test episodes (best checkpoint):\n")
         print(metrics_table({name: test}))
-    write_json(str(run_dir / "summary.json"), summary)
+    write_json(str(run_dir / SUMMARY), summary)
     log.close()
     return summary
 
