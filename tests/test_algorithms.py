@@ -8,6 +8,7 @@ from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 
 from astg_rl.checkpoint import load_checkpoint
+from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.config import CONFIG_DIR, ConfigError, read_yaml
 from astg_rl.learning import ALGORITHMS, DeepVConfig, DeepVLoss, algorithm_config, register_algorithm
 from astg_rl.learning.train import train
@@ -38,7 +39,27 @@ def test_the_learning_rate_decays_linearly_over_the_rl_episodes(tmp_path):
     train(compose_cfg("model=rgl", "algorithm.rl_episodes=4", "algorithm.lr_end=0.0001", "eval.episodes=0",
                       f"run_dir={run_dir}"), run_dir)
     groups = load_checkpoint(run_dir / "last.pt")["optim"]["param_groups"]
-    assert groups[0]["lr"] == pytest.approx(1e-3 + (1e-4 - 1e-3) * 3 / 4)  # the last episode's updates
+    assert groups[0]["lr"] == pytest.approx(1e-4)  # what updates after episode 4 (of 4) would use: lr_end
+    # the learner's schedule: the updates of episode e run at lr(e), also after a resume at episode e
+    from astg_rl.learning.learner import Learner
+    from astg_rl.learning.losses import DeepVLoss
+    from astg_rl.models import make_model
+
+    alg = algorithm_config({"name": "deep_v", "lr": 1e-3, "lr_end": 1e-4, "rl_episodes": 4, "updates_per_episode": 1})
+    learner = Learner(alg, DeepVLoss(make_model("sarl"), 0.9), CrowdNavEnv(batch_size=1))
+    seen = []
+    learner.optimizer.register_step_pre_hook(lambda opt, *_: seen.append(opt.param_groups[0]["lr"]))
+
+    class OneBatch:  # a buffer whose every sample is the same transition
+        def sample(self):
+            td = CrowdNavEnv(batch_size=2).reset()
+            nxt = td.clone().set("reward", torch.zeros(2, 1)).set("terminated", torch.zeros(2, 1, dtype=torch.bool))
+            return td.set("next", nxt)
+
+    learner.learn(OneBatch(), 2, {"updates": 0, "episodes": 0})
+    learner.seek(3)
+    learner.learn(OneBatch(), 1, {"updates": 0, "episodes": 3})
+    assert seen == pytest.approx([alg.learning_rate(0), alg.learning_rate(1), alg.learning_rate(3)], rel=1e-12)
 
 
 @pytest.mark.parametrize("override,message", [

@@ -16,7 +16,8 @@ from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_NONE, EVENT_SUCCESS, St
 from astg_rl.eval.suite import trained_method
 from astg_rl.learning import algorithm_config
 from astg_rl.learning.config import defaulted_keys, train_config
-from astg_rl.learning.factories import eval_env_config, make_actor, make_simulated_experience, train_env_config
+from astg_rl.learning.factories import eval_env_config, make_actor, make_loss, make_value_net, train_env_config
+from astg_rl.learning.learner import Learner
 from astg_rl.learning.simulated import SimulatedExperience
 from astg_rl.learning.train import train
 from tests.helpers import action_index, place_humans, set_robot
@@ -151,8 +152,9 @@ def test_sgdqn_smoke_run_makes_the_second_update(tmp_path):
     keys = {line.split(",")[1] for line in (run_dir / "log.csv").read_text().splitlines()[1:]}
     assert "train/sim_loss" in keys and summary["episodes"] == 8
     cfg = train_config(compose_cfg("experiment=smoke", "model=sgdqn"))
-    assert isinstance(make_simulated_experience(cfg, CrowdNavEnv(train_env_config(cfg), batch_size=1)),
-                      SimulatedExperience)
+    env = CrowdNavEnv(train_env_config(cfg), batch_size=1)
+    learner = Learner(cfg.algorithm, make_loss(cfg, make_value_net(cfg)), env)
+    assert isinstance(learner.simulated, SimulatedExperience) and learner.simulated.top_k == 5
     method = trained_method(str(run_dir))  # the suite's actor estimates SG-D3QN's reward, in an env paying the SPEC's
     actor = method.make(CrowdNavEnv(EnvConfig.from_dict({"scenario": "train_mix"}), batch_size=1))
     assert actor.params.reward_kind == "sgd3qn" and method.env_cfg.reward == RewardConfig()

@@ -4,10 +4,11 @@
 |---|---|
 | ``astg-train`` | :mod:`astg_rl.cli.train` |
 | ``astg-eval`` | :mod:`astg_rl.cli.eval` (also renders) |
-| ``astg-bench-env`` | :mod:`astg_rl.cli.bench_env` |
-| ``astg-bench-models`` | :mod:`astg_rl.cli.bench_models` |
-| ``astg-bench-train`` | :mod:`astg_rl.cli.bench_train` |
+| ``astg-progress`` | :mod:`astg_rl.cli.progress` |
 | ``astg-check-worlds`` | :mod:`astg_rl.cli.check_worlds` |
+
+The benchmarks (``astg-bench-env``, ``astg-bench-models``, ``astg-bench-train``) are entry points too,
+in :mod:`astg_rl.bench`.
 
 A known error (bad config, corrupt checkpoint, a crowd that cannot be placed, a file that cannot be
 written) ends each of them

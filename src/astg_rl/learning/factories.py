@@ -13,8 +13,6 @@ from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv, check_placement
 from astg_rl.learning.algorithms import make_loss as make_algorithm_loss
 from astg_rl.learning.config import TrainConfig
-from astg_rl.learning.losses import TargetCopy
-from astg_rl.learning.simulated import SimulatedExperience
 from astg_rl.models.factory import make_model
 from astg_rl.policies.lookahead import LookaheadActor
 
@@ -37,28 +35,9 @@ def make_actor(cfg: TrainConfig, model, env: CrowdNavEnv) -> LookaheadActor:
                                   epsilon=alg.epsilon_start, seed=cfg.seed)
 
 
-def make_simulated_experience(cfg: TrainConfig, env: CrowdNavEnv) -> SimulatedExperience | None:
-    """SG-D3QN's simulated transitions over ``env``'s actions and training reward (None when off)."""
-    k = cfg.algorithm.sim_experience
-    return SimulatedExperience(env.actions, env.params, k) if k else None
-
-
 def make_loss(cfg: TrainConfig, model):
     """The algorithm's loss (it holds the frozen target copy)."""
     return make_algorithm_loss(cfg.algorithm, model, cfg.env.step_discount(cfg.algorithm.gamma))
-
-
-def make_optimizer(cfg: TrainConfig, loss) -> torch.optim.Optimizer:
-    """RL's optimizer over the loss's online parameters: fused Adam (SPEC §2), or SGD with momentum
-    (``algorithm.rl_optimizer=sgd``, CrowdNav's trainer)."""
-    alg = cfg.algorithm
-    if alg.rl_optimizer == "sgd":
-        return torch.optim.SGD(loss.online_parameters(), lr=alg.lr, momentum=alg.rl_momentum)
-    return torch.optim.Adam(loss.online_parameters(), lr=alg.lr, fused=True)
-
-
-def make_target_copy(cfg: TrainConfig, loss) -> TargetCopy:
-    return TargetCopy(loss, cfg.algorithm.target_period)
 
 
 def make_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:

@@ -6,7 +6,6 @@ between rounds holds everything the next round depends on: a resumed run continu
 
 from __future__ import annotations
 
-import math
 import shlex
 import time
 from pathlib import Path
@@ -17,7 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
-from astg_rl.checkpoint import NonFiniteError, save_checkpoint
+from astg_rl.checkpoint import save_checkpoint
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.eval.metrics import outcome_rates
 from astg_rl.eval.rollout import evaluate_policy
@@ -25,26 +24,16 @@ from astg_rl.eval.tables import metrics_table
 from astg_rl.io import write_json
 from astg_rl.learning.factories import (
     REPLAY_KEYS, check_run_placement, eval_env_config, make_actor, make_buffer, make_collector, make_loss,
-    make_optimizer, make_simulated_experience, make_target_copy, make_value_net, shutting_down, train_env_config,
+    make_value_net, shutting_down, train_env_config,
 )
+from astg_rl.learning.learner import Learner
 from astg_rl.learning.imitation import collect_demonstrations, demonstration_rows, fit_imitation, mark_collected
 from astg_rl.learning.logger import RunLogger
 from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
-from astg_rl.learning.target_cache import TargetCache
 from astg_rl.learning.run_folder import (
     LAST, SUMMARY, hold_run_folder, load_best_weights, prepare_run, read_summary, record_provenance, restore,
     save_if_better, start_run,
 )
-
-
-def finite_loss(value: float, what: str, counters: dict) -> float:
-    """``value``, or NonFiniteError naming the update when it is NaN or infinite (before the step, so
-    the weights and every checkpoint on disk are the last good ones)."""
-    if not math.isfinite(value):
-        raise NonFiniteError(f"training diverged: the {what} is {value} at update {counters['updates'] + 1} "
-                             f"(RL episode {counters['episodes']}); last.pt holds the last checkpoint before it "
-                             f"(lower algorithm.lr?)")
-    return value
 
 
 def refill_buffer(cfg, buffer, round_log: RoundLog, demo_rows: int, demonstrations) -> None:
@@ -92,13 +81,11 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
     train_env = CrowdNavEnv(train_env_config(cfg), batch_size=1)  # the training reward's step rules
     actor = make_actor(cfg, model, train_env)
     loss = make_loss(cfg, model)
-    simulated = make_simulated_experience(cfg, train_env)  # SG-D3QN's second update per batch, or None
-    optim = make_optimizer(cfg, loss)
-    target_copy = make_target_copy(cfg, loss)
+    autocast = torch.autocast(torch.device(cfg.device).type, dtype=torch.bfloat16, enabled=cfg.bf16)
+    learner = Learner(alg, loss, train_env, autocast)  # optimizer, lr schedule, target copy and cache
     buffer = make_buffer(cfg)
     check_run_placement(cfg)  # with the env's own check: every phase's first worlds, so a misfit fails now
     round_log = RoundLog(alg.buffer_size, cfg.env_batch * cfg.env.max_steps)  # rebuilds the buffer on resume
-    cache = TargetCache(loss)  # the target network's output at s', per target copy
     counters = {"episodes": 0, "updates": 0, "il_done": False, "collect_s": 0.0, "update_s": 0.0}
     best: dict[str, float] | None = None
     keep_demos = alg.keep_demonstrations  # RL starts with the demonstrations in the buffer (CrowdNav)
@@ -114,15 +101,15 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
         # -- resume: every piece of state the next round depends on
         if state is not None:
             last = run_dir / LAST
-            for component, key in ((weights, "model"), (loss, "loss"), (optim, "optim"),
-                                   (target_copy, "target_copy"), (round_log, "round_log")):
+            for key, component in {"model": weights, **learner.components(), "round_log": round_log}.items():
                 restore(component, state, key, last)
             if state["buffer"] is not None:
                 restore(buffer, state, "buffer", last)
             else:  # the compact state: replay the logged rounds through the env
                 refill_buffer(cfg, buffer, round_log, state["counters"].get("demo_rows", 0), demonstrations)
-            cache.refresh(buffer)
+            learner.refresh(buffer)
             counters, best = state["counters"], state["best"]
+            learner.seek(counters["episodes"])
             restore(GlobalRNGState(), state, "rng", last)
             actor.generator.set_state(state["actor_rng"])
             if state.get("env_counters") is not None and sync:
@@ -136,8 +123,7 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
         def checkpoint(env_counters: dict[str, int] | None) -> None:  # compact unless the buffer must travel
             keep_buffer = (cfg.checkpoint_buffer or not sync) and len(buffer) > 0
             save_checkpoint(run_dir / LAST, {
-                "config": resolved, "model": weights.state_dict(), "loss": loss.state_dict(),
-                "optim": optim.state_dict(), "target_copy": target_copy.state_dict(),
+                "config": resolved, "model": weights.state_dict(), **learner.state_dict(),
                 "buffer": buffer.state_dict() if keep_buffer else None, "round_log": round_log.state_dict(),
                 "counters": counters, "best": best, "rng": GlobalRNGState().state_dict(),
                 "actor_rng": actor.generator.get_state(), "env_counters": env_counters, "logger": log.state(),
@@ -156,10 +142,10 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
             fit_imitation(loss.value_network, data, alg.il_epochs, alg.il_lr, alg.batch_size, cfg.seed, on_epoch=on_epoch,
                           optimizer=alg.il_optimizer, momentum=alg.il_momentum, q_network=alg.q_network)
             il_bar.close()
-            loss.copy_target()
+            learner.copy_target()
             if keep_demos:
                 rows = demonstration_rows(data, REPLAY_KEYS, alg.buffer_size)
-                buffer.extend(cache.annotate(rows))
+                buffer.extend(learner.annotate(rows))
                 counters["demo_rows"] = rows.shape[0]
             log.log({"time/il_collect_s": collect_s, "time/il_total_s": time.perf_counter() - start,
                      "train/il_transitions": data.shape[0]}, step=0)
@@ -176,7 +162,6 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
         next_checkpoint = next_multiple(cfg.checkpoint_every_episodes)
         next_val = next_multiple(alg.val_every_episodes)
         iterator = iter(collector)
-        autocast = torch.autocast(torch.device(cfg.device).type, dtype=torch.bfloat16, enabled=cfg.bf16)
         while counters["episodes"] < alg.rl_episodes:
             actor.epsilon = alg.epsilon(counters["episodes"])
             if not sync:
@@ -190,43 +175,19 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
                 round_log.record(at_start, data.get("action"))
             data = data.reshape(-1)
             rows = data.select(*REPLAY_KEYS).clone()
-            buffer.extend(cache.annotate(mark_collected(rows) if keep_demos else rows))
+            buffer.extend(learner.annotate(mark_collected(rows) if keep_demos else rows))
             finished = data.get(("next", "done")).squeeze(-1)
             events = data.get(("next", "info", "event"))[finished]
             n_new = min(int(finished.sum()), alg.rl_episodes - counters["episodes"])
 
             start = time.perf_counter()
-            losses, sim_losses = [], []
-            for _ in range(n_new):
-                for group in optim.param_groups:
-                    group["lr"] = alg.learning_rate(counters["episodes"])
-                for _ in range(alg.updates_per_episode):
-                    batch = buffer.sample().to(loss.device)
-                    with autocast:
-                        value = loss(batch).get("loss_value")
-                    losses.append(finite_loss(value.item(), "RL loss", counters))
-                    optim.zero_grad()
-                    value.backward()
-                    optim.step()
-                    if simulated is not None:  # SG-D3QN: a second step on the batch's top-k actions
-                        with torch.no_grad():  # full precision: the top k are taken from it
-                            q = loss.value_network(batch.clone(False)).get("action_value")
-                        with autocast:
-                            sim_value = loss(simulated(batch, q).to(loss.device)).get("loss_value")
-                        sim_losses.append(finite_loss(sim_value.item(), "simulated-experience loss", counters))
-                        optim.zero_grad()
-                        sim_value.backward()
-                        optim.step()
-                    counters["updates"] += 1
-                counters["episodes"] += 1
-                if target_copy.step(counters["episodes"]):
-                    cache.refresh(buffer)
+            losses = learner.learn(buffer, n_new, counters)  # the updates the finished episodes earn
             counters["update_s"] += time.perf_counter() - start
             bar.update(n_new)
             log.log({
                 "train/episodes": counters["episodes"], "train/epsilon": actor.epsilon,
-                "train/loss": sum(losses) / max(len(losses), 1),
-                **({"train/sim_loss": sum(sim_losses) / max(len(sim_losses), 1)} if simulated is not None else {}),
+                "train/loss": losses.mean(losses.rl),
+                **({"train/sim_loss": losses.mean(losses.simulated)} if learner.simulated is not None else {}),
                 **{f"train/{k}": v for k, v in outcome_rates(events).items()}, "train/buffer": len(buffer),
                 "time/collect_s": counters["collect_s"], "time/update_s": counters["update_s"],
             }, step=counters["episodes"])

@@ -21,7 +21,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from astg_rl.cli import one_line_errors
-from astg_rl.cli.bench_models import plain_update_ms
+from astg_rl.bench.models import plain_update_ms
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.train import train
 from astg_rl.models.factory import MODELS

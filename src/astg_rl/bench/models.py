@@ -26,8 +26,8 @@ import torch
 from astg_rl.cli import one_line_errors
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.dynamics import lookahead
-from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss
-from astg_rl.learning.target_cache import TargetCache
+from astg_rl.learning.algorithms import algorithm_config, make_loss
+from astg_rl.learning.learner import Learner
 from astg_rl.models.factory import MODELS, make_model, parameter_count
 from astg_rl.models.plain import plain_astg_value
 from astg_rl.policies.lookahead import LookaheadActor
@@ -69,28 +69,44 @@ def bench_lookahead(name: str, n: int, repeats: int) -> tuple[float, float]:
     return forward_ms, propagate_ms
 
 
-def bench_update(name: str, n: int, repeats: int, cached: bool) -> float:
-    """One update of the real loss (Deep V, or double DQN for SG-DQN) on a batch of 100 transitions:
-    the target network's output at s' computed on the batch, or taken from the buffer's cache."""
+class _OneBatch:
+    """A replay buffer whose every sample is the same batch (the benchmarks time the update alone)."""
+
+    def __init__(self, batch):
+        self.batch = batch
+
+    def sample(self):
+        return self.batch
+
+
+def _learner_step_ms(name: str, model, batch, repeats: int, cached: bool = False) -> float:
+    """One update of the trainer's own Learner (the real loss, fused Adam, schedule) on ``batch``, ms;
+    ``cached``: the batch carries the target's output at s' as the trainer's buffer does."""
+    alg = algorithm_config({"name": "double_dqn" if name == "sgdqn" else "deep_v", "updates_per_episode": 1,
+                            "target_update_episodes": 10**9})
+    loss = make_loss(alg, model, 0.97)
+    learner = Learner(alg, loss, CrowdNavEnv(batch_size=1))
+    if cached:
+        learner.annotate(batch)
+    counters = {"updates": 0, "episodes": 0}
+    return _timed(lambda: learner.learn(_OneBatch(batch), 1, counters), repeats)
+
+
+def _update_batch(n: int):
+    """100 transitions of an n-human crossing a few steps in, as the replay buffer stores them."""
     _, td, nxt = _states(n, 100)
-    model = make_model(name)
-    loss = (DoubleDQNLoss if name == "sgdqn" else DeepVLoss)(model, 0.97)
-    optim = torch.optim.Adam(loss.online_parameters(), lr=1e-3, fused=True)
     batch = td.clone()
     batch.set("next", nxt.clone())
     batch.set(("next", "reward"), torch.zeros(100, 1))
     batch.set(("next", "terminated"), torch.zeros(100, 1, dtype=torch.bool))
     batch.set("action", torch.zeros(100, dtype=torch.int64))
-    if cached:
-        TargetCache(loss).annotate(batch)
+    return batch
 
-    def step():
-        value = loss(batch).get("loss_value")
-        optim.zero_grad()
-        value.backward()
-        optim.step()
 
-    return _timed(step, repeats)
+def bench_update(name: str, n: int, repeats: int, cached: bool) -> float:
+    """One update of the real loss (Deep V, or double DQN for SG-DQN) on a batch of 100 transitions:
+    the target network's output at s' computed on the batch, or taken from the buffer's cache."""
+    return _learner_step_ms(name, make_model(name), _update_batch(n), repeats, cached)
 
 
 # what plain_astg_value takes, in order
@@ -135,23 +151,12 @@ def plain_update_ms(n: int, repeats: int) -> float:
 
 
 def bench_train_step(name: str, n: int, repeats: int, compile: bool = False) -> float:
-    _, td, nxt = _states(n, 100)
+    """One update of the trainer's Learner with the target computed on the batch, the value network
+    eager or ``torch.compile``-d as ``compile=true`` makes it in the trainer, ms."""
     model = make_model(name)
     if compile:
         model = torch.compile(model)
-    target = copy.deepcopy(model)
-    optim = torch.optim.Adam(model.parameters(), lr=1e-3, fused=True)
-    reward = torch.zeros(100, 1)
-
-    def step():
-        with torch.no_grad():
-            y = reward + 0.97 * target(nxt.clone(False)).get("state_value")
-        loss = torch.nn.functional.mse_loss(model(td.clone(False)).get("state_value"), y)
-        optim.zero_grad()
-        loss.backward()
-        optim.step()
-
-    return _timed(step, repeats)
+    return _learner_step_ms(name, model, _update_batch(n), repeats)
 
 
 @one_line_errors("astg-bench-models")
