@@ -5,6 +5,8 @@
 # history above the checkout's first commit and made again on top), so each binary lands once per
 # session. Only small files go in: config.yaml, command.txt, provenance.log, last.pt, best.pt, log.csv,
 # summary.json, train.out of each folder (a file of 5 MB or more is refused, and so is a replay buffer).
+# Between two state commits the committed files are marked skip-worktree, so that foreground commits
+# (git add -A, git commit -a) never pick up a run's changing last.pt or log.csv.
 #   bash launch/commit_state.sh [OUT_DIR]   (DRY_RUN=1 prints what it would commit)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -44,7 +46,7 @@ if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
   tip=$(git rev-parse "$previous^")
   for commit in $(git rev-list --reverse "$previous"..HEAD); do
     GIT_INDEX_FILE=$index git read-tree "$commit"
-    GIT_INDEX_FILE=$index git rm -r -q --cached --ignore-unmatch -- "$out"
+    GIT_INDEX_FILE=$index git rm -r -q -f --cached --ignore-unmatch -- "$out" > /dev/null
     if git cat-file -e "$previous^:$out" 2>/dev/null; then
       GIT_INDEX_FILE=$index git read-tree --prefix="$out/" "$previous^:$out"
     fi
@@ -58,6 +60,10 @@ if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
   git reset --quiet  # the index follows HEAD; the work tree is left as it is
   previous=""
 fi
+tracked=$(git ls-files -- "$out")
+[ -z "$tracked" ] || git update-index --no-skip-worktree -- $tracked
 git add -f -- "${files[@]}"
 if [ -n "$previous" ]; then git commit --quiet --amend -m "$message"; else git commit --quiet -m "$message"; fi
+# the runs go on writing these files: git add -A and commit -a leave them to the next state commit
+git update-index --skip-worktree -- $(git ls-files -- "$out")
 git log -1 --stat --format='%h %s'

@@ -26,6 +26,7 @@ def test_the_state_commit_is_replaced_not_stacked_and_the_work_tree_is_left_alon
     (repo / "launch").mkdir(parents=True)
     shutil.copy(SCRIPT, repo / "launch" / "commit_state.sh")
     (repo / "code.py").write_text("x = 1\n")
+    (repo / ".gitignore").write_text("checkpoints/paper/\n")  # as in the repository: runs write there
     git(repo, "init", "-q")
     git(repo, "add", ".")
     git(repo, "commit", "-qm", "landed")
@@ -42,6 +43,8 @@ def test_the_state_commit_is_replaced_not_stacked_and_the_work_tree_is_left_alon
     git(repo, "commit", "-qam", "code change")
     (run / "last.pt").write_bytes(b"state 2")
     with open(run / "log.csv", "a") as log:  # a run appending to its log while the commit is replaced
+        log.write("15,train/episodes,15,1.5\n")
+        log.flush()
         inode = (run / "log.csv").stat().st_ino
         second = commit_state(repo)
         log.write("20,train/episodes,20,2.0\n")
@@ -50,13 +53,15 @@ def test_the_state_commit_is_replaced_not_stacked_and_the_work_tree_is_left_alon
 
     subjects = git(repo, "log", "--format=%s").splitlines()
     assert subjects == ["state: run folders of checkpoints/paper", "code change", "landed"]
-    assert "RL episodes logged: astg-s0 10" in git(repo, "log", "-1", "--format=%b")
     assert git(repo, "show", "HEAD:checkpoints/paper/astg-s0/last.pt") == "state 2"
     assert git(repo, "show", "HEAD~1:code.py") == "x = 2"
-    assert git(repo, "ls-tree", "-r", "--name-only", "HEAD~1") == "code.py\nlaunch/commit_state.sh"
+    assert git(repo, "ls-tree", "-r", "--name-only", "HEAD~1") == ".gitignore\ncode.py\nlaunch/commit_state.sh"
     assert "buffer.pt" not in git(repo, "ls-tree", "-r", "--name-only", "HEAD")
-    # the index follows the new HEAD: only what the run wrote after the commit differs
-    assert git(repo, "status", "--porcelain", "--untracked-files=no") == "M checkpoints/paper/astg-s0/log.csv"
+    assert "RL episodes logged: astg-s0 15" in git(repo, "log", "-1", "--format=%b")
+    # what the run writes after the commit stays out of foreground commits until the next state commit
+    assert git(repo, "status", "--porcelain", "--untracked-files=no") == ""
+    git(repo, "add", "-A")
+    assert git(repo, "diff", "--cached", "--name-only") == ""
 
     (run / "last.pt").write_bytes(b"state 3")  # the state commit is HEAD: amended
     assert commit_state(repo).returncode == 0
