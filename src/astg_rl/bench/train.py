@@ -25,6 +25,7 @@ from astg_rl.bench.models import plain_update_ms
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.train import train
 from astg_rl.models.factory import MODELS
+from astg_rl.run_files import LOG
 
 
 CROWDNAV_SARL_PROTOCOL_H = 9.0
@@ -41,7 +42,7 @@ def run_one(model: str, episodes: int, env_batch: int, seed: int) -> dict[str, f
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
             cfg = compose("train", overrides=overrides)
         summary = train(cfg, run_dir)
-        with open(run_dir / "log.csv") as f:
+        with open(run_dir / LOG) as f:
             logged = {row["key"]: float(row["value"]) for row in csv.DictReader(f)}
     alg = cfg.algorithm
     per100 = 100.0 / episodes

@@ -72,7 +72,7 @@ def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str) -> i
 def interrupted_at(run_dir: Path) -> str:
     """Where an interrupted run can continue from: its last checkpoint's episode and the command."""
     from astg_rl.checkpoint import CheckpointError, load_checkpoint
-    from astg_rl.learning.run_folder import CONFIG, LAST
+    from astg_rl.run_files import CONFIG, LAST
 
     if not (run_dir / CONFIG).exists():
         return "nothing was written"

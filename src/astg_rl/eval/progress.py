@@ -15,8 +15,7 @@ from typing import Mapping, Sequence
 
 from astg_rl.config import ConfigError
 from astg_rl.io import atomic_write
-
-VAL_PREFIX = "eval/val_"
+from astg_rl.run_files import LOG, SUMMARY, VAL_PREFIX, is_better
 
 
 @dataclass
@@ -32,7 +31,7 @@ class Validation:
 
 def read_validations(run_dir: str | Path) -> list[Validation]:
     """The validations in ``run_dir/log.csv``, in order; ConfigError if there is no readable log."""
-    path = Path(run_dir) / "log.csv"
+    path = Path(run_dir) / LOG
     if not path.is_file():
         raise ConfigError(f"run {str(run_dir)!r}: no log.csv in it")
     by_step: dict[int, dict[str, float]] = {}
@@ -52,7 +51,7 @@ def read_validations(run_dir: str | Path) -> list[Validation]:
 
 def read_test(run_dir: str | Path) -> dict | None:
     """The run's own final test (summary.json's "test"), or None before the run has finished."""
-    path = Path(run_dir) / "summary.json"
+    path = Path(run_dir) / SUMMARY
     try:
         return json.loads(path.read_text()).get("test") if path.is_file() else None
     except (ValueError, AttributeError) as err:
@@ -76,7 +75,7 @@ def summary_table(runs: Mapping[str, Sequence[Validation]], tests: Mapping[str, 
             continue
         best = vals[0]
         for v in vals[1:]:  # the first of equals, as save_if_better keeps it
-            best = v if (v.success, v.discounted_return) > (best.success, best.discounted_return) else best
+            best = v if is_better(vars(v), vars(best)) else best
         last, test = vals[-1], tests.get(label)
         own = (f"{test['success']:.2f} / {test['collision']:.2f} / {test['timeout']:.2f}, "
                f"{_number(test['t_weighted'])} ({test['episodes']})" if test else "–")

@@ -31,6 +31,7 @@ from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.models.factory import make_model, model_config
 from astg_rl.policies.baselines import BASELINES, make_baseline
 from astg_rl.policies.lookahead import PLANNERS, LookaheadActor, to_device
+from astg_rl.run_files import BEST, LAST, run_checkpoint
 
 
 @dataclass(frozen=True)
@@ -82,6 +83,7 @@ class Method:
     spec: tuple = ()  # how to rebuild it in another process: ("baseline", name, safety) or ("trained", path, name, device)
     digest: str = ""  # what its actions depend on: the checkpoint's sha256, or the baseline's settings
     device: str = "cpu"  # where a trained method's value network scores
+    gamma: float | None = None  # a trained method's γ: its discounted return is reported with it (validation's too)
 
 
 MODEL_ENV_KEYS = ("history", "n_speeds", "n_headings")  # taken from a trained run's env
@@ -101,9 +103,9 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
     lookahead's scoring) on ``device``."""
     p = Path(path)
     if p.is_dir():
-        ckpt = p / "best.pt" if (p / "best.pt").exists() else p / "last.pt"
-        if not ckpt.exists():
-            raise ConfigError(f"run {path!r}: no best.pt or last.pt in it")
+        ckpt = run_checkpoint(p)
+        if ckpt is None:
+            raise ConfigError(f"run {path!r}: no {BEST} or {LAST} in it")
     else:
         ckpt = p
     state = load_checkpoint(ckpt)
@@ -135,10 +137,10 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
         model.load_state_dict(state["model"])
         model.to(device)
         model.eval()
-        return LookaheadActor.for_env(model, env, float(alg["gamma"]), planner=alg["planner"], top_k=alg["top_k"],
-                                      reward=train_reward)
+        return LookaheadActor.for_algorithm(model, env, alg, reward=train_reward)
 
-    return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name, device), file_digest(ckpt), device)
+    return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name, device), file_digest(ckpt), device,
+                  gamma=float(alg["gamma"]))
 
 
 def check_world(method: Method, base: EnvConfig) -> None:
@@ -167,6 +169,9 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
              cache: JobCache | None = None) -> dict[str, dict[str, dict[str, float]]]:
     """{method: {scenario label: metrics}} on test episodes 0..episodes−1 of every scenario.
 
+    A trained method's discounted return is computed with its own γ (as its validations were, which
+    picked its best.pt); ``gamma`` (the SPEC's 0.9) is for the methods that have none, the baselines.
+
     With ``workers`` > 1 the (method, scenario) jobs are spread over that many processes, one torch
     thread each; every job is a fixed set of worlds, so the results are those of one process. With a
     ``cache``, each finished job is stored as it ends and a job stored with the same key is not run
@@ -175,7 +180,8 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
     for method in methods:
         check_world(method, base)
     jobs = [(method, scenario) for method in methods for scenario in scenarios]
-    keys = [job_key(m, base, s, episodes, seed, gamma) for m, s in jobs]
+    discounts = [gamma if m.gamma is None else m.gamma for m, _ in jobs]
+    keys = [job_key(m, base, s, episodes, seed, g) for (m, s), g in zip(jobs, discounts)]
     metrics: list[dict[str, float] | None] = [None if cache is None else cache.get(m.name, s.label, key)
                                               for (m, s), key in zip(jobs, keys)]
     todo = [i for i, found in enumerate(metrics) if found is None]
@@ -192,8 +198,8 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
 
         with ProcessPoolExecutor(min(workers, len(todo)), mp_context=multiprocessing.get_context("spawn"),
                                  initializer=_init_worker, initargs=(os.getpid(),)) as pool:
-            running = {pool.submit(_evaluate_job, (jobs[i][0].spec, base, jobs[i][1], episodes, batch, seed, gamma)): i
-                       for i in todo}
+            running = {pool.submit(_evaluate_job, (jobs[i][0].spec, base, jobs[i][1], episodes, batch, seed,
+                                                   discounts[i])): i for i in todo}
             failure: BaseException | None = None
             for future in as_completed(running):
                 try:
@@ -206,7 +212,7 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
     else:
         for i in todo:
             method, scenario = jobs[i]
-            finished(i, *_evaluate_one(method, base, scenario, episodes, batch, seed, gamma, progress))
+            finished(i, *_evaluate_one(method, base, scenario, episodes, batch, seed, discounts[i], progress))
             bar.update()
     bar.close()
     results: dict[str, dict[str, dict[str, float]]] = {m.name: {} for m in methods}

@@ -30,9 +30,7 @@ def make_value_net(cfg: TrainConfig):
 def make_actor(cfg: TrainConfig, model, env: CrowdNavEnv) -> LookaheadActor:
     """The exploring lookahead actor, seeded by the run's seed; its reward estimate is the training
     reward (``env`` is a training env)."""
-    alg = cfg.algorithm
-    return LookaheadActor.for_env(model, env, alg.gamma, planner=alg.planner, top_k=alg.top_k,
-                                  epsilon=alg.epsilon_start, seed=cfg.seed)
+    return LookaheadActor.for_algorithm(model, env, cfg.algorithm, epsilon=cfg.algorithm.epsilon_start, seed=cfg.seed)
 
 
 def make_loss(cfg: TrainConfig, model):

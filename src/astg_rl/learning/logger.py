@@ -19,6 +19,7 @@ from astg_rl.checkpoint import CheckpointError
 from astg_rl.io import first_line
 from astg_rl.config import ConfigError
 from astg_rl.io import write_error
+from astg_rl.run_files import LOG
 
 
 class RunLogger:
@@ -26,7 +27,7 @@ class RunLogger:
     ``config`` the resolved run config that wandb records."""
 
     def __init__(self, run_dir: Path, logger, config: Mapping[str, Any], resume_state: dict | None = None):
-        self.path = Path(run_dir) / "log.csv"
+        self.path = Path(run_dir) / LOG
         self.start = time.time()
         self.offset = 0.0 if resume_state is None else float(resume_state.get("wall_s", 0.0))
         self.wandb_id = None if resume_state is None else resume_state.get("wandb_id")

@@ -31,11 +31,7 @@ from astg_rl.config import ConfigError
 from astg_rl.io import WriteError, atomic_write, ensure_writable, first_line
 from astg_rl.learning.config import TrainConfig, defaulted_keys, train_config
 
-LAST, BEST, CONFIG, LOG, SUMMARY = "last.pt", "best.pt", "config.yaml", "log.csv", "summary.json"
-LOCK = ".astg-train.lock"  # flock-ed by the one process that writes the folder (see hold_run_folder)
-COMMAND = "command.txt"  # the astg-train command line that started the run
-PROVENANCE = "provenance.log"  # one line per start or resume: when, at which episode, on which code
-RUN_FILES = (CONFIG, COMMAND, PROVENANCE, LAST, BEST, LOG, SUMMARY)
+from astg_rl.run_files import BEST, COMMAND, CONFIG, LAST, LOCK, PROVENANCE, RUN_FILES, SUMMARY, is_better
 
 
 @contextmanager
@@ -267,8 +263,7 @@ def save_if_better(run_dir: Path, resolved: Mapping[str, Any], weights, metrics:
                    best: dict[str, float] | None, episode: int) -> dict[str, float] | None:
     """Writes best.pt when a validation beats the best so far (SPEC §2: success first, then the
     discounted return); returns the best validation's metrics."""
-    if best is not None and (metrics["success"], metrics["discounted_return"]) <= (best["success"],
-                                                                                 best["discounted_return"]):
+    if not is_better(metrics, best):
         return best
     best = {**metrics, "episode": episode}
     save_checkpoint(run_dir / BEST, {"config": dict(resolved), "model": weights.state_dict(), "best": best})

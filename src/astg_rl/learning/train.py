@@ -27,12 +27,13 @@ from astg_rl.learning.factories import (
     make_value_net, shutting_down, train_env_config,
 )
 from astg_rl.learning.learner import Learner
+from astg_rl.run_files import LAST, SUMMARY, TEST_PREFIX, VAL_PREFIX
 from astg_rl.learning.imitation import collect_demonstrations, demonstration_rows, fit_imitation, mark_collected
 from astg_rl.learning.logger import RunLogger
 from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
 from astg_rl.learning.run_folder import (
-    LAST, SUMMARY, hold_run_folder, load_best_weights, prepare_run, read_summary, record_provenance, restore,
-    save_if_better, start_run,
+    hold_run_folder, load_best_weights, prepare_run, read_summary, record_provenance, restore, save_if_better,
+    start_run,
 )
 
 
@@ -196,7 +197,7 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
             if counters["episodes"] >= next_val or last_round:  # validation; best.pt by (success, return)
                 metrics = evaluate_policy(eval_env_config(cfg), lambda env: actor, alg.val_episodes, "val",
                                           cfg.eval.batch, alg.gamma)
-                log.log({f"eval/val_{k}": v for k, v in metrics.items()}, step=counters["episodes"])
+                log.log({f"{VAL_PREFIX}{k}": v for k, v in metrics.items()}, step=counters["episodes"])
                 best = save_if_better(run_dir, resolved, weights, metrics, best, counters["episodes"])
                 next_val = next_multiple(alg.val_every_episodes)
             if counters["episodes"] >= next_checkpoint or last_round:
@@ -215,7 +216,7 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
         test = evaluate_policy(eval_env_config(cfg), lambda env: actor, cfg.eval.episodes, "test", cfg.eval.batch,
                                alg.gamma)
         summary["test"] = test
-        log.log({f"eval/test_{k}": v for k, v in test.items()}, step=counters["episodes"])
+        log.log({f"{TEST_PREFIX}{k}": v for k, v in test.items()}, step=counters["episodes"])
         name = cfg.model["name"]
         print(f"\n{name} on {cfg.env.scenario}, {cfg.eval.episodes} test episodes (best checkpoint):\n")
         print(metrics_table({name: test}))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections.abc import Mapping
 
 import torch
 from tensordict import TensorDictBase
@@ -85,6 +86,15 @@ class LookaheadActor(TensorDictModuleBase):
         params = env.params if reward is None else StepParams.from_config(dataclasses.replace(env.cfg, reward=reward))
         return cls(value_net, env.actions, params, env.cfg.step_discount(gamma), planner=planner, top_k=top_k,
                    epsilon=epsilon, seed=seed, chunk_states=chunk_states)
+
+    @classmethod
+    def for_algorithm(cls, value_net: TensorDictModuleBase, env: CrowdNavEnv, algorithm, **kwargs) -> "LookaheadActor":
+        """:meth:`for_env` with the discount, planner and top-k of an algorithm section (a config
+        dataclass, or the mapping a checkpoint's config holds): one place reads them, for the trainer's
+        actor and for a checkpoint's."""
+        get = algorithm.get if isinstance(algorithm, Mapping) else lambda key: getattr(algorithm, key)
+        return cls.for_env(value_net, env, float(get("gamma")), planner=get("planner"), top_k=int(get("top_k")),
+                           **kwargs)
 
     @property
     def epsilon(self) -> float:

@@ -1,0 +1,38 @@
+"""What a run folder holds, for everything that writes or reads one (the trainer, astg-eval,
+astg-progress, the benchmarks): the file names, the log's schema and key prefixes, which checkpoint
+stands for a run, and which validation is the best.
+
+    config.yaml     the resolved config            command.txt     the astg-train command that started it
+    provenance.log  one line per start and resume  last.pt         everything a resume needs
+    best.pt         the best validated weights     log.csv         rows step,key,value,wall_s
+    summary.json    the final summary and test
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping
+
+CONFIG, COMMAND, PROVENANCE = "config.yaml", "command.txt", "provenance.log"
+LAST, BEST, LOG, SUMMARY = "last.pt", "best.pt", "log.csv", "summary.json"
+LOCK = ".astg-train.lock"  # flock-ed by the one process that writes the folder
+RUN_FILES = (CONFIG, COMMAND, PROVENANCE, LAST, BEST, LOG, SUMMARY)  # any of them: the folder holds a run
+
+LOG_COLUMNS = ("step", "key", "value", "wall_s")  # wall_s: the run's wall time across resumes
+VAL_PREFIX = "eval/val_"  # log keys of a validation's metrics (eval/val_success, ...)
+TEST_PREFIX = "eval/test_"  # log keys of the final test's metrics
+
+
+def is_better(metrics: Mapping[str, float], best: Mapping[str, float] | None) -> bool:
+    """Whether a validation beats the best so far (SPEC §2: success first, then the discounted
+    return; the first of equals is kept)."""
+    return best is None or (metrics["success"], metrics["discounted_return"]) > (best["success"],
+                                                                                 best["discounted_return"])
+
+
+def run_checkpoint(run_dir: Path | str) -> Path | None:
+    """The checkpoint that stands for a run: its best.pt, else its last.pt, else None."""
+    for name in (BEST, LAST):
+        if (Path(run_dir) / name).exists():
+            return Path(run_dir) / name
+    return None
