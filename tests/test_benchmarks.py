@@ -10,6 +10,8 @@ from astg_rl.bench import env as bench_env
 from astg_rl.bench import models as bench_models
 from astg_rl.bench import train as bench_train
 
+pytestmark = pytest.mark.slow  # each runs real work for tens of seconds
+
 
 def _rows(text: str) -> list[list[str]]:
     return [[c.strip() for c in line.strip("|").split("|")] for line in text.splitlines()

@@ -20,6 +20,8 @@ from astg_rl.io import WriteError
 from astg_rl.learning.config import defaulted_keys, train_config
 from astg_rl.learning.train import train
 
+pytestmark = pytest.mark.fault_injection  # docs/reliability.md's promises: pytest -m fault_injection
+
 TRAIN = [sys.executable, "-c", "from astg_rl.cli.train import main; main()"]
 ENV = {**os.environ, "WANDB_MODE": "disabled"}
 
@@ -487,6 +489,7 @@ def test_eval_refuses_a_checkpoint_it_cannot_act_with_in_one_line(edit, message,
     assert err.startswith(f"astg-eval: checkpoint {str(folder / 'best.pt')!r}: {message}") and "\n" not in err
 
 
+@pytest.mark.slow
 def test_eval_workers_die_with_their_parent(tmp_path):
     """Issue #19 item 10: astg-eval --workers 2 killed with kill -9 left its two workers blocked forever."""
     import signal

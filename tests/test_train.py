@@ -1,6 +1,7 @@
 """End-to-end training through the real entry point: every model, resume after kill -9, bad input."""
 
 import csv
+import math
 import os
 import re
 import signal
@@ -62,6 +63,7 @@ def _final_weights(run_dir: Path):
     return load_checkpoint(run_dir / "last.pt")["model"]
 
 
+@pytest.mark.slow
 def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
     args = ["experiment=smoke", "model=sarl", "algorithm.rl_episodes=16", "eval.episodes=8"]
     straight, broken = tmp_path / "straight", tmp_path / "broken"
@@ -103,6 +105,7 @@ def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
     assert episodes == sorted(set(episodes))
 
 
+@pytest.mark.slow
 def test_multisync_collector_with_two_workers(tmp_path):
     run_dir = tmp_path / "multi"
     summary = train(compose_cfg("model=rgl", "collector.backend=multisync", "collector.workers=2",
@@ -178,19 +181,37 @@ def test_multirun_sweep_writes_one_folder_per_combination(tmp_path):
     assert seeds == [0, 1]
 
 
-def test_bf16_autocast_switch_runs(tmp_path):
-    run_dir = tmp_path / "bf16"
-    summary = train(compose_cfg("model=astg", "bf16=true", "algorithm.rl_episodes=4", "eval.episodes=0",
-                                f"run_dir={run_dir}"), run_dir)
-    assert summary["episodes"] == 4
+def test_bf16_autocast_changes_the_forward_passes_and_keeps_fp32_weights(tmp_path):
+    """bf16=true runs the value network's forward passes in bfloat16 (the losses differ from fp32's
+    with the same seed) while the weights and the optimizer stay in float32."""
+    runs = {}
+    for flag in ("false", "true"):
+        run_dir = tmp_path / f"bf16-{flag}"
+        train(compose_cfg("model=astg", f"bf16={flag}", "algorithm.rl_episodes=4", "eval.episodes=0",
+                          f"run_dir={run_dir}"), run_dir)
+        with open(run_dir / "log.csv") as f:
+            runs[flag] = [float(r["value"]) for r in csv.DictReader(f) if r["key"] == "train/loss"]
+        state = load_checkpoint(run_dir / "last.pt")
+        assert all(v.dtype == torch.float32 for v in state["model"].values() if v.is_floating_point())
+    assert len(runs["true"]) == len(runs["false"]) > 0 and all(math.isfinite(v) for v in runs["true"])
+    assert runs["true"] != runs["false"]
 
 
-def test_wandb_logger_path_runs_disabled(tmp_path):
+def test_wandb_offline_logs_what_the_csv_logs(tmp_path, monkeypatch):
+    """logger=wandb in offline mode (no network) writes the run's wandb folder with the same keys as
+    log.csv and the config; read back from its transaction log."""
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    monkeypatch.setenv("WANDB_SILENT", "true")
     run_dir = tmp_path / "wb"
-    summary = train(compose_cfg("model=rgl", "logger=wandb", "logger.mode=disabled", "algorithm.rl_episodes=4",
+    summary = train(compose_cfg("model=rgl", "logger=wandb", "logger.mode=offline", "algorithm.rl_episodes=4",
                                 "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
-    assert summary["episodes"] == 4 and "train/loss" in logged_keys(run_dir)
-    assert not (run_dir / "wandb").exists()
+    assert summary["episodes"] == 4
+    logs = list((run_dir / "wandb").glob("offline-run-*/run-*.wandb"))
+    assert len(logs) == 1, list((run_dir / "wandb").rglob("*"))
+    data = logs[0].read_bytes()  # protobuf records: every logged key and config value is in it verbatim
+    for key in logged_keys(run_dir):
+        assert key.encode() in data, key
+    assert b"train_mix" in data and b"rgl" in data  # the resolved config
 
 
 def test_paper_script_trains_the_ten_runs_on_the_spec_schedules_and_skips_or_resumes(tmp_path):
@@ -284,6 +305,7 @@ def test_a_run_records_the_code_it_started_and_resumed_on(tmp_path):
     assert re.search(r" load=\d+\.\d\d/\d+$", lines[1])
 
 
+@pytest.mark.slow
 def test_plugins_make_components_registered_in_python_nameable_from_the_cli(tmp_path):
     """plugins=[module] imports a user module from the current folder before the config is checked, so
     the graph layer it registers can be named; a module that fails to import is one line naming it."""
@@ -312,6 +334,7 @@ def test_plugins_make_components_registered_in_python_nameable_from_the_cli(tmp_
     assert bad.stderr.strip() == "astg-train: plugins: cannot import 'broken' (RuntimeError: boom)"
 
 
+@pytest.mark.slow
 def test_training_says_where_it_stands_and_a_finished_run_is_left_alone(tmp_path):
     """The run folder is printed first (fresh, resumed at episode N, or resumed with no last.pt yet);
     resume= of a finished run says so and changes nothing."""
