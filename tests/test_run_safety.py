@@ -205,6 +205,22 @@ def test_a_full_disk_is_one_line_and_keeps_the_previous_checkpoint(tmp_path, mon
         save_checkpoint(path, {"model": {"w": torch.zeros(3)}})
     assert "no space left on device" in str(err.value) and "previous file is intact" in str(err.value)
     assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["last.pt"]
+    with pytest.raises(WriteError) as err:  # a first file: there is no previous one to speak of
+        save_checkpoint(tmp_path / "best.pt", {"model": {"w": torch.zeros(3)}})
+    assert str(err.value).endswith("could not be written (no space left on device)")
+
+
+def test_a_fresh_run_on_a_full_disk_leaves_no_folder_behind(tmp_path, monkeypatch):
+    import astg_rl.learning.run_folder as run_folder
+
+    def full(path, write):
+        raise io.write_error(path, OSError(28, "No space left on device"), intact=False)
+
+    monkeypatch.setattr(run_folder, "atomic_write", full)
+    run_dir = tmp_path / "runs" / "new"
+    with pytest.raises(WriteError, match="could not be written"):
+        train(compose_cfg("model=rgl", f"run_dir={run_dir}"), run_dir)
+    assert not (tmp_path / "runs").exists()
 
 
 # ------------------------------------------------------------------ untrusted checkpoints
@@ -575,3 +591,32 @@ def test_the_shipped_schedules_fit_a_small_machine():
         for extra in ([], ["experiment=fast"], ["env.n_dynamic=15", "env.n_static=0"]):
             check_memory(train_config(OmegaConf.to_container(compose_cfg(f"model={model}", "~experiment", *extra),
                                                              resolve=True)), available=4 * 2**30)
+
+
+def test_bad_arguments_are_named_as_the_user_gave_them(tmp_path, capsys):
+    """Issue #19's "clearer messages": each names the flag, key or argument the user wrote."""
+    import gymnasium
+
+    import astg_rl  # noqa: F401 - registers the Gymnasium env
+    from astg_rl import CrowdNavEnv
+
+    cases = [(["--render", "0", "--render-scenario", "XX", "--render-only"], "astg-eval: --render-scenario: unknown ['XX']"),
+             (["--seed", "-1", "--scenarios", "5", "--episodes", "1"], "astg-eval: --seed: must be >= 0, got -1")]
+    selfish = tmp_path / "selfish.yaml"
+    selfish.write_text("defaults: [selfish]\n")
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"\x00\xff\xfe")
+    cases += [(["--env", str(selfish), "--scenarios", "5", "--episodes", "1"],
+               "astg-eval: env config selfish.yaml: its defaults include it again (selfish.yaml -> selfish.yaml)"),
+              (["--env", str(binary), "--scenarios", "5", "--episodes", "1"], "astg-eval: env config binary.yaml: not valid YAML")]
+    for args, message in cases:
+        assert eval_main([*args, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith(message) and "\n" not in err, err
+    for batch in (True, 2.5, [2, 3]):
+        with pytest.raises(ConfigError, match=r"^batch_size: must be one integer >= 1, got "):
+            CrowdNavEnv(batch_size=batch)
+    env = gymnasium.make("astg_rl/CrowdNav-v0")
+    env.reset(seed=0)
+    with pytest.raises(ConfigError, match=r"^action: index 1e\+20 is out of range$"):
+        env.step(1e20)

@@ -118,6 +118,8 @@ def test_multisync_collector_with_two_workers(tmp_path):
     ("env.robot.radius=-1", "env.robot.radius: must be a positive number"),
     ("collector.backend=mpi", "collector.backend: must be"),
     ("algorithm.name=ppo", "algorithm.name: unknown algorithm"),  # the loss is the algorithm's
+    ("model.spatial_layer=foo", "model.spatial_layer: unknown graph layer 'foo'"),  # the key, not "graph layer"
+    ("env.robot.radius=1e308", "env.robot.radius: must be smaller than env.circle_radius"),  # not "lower n_dynamic"
 ])
 def test_bad_config_fails_in_one_line_and_writes_nothing(override, message, tmp_path):
     run_dir = tmp_path / "bad"

@@ -38,8 +38,9 @@ def save_checkpoint(path: Path | str, state: dict[str, Any]) -> None:
     Weights (``state["model"]``) that are not finite are refused: the previous file stays."""
     bad = non_finite_weights(state.get("model"))
     if bad:
+        kept = "; its previous version is intact" if Path(path).exists() else ""
         raise NonFiniteError(f"training diverged: weights {bad[:3]} are not finite; {str(path)!r} was not "
-                             f"written (its previous version, if any, is intact)")
+                             f"written{kept}")
     atomic_write(str(path), lambda tmp: torch.save({"format": FORMAT, **state, DIGEST: state_digest(state)}, tmp))
 
 

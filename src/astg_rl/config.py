@@ -217,24 +217,31 @@ def nest_dotted(overrides: Mapping[str, Any], prefix: str) -> dict[str, Any]:
     return nested
 
 
-def read_yaml(path: Path, what: str = "config") -> dict[str, Any]:
-    """Reads one YAML mapping, merging the files of its ``defaults`` list (same folder) under it."""
+def read_yaml(path: Path, what: str = "config", _including: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """Reads one YAML mapping, merging the files of its ``defaults`` list (same folder) under it;
+    ConfigError naming the file when it is not readable YAML, not a mapping, or includes itself."""
     import yaml
 
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{what}: no such file {str(path)!r}")
+    if path.resolve() in _including:
+        chain = " -> ".join(p.name for p in (*_including, path.resolve()))
+        raise ConfigError(f"{what} {path.name}: its defaults include it again ({chain})")
     try:
         data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as err:
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
         raise ConfigError(f"{what} {path.name}: not valid YAML ({str(err).splitlines()[0]})") from None
     if not isinstance(data, Mapping):
         raise ConfigError(f"{what} {path.name}: expected a mapping of keys")
+    defaults = data.pop("defaults", []) or []
+    if not isinstance(defaults, list) or not all(isinstance(b, str) for b in defaults):
+        raise ConfigError(f"{what} {path.name}: defaults must be a list of file names, got {defaults!r}")
     merged: dict[str, Any] = {}
-    for base in data.pop("defaults", []) or []:
+    for base in defaults:
         if base == "_self_":
             continue
-        deep_update(merged, read_yaml(path.parent / f"{base}.yaml", what))
+        deep_update(merged, read_yaml(path.parent / f"{base}.yaml", what, (*_including, path.resolve())))
     return deep_update(merged, data)
 
 

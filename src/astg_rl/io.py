@@ -95,7 +95,7 @@ def atomic_write(path: str, write: Callable[[str], None]) -> str:
         os.replace(tmp, path)
     except (OSError, RuntimeError) as err:  # torch's writer raises RuntimeError on a failed write
         _remove(tmp)
-        raise write_error(path, err, intact=True) from None
+        raise write_error(path, err, intact=os.path.exists(path)) from None  # "intact" only if there was one
     except BaseException:
         _remove(tmp)
         raise

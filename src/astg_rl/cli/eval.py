@@ -100,6 +100,8 @@ def _main(args: argparse.Namespace) -> int:
         raise ConfigError(f"--episodes: must be >= 1, got {args.episodes}")
     if args.batch < 1:
         raise ConfigError(f"--batch: must be >= 1, got {args.batch}")
+    if args.seed < 0:
+        raise ConfigError(f"--seed: must be >= 0, got {args.seed}")
     if args.workers is None:
         args.workers = (os.cpu_count() or 1) if args.device == "cpu" else 1
     if args.workers < 1:
@@ -122,7 +124,7 @@ def _main(args: argparse.Namespace) -> int:
     names = [m.name for m in methods]
     if len(set(names)) != len(names):
         raise ConfigError(f"methods: two methods share a name in {names}; rename a run folder")
-    render_label = None if args.render is None else select_scenarios([args.render_scenario])[0]
+    render_label = None if args.render is None else select_scenarios([args.render_scenario], "--render-scenario")[0]
     out = Path(args.out or f"results/eval-{time.strftime('%Y%m%d-%H%M%S')}")
     ensure_writable(str(out))  # before the evaluation, not after it
     if not args.render_only:

@@ -202,6 +202,9 @@ class EnvConfig:
         for name, agent in (("robot", self.robot), ("human", self.human)):
             check_positive(f"env.{name}.radius", agent.radius)
             check_positive(f"env.{name}.v_pref", agent.v_pref)
+            if agent.radius >= self.circle_radius:  # no world can hold it: say so, not "lower n_dynamic"
+                raise ConfigError(f"env.{name}.radius: must be smaller than env.circle_radius "
+                                  f"({self.circle_radius} m), got {agent.radius!r}")
         for key in ("start", "goal"):
             value = getattr(self.robot, key)
             if value is not None and (len(value) != 2 or not all(is_number(v) for v in value)):

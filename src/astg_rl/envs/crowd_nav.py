@@ -103,8 +103,10 @@ class CrowdNavEnv(EnvBase):
     def __init__(self, cfg: EnvConfig | Mapping[str, Any] | None = None, batch_size: int | Sequence[int] = 1,
                  phase: str = "train", device: str | torch.device = "cpu", **overrides: Any):
         cfg = make_env_config(cfg, **overrides)
-        batch = [batch_size] if isinstance(batch_size, int) else list(batch_size)
-        if len(batch) != 1 or not isinstance(batch[0], int) or batch[0] < 1:
+        def whole(n: Any) -> bool:  # bool is an int to Python, not a number of worlds
+            return isinstance(n, int) and not isinstance(n, bool) and n >= 1
+        batch = [batch_size] if not isinstance(batch_size, (Sequence, torch.Size)) else list(batch_size)
+        if len(batch) != 1 or not whole(batch[0]):
             raise ConfigError(f"batch_size: must be one integer >= 1, got {batch_size!r}")
         super().__init__(device=device, batch_size=torch.Size(batch))
         self.cfg = cfg

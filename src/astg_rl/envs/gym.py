@@ -99,7 +99,10 @@ def discrete_index(action) -> int:
                                             and (value == np.round(value)).all())
     if value.size != 1 or not integral:
         raise ConfigError(f"action: expected one integer action index, got {action!r}")
-    return int(value.reshape(-1)[0])
+    index = int(value.reshape(-1)[0])
+    if not -2**63 <= index < 2**63:  # beyond any action table, and beyond an int64 tensor
+        raise ConfigError(f"action: index {action!r} is out of range")
+    return index
 
 
 def register() -> None:

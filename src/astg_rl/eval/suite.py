@@ -57,12 +57,14 @@ PAPER_SUITE = (
 SCENARIO_LABELS = [s.label for s in PAPER_SUITE]
 
 
-def select_scenarios(labels: list[str] | None) -> list[SuiteScenario]:
+def select_scenarios(labels: list[str] | None, flag: str = "--scenarios") -> list[SuiteScenario]:
+    """The suite's scenarios with these labels (all when none); ConfigError naming ``flag`` for an
+    unknown label."""
     if not labels:
         return list(PAPER_SUITE)
     unknown = [label for label in labels if label not in SCENARIO_LABELS]
     if unknown:
-        raise ConfigError(f"--scenarios: unknown {unknown}; known: {SCENARIO_LABELS}")
+        raise ConfigError(f"{flag}: unknown {unknown}; known: {SCENARIO_LABELS}")
     return [s for s in PAPER_SUITE if s.label in labels]
 
 

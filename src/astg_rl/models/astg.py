@@ -26,7 +26,7 @@ from astg_rl.models.common import human_adjacency, mlp
 from astg_rl.models.features import (
     HISTORY_FEATURES, HUMAN_DIM, HUMAN_FEATURES, MASK, ROBOT_DIM, ROBOT_FEATURES, RobotCentricFeatures,
 )
-from astg_rl.models.layers import GraphLayer, make_graph_layer
+from astg_rl.models.layers import GraphLayer, check_graph_layer, make_graph_layer
 
 SPATIAL = ("embeddings", "spatial")  # [..., N, 64]  H_S
 TEMPORAL = ("embeddings", "temporal")  # [..., N, 32]  H_T
@@ -142,6 +142,8 @@ class ASTGConfig:
     layer_kwargs: dict = field(default_factory=dict)  # extra arguments of both graph layers
 
     def validate(self) -> None:
+        check_graph_layer("model.spatial_layer", self.spatial_layer)
+        check_graph_layer("model.temporal_layer", self.temporal_layer)
         for key in ("spatial_mlp", "temporal_mlp", "attention_mlp", "value_mlp"):
             check_sizes(f"model.{key}", getattr(self, key))
         check_positive_int("model.gru_hidden", self.gru_hidden)

@@ -150,6 +150,13 @@ def register_graph_layer(name: str, cls: type[GraphLayer]) -> type[GraphLayer]:
     return cls
 
 
+def check_graph_layer(key: str, name: str) -> None:
+    """ConfigError naming the config ``key`` when ``name`` is not a registered graph layer."""
+    if name not in GRAPH_LAYERS:
+        raise ConfigError(f"{key}: unknown graph layer {name!r}; known: {sorted(GRAPH_LAYERS)} "
+                          f"(a layer of your own: register_graph_layer in a module named by plugins=[...])")
+
+
 def make_graph_layer(name: str, in_dim: int, out_dim: int, **kwargs) -> GraphLayer:
     """A registered graph layer by name."""
     if name not in GRAPH_LAYERS:

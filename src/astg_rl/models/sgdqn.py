@@ -20,7 +20,7 @@ from astg_rl.models.common import mlp
 from astg_rl.models.features import (
     FULL_ROBOT_DIM, HUMAN_FEATURES, HUMAN_STATE_DIM, MASK, RobotCentricFeatures, full_robot_state,
 )
-from astg_rl.models.layers import make_graph_layer
+from astg_rl.models.layers import check_graph_layer, make_graph_layer
 
 ACTION_VALUE = "action_value"  # [..., A]
 
@@ -100,6 +100,7 @@ class SGDQNConfig:
     n_actions: int | None = None  # Q-values, one per discrete action; None: the env's action count
 
     def validate(self) -> None:
+        check_graph_layer("model.layer", self.layer)
         for key in ("robot_mlp", "human_mlp", "trunk_mlp", "value_mlp", "advantage_mlp"):
             check_sizes(f"model.{key}", getattr(self, key))
         if self.n_actions is not None:
