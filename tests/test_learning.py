@@ -194,6 +194,14 @@ def test_discounted_returns_stop_at_episode_ends():
     done = torch.tensor([[False, False, True, False, True]])
     out = discounted_returns(reward, done, 0.5)
     assert out.tolist() == [[0.25, 0.5, 1.0, -0.125, -0.25]]
+    # what TorchRL's reward2go computes, up to the summation order
+    from torchrl.objectives.value.functional import reward2go
+
+    gen = torch.Generator().manual_seed(0)
+    reward, done = torch.randn(8, 60, generator=gen), torch.rand(8, 60, generator=gen) < 0.05
+    done[:, -1] = True
+    theirs = reward2go(reward.unsqueeze(-1), done.unsqueeze(-1), 0.9 ** 0.25, time_dim=-2).squeeze(-1)
+    assert torch.allclose(discounted_returns(reward, done, 0.9 ** 0.25), theirs, atol=1e-5)
 
 
 def test_demonstrations_have_monte_carlo_values_and_do_not_depend_on_the_batch():

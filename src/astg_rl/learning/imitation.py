@@ -27,7 +27,11 @@ from astg_rl.tdutils import module_device
 
 
 def discounted_returns(reward: torch.Tensor, done: torch.Tensor, discount: float) -> torch.Tensor:
-    """Returns-to-go within episodes: reward, done [B, T] -> [B, T] (an episode ends at done)."""
+    """Returns-to-go within episodes: reward, done [B, T] -> [B, T] (an episode ends at done).
+
+    TorchRL's ``reward2go`` computes the same up to float rounding (about 5e-6, tested) in another
+    summation order; this loop stays because switching would change every imitation target, so no
+    earlier run would reproduce or resume exactly."""
     out = torch.zeros_like(reward)
     running = torch.zeros_like(reward[:, 0])
     for t in range(reward.shape[1] - 1, -1, -1):
