@@ -76,3 +76,15 @@ def test_runs_sharing_a_folder_name_need_their_own_labels(tmp_path, capsys):
     assert progress_main([str(a), str(b), "--summary", "--labels", "shipped", "candidate"]) == 0
     text = capsys.readouterr().out
     assert "| shipped |" in text and "| candidate |" in text
+
+
+def test_the_summary_of_a_run_in_flight_shows_how_far_it_got(tmp_path, capsys):
+    """A run between validations (or before its first) reports its latest RL episode and minute."""
+    early = write_log(tmp_path / "early", [(0, "train/il_loss", 0.02, 30.0), (40, "train/episodes", 40, 120.0)])
+    between = write_log(tmp_path / "between", ROWS + [(250, "train/episodes", 250, 900.0)])
+    imitating = write_log(tmp_path / "imitating", [(0, "train/il_loss", 0.02, 30.0)])
+    assert progress_main([str(early), str(between), str(imitating), "--summary"]) == 0
+    rows = {r.split(" | ")[0][2:]: r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")}
+    assert rows["early"] == "| early | 40 | 2.0 | – | – | – |"
+    assert rows["between"].startswith("| between | 250 | 15.0 | 1.00 / 11.40 (200, 11.0) | 1.00 / 11.40 |")
+    assert rows["imitating"] == "| imitating | – | – | – | – | – |"

@@ -16,7 +16,9 @@ from pathlib import Path
 
 from astg_rl.cli import one_line_errors
 from astg_rl.config import ConfigError
-from astg_rl.eval.progress import first_reaching, plot_time_to_quality, read_test, read_validations, summary_table
+from astg_rl.eval.progress import (
+    first_reaching, plot_time_to_quality, read_reached, read_test, read_validations, summary_table,
+)
 from astg_rl.io import ensure_writable
 
 
@@ -48,7 +50,8 @@ def main(argv: list[str] | None = None) -> int:
         ensure_writable(str(Path(args.out).resolve().parent))  # the figure's folder (the figure may exist)
     runs = {label: read_validations(run) for label, run in zip(labels, args.runs)}
     if args.summary:
-        print(summary_table(runs, {label: read_test(run) for label, run in zip(labels, args.runs)}))
+        print(summary_table(runs, {label: read_test(run) for label, run in zip(labels, args.runs)},
+                            {label: read_reached(run) for label, run in zip(labels, args.runs)}))
     for label, vals in ({} if args.summary else runs).items():
         shown = [v for v in vals if args.minutes is None or v.minute <= args.minutes]
         hit = first_reaching(shown, args.success, args.t_weighted)

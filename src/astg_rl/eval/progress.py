@@ -49,6 +49,24 @@ def read_validations(run_dir: str | Path) -> list[Validation]:
                        v.get("discounted_return", nan)) for step, v in sorted(by_step.items())]
 
 
+def read_reached(run_dir: str | Path) -> tuple[int, float] | None:
+    """(RL episodes done, minutes into the run) at the latest ``train/episodes`` or validation row of
+    ``run_dir/log.csv`` (a run still in imitation, or with no log: None)."""
+    path = Path(run_dir) / LOG
+    if not path.is_file():
+        return None
+    latest: tuple[int, float] | None = None
+    try:
+        with open(path, newline="") as f:
+            for row in csv.DictReader(f):
+                if row["key"] == "train/episodes" or row["key"].startswith(VAL_PREFIX):
+                    here = (int(row["step"]), float(row["wall_s"]))
+                    latest = here if latest is None or here > latest else latest
+    except (KeyError, TypeError, ValueError, UnicodeDecodeError) as err:
+        raise ConfigError(f"run {str(run_dir)!r}: log.csv is not a training log ({err})") from None
+    return None if latest is None else (latest[0], latest[1] / 60)
+
+
 def read_test(run_dir: str | Path) -> dict | None:
     """The run's own final test (summary.json's "test"), or None before the run has finished."""
     path = Path(run_dir) / SUMMARY
@@ -62,16 +80,20 @@ def _number(value: float | None) -> str:
     return "–" if value is None or value != value else f"{value:.2f}"
 
 
-def summary_table(runs: Mapping[str, Sequence[Validation]], tests: Mapping[str, dict | None]) -> str:
-    """One markdown row per run: its last RL episode and minute, the best validation as the trainer
-    picks best.pt (success, then the discounted return), the last validation, and the run's own test
-    when it has one."""
+def summary_table(runs: Mapping[str, Sequence[Validation]], tests: Mapping[str, dict | None],
+                  reached: Mapping[str, tuple[int, float] | None] | None = None) -> str:
+    """One markdown row per run: its last RL episode and minute (``reached``, from :func:`read_reached`,
+    else its last validation), the best validation as the trainer picks best.pt (success, then the
+    discounted return), the last validation, and the run's own test when it has one."""
+    reached = reached or {}
     lines = ["| run | RL episodes | minutes | best validation: success / t_weighted (episode, minute) | "
              "last validation | own test: success / collision / timeout, t_weighted (episodes) |",
              "|---|---|---|---|---|---|"]
     for label, vals in runs.items():
+        at = reached.get(label)
         if not vals:
-            lines.append(f"| {label} | – | – | – | – | – |")
+            where = "– | –" if at is None else f"{at[0]} | {at[1]:.1f}"
+            lines.append(f"| {label} | {where} | – | – | – |")
             continue
         best = vals[0]
         for v in vals[1:]:  # the first of equals, as save_if_better keeps it
@@ -79,7 +101,8 @@ def summary_table(runs: Mapping[str, Sequence[Validation]], tests: Mapping[str, 
         last, test = vals[-1], tests.get(label)
         own = (f"{test['success']:.2f} / {test['collision']:.2f} / {test['timeout']:.2f}, "
                f"{_number(test['t_weighted'])} ({test['episodes']})" if test else "–")
-        lines.append(f"| {label} | {last.episode} | {last.minute:.1f} | {best.success:.2f} / "
+        episode, minute = max((last.episode, last.minute), at or (0, 0.0))
+        lines.append(f"| {label} | {episode} | {minute:.1f} | {best.success:.2f} / "
                      f"{_number(best.t_weighted)} ({best.episode}, {best.minute:.1f}) | {last.success:.2f} / "
                      f"{_number(last.t_weighted)} | {own} |")
     return "\n".join(lines)
