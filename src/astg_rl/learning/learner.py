@@ -18,6 +18,7 @@ optimizer steps, and its functional target parameters cost about 2 ms per update
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from dataclasses import dataclass, field
 
@@ -136,5 +137,5 @@ class Learner:
         """After a resume: the learning-rate schedule continues at RL episode ``episodes``."""
         self.schedule.last_epoch = episodes - 1
         with warnings.catch_warnings():  # no optimizer step yet in this process: the schedule is only set
-            warnings.filterwarnings("ignore", message="Detected call of `lr_scheduler.step()` before")
+            warnings.filterwarnings("ignore", message=re.escape("Detected call of `lr_scheduler.step()` before"))
             self.schedule.step()
