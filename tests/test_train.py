@@ -183,6 +183,23 @@ def test_multirun_sweep_writes_one_folder_per_combination(tmp_path):
     assert seeds == [0, 1]
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("launcher", ["basic", "submitit_local", "joblib"])
+def test_a_sweep_reports_its_failed_job_on_every_launcher_and_runs_the_others(launcher, tmp_path):
+    """One job of the sweep fails (a radius no world can hold): the others finish in their folders, the
+    failed one leaves none, and astg-train names it and exits 2, whichever launcher ran the jobs."""
+    out = subprocess.run([*TRAIN, "-m", f"hydra/launcher={launcher}", "experiment=smoke", "model=rgl",
+                          "env.robot.radius=0.3,9", "eval.episodes=0", "algorithm.rl_episodes=2",
+                          f"hydra.sweep.dir={tmp_path}"], env=ENV, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 2, out.stderr[-3000:]
+    lines = [line for line in out.stderr.splitlines() if line.startswith("astg-train")]
+    assert lines[-1] == "astg-train: 1 job(s) of the sweep failed: [1]", out.stderr[-3000:]
+    assert lines[-2].startswith("astg-train: job 1 (") and "env.robot.radius=9" in lines[-2]
+    assert lines[-2].endswith("env.robot.radius: must be smaller than env.circle_radius (4.0 m), got 9.0")
+    assert sum(line.startswith("astg-train: job 1 (") for line in lines) == 1  # said once, on any launcher
+    assert (tmp_path / "0-rgl-s0" / "summary.json").exists() and not (tmp_path / "1-rgl-s0").exists()
+
+
 def test_bf16_autocast_changes_the_forward_passes_and_keeps_fp32_weights(tmp_path):
     """bf16=true runs the value network's forward passes in bfloat16 (the losses differ from fp32's
     with the same seed) while the weights and the optimizer stay in float32."""
@@ -351,6 +368,11 @@ def test_training_says_where_it_stands_and_a_finished_run_is_left_alone(tmp_path
     assert again.stdout.strip() == (f"run folder {run_dir}: finished (summary.json is there); nothing to do "
                                     f"(delete summary.json to run its final test again)")
     assert {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()} == before
+    (run_dir / "last.pt").unlink()  # as a shipped folder: best.pt, config.yaml, log.csv, summary.json
+    shipped = subprocess.run([*TRAIN, f"resume={run_dir}"], env=ENV, capture_output=True, text=True, timeout=300)
+    assert shipped.returncode == 0 and shipped.stdout.strip().endswith("nothing to do"), shipped.stderr[-2000:]
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()} == {
+        k: v for k, v in before.items() if k != "last.pt"}
     early = tmp_path / "early"  # killed during imitation: a config.yaml and no last.pt
     early.mkdir()
     (early / "config.yaml").write_bytes(before["config.yaml"])

@@ -22,7 +22,8 @@ from hydra.errors import HydraException, OverrideParseException
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
-from astg_rl.cli import one_line, one_line_errors
+from astg_rl.cli import EXIT_BAD_INPUT, KNOWN_ERRORS, one_line
+from astg_rl.cli.sweep import last_report, record_failure
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.train import train
 
@@ -37,36 +38,34 @@ def _hydra_main(cfg: DictConfig) -> None:
     overrides = list(hc.overrides.task)
     if hc.mode == RunMode.MULTIRUN:  # each job in the folder Hydra made for it; one failed job ends no other
         run_dir = Path(hc.runtime.output_dir)
-        if _train(cfg, run_dir, overrides, f"astg-train: job {hc.job.num} ({' '.join(overrides)})"):
-            _FAILED_JOBS.append(hc.job.num)
+        code, line = _train(cfg, run_dir, overrides, f"astg-train: job {hc.job.num} ({' '.join(overrides)})")
+        if code:
+            record_failure(hc.sweep.dir, hc.job.num, line)  # read back by the launching process (cli/sweep.py)
             if run_dir.is_dir() and not any(run_dir.iterdir()):
                 run_dir.rmdir()
         return
     if not str(cfg.run_dir or "").strip():  # Path("") is the current directory: refused before any folder is held
         print("astg-train: run_dir: must name a folder, got ''", file=sys.stderr)
         sys.exit(2)
-    code = _train(cfg, Path(cfg.run_dir), overrides, "astg-train")  # the trainer makes its folder itself
+    code, _ = _train(cfg, Path(cfg.run_dir), overrides, "astg-train")  # the trainer makes its folder itself
     if code:
         sys.exit(code)  # SystemExit passes through Hydra
-
-
-_FAILED_JOBS: list[int] = []
 
 
 EXIT_INTERRUPTED = 130  # the shell's code for a run ended by Ctrl-C (SIGINT)
 
 
-def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str) -> int:
-    @one_line_errors(prog, extra=(OSError, OmegaConfBaseException))
-    def run() -> int:
-        try:
-            train(cfg, run_dir, overrides)
-        except KeyboardInterrupt:  # the state on disk is exact: say where it stands, in one line
-            print(f"{prog}: interrupted; {interrupted_at(run_dir)}", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        return 0
-
-    return run()
+def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str) -> tuple[int, str]:
+    """Trains one run: (0, "") or (exit code, the one-line error it printed on stderr)."""
+    try:
+        train(cfg, run_dir, overrides)
+        return 0, ""
+    except KeyboardInterrupt:  # the state on disk is exact: say where it stands, in one line
+        code, line = EXIT_INTERRUPTED, f"{prog}: interrupted; {interrupted_at(run_dir)}"
+    except (*KNOWN_ERRORS, OSError, OmegaConfBaseException) as err:
+        code, line = EXIT_BAD_INPUT, f"{prog}: {one_line(err)}"
+    print(line, file=sys.stderr)
+    return code, line
 
 
 def interrupted_at(run_dir: Path) -> str:
@@ -114,8 +113,12 @@ def main() -> None:
     os.environ["HYDRA_FULL_ERROR"] = "1"  # let Hydra's own errors reach us, to report them in one line
     try:
         _hydra_main()
-        if _FAILED_JOBS:
-            print(f"astg-train: {len(_FAILED_JOBS)} job(s) of the sweep failed: {_FAILED_JOBS}", file=sys.stderr)
+        report = last_report()
+        failed = report.failed if report else {}
+        if failed:  # a job on another launcher printed its line into its own log: repeat it here
+            for line in failed.values() if not report.lines_shown else ():
+                print(line, file=sys.stderr)
+            print(f"astg-train: {len(failed)} job(s) of the sweep failed: {sorted(failed)}", file=sys.stderr)
             sys.exit(2)
     except (HydraException, OmegaConfBaseException) as err:
         print(f"astg-train: {hydra_error_line(err)}", file=sys.stderr)

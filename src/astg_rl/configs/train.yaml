@@ -31,6 +31,9 @@ run_dir: ${astg_run_dir:${resume},runs/${model.name}-${env.scenario}-s${seed}-${
 hydra:
   run:
     dir: .                        # the trainer makes run_dir itself, once everything is checked
+  callbacks:
+    sweep_report:                 # at a sweep's end: name the jobs that failed (astg-train exits 2)
+      _target_: astg_rl.cli.sweep.SweepReport  # reads <sweep dir>/.failed/, written by jobs on any launcher
   sweep:
     dir: runs/multirun-${now:%Y%m%d-%H%M%S}  # a sweep's folder (-m)
     subdir: ${hydra.job.num}-${model.name}-s${seed}  # one run folder per job of the sweep

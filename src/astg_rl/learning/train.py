@@ -60,10 +60,9 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
     raw = OmegaConf.to_container(config, resolve=True) if isinstance(config, DictConfig) else dict(config)
     resolved, cfg, state = prepare_run(raw, run_dir, overrides or [])
     resolved_from_folder = bool(raw.get("resume"))
-    if resolved_from_folder and state is not None and (run_dir / SUMMARY).exists() \
-            and state["counters"]["episodes"] >= cfg.algorithm.rl_episodes:
-        print(f"run folder {run_dir}: finished ({SUMMARY} is there); nothing to do (delete {SUMMARY} to run its "
-              f"final test again)", flush=True)
+    if resolved_from_folder and (run_dir / SUMMARY).exists():  # a shipped folder has no last.pt: never retrain it
+        again = f" (delete {SUMMARY} to run its final test again)" if state is not None else ""
+        print(f"run folder {run_dir}: finished ({SUMMARY} is there); nothing to do{again}", flush=True)
         return read_summary(run_dir)
     if not resolved_from_folder:
         started = "a fresh run"

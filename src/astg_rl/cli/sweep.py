@@ -1,0 +1,58 @@
+"""What a sweep (``astg-train -m``) reports at its end, whatever launcher ran its jobs.
+
+A job that fails writes its one-line error to ``<sweep dir>/.failed/<job number>`` (jobs may run in
+other processes or on other machines: submitit, joblib, Ray), and :class:`SweepReport`, a Hydra
+callback run in the process that launched the sweep, reads them when the sweep ends; ``astg-train``
+then exits 2 naming the failed jobs. A job's own run folder is never touched by this.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hydra.experimental.callback import Callback
+
+from astg_rl.io import atomic_write
+
+FAILED = ".failed"  # under the sweep folder: one file per failed job, holding its error line
+
+
+@dataclass
+class Report:
+    """The end of one sweep: its failed jobs {number: error line}, and whether the jobs' stderr reached
+    this terminal (basic, joblib and Ray launchers; submitit writes each job's into its own log)."""
+
+    failed: dict[int, str]
+    lines_shown: bool
+
+
+_reports: list[Report] = []  # each sweep that ended in this process
+
+
+def record_failure(sweep_dir: str | Path, job: int, line: str) -> None:
+    """Marks job ``job`` of the sweep in ``sweep_dir`` as failed with its one-line error."""
+    atomic_write(str(Path(sweep_dir) / FAILED / str(job)), lambda p: Path(p).write_text(line + "\n"))
+
+
+def failed_jobs(sweep_dir: str | Path) -> dict[int, str]:
+    """{job number: error line} of the jobs of a sweep that failed."""
+    folder = Path(sweep_dir) / FAILED
+    if not folder.is_dir():
+        return {}
+    return {int(p.name): p.read_text().strip() for p in sorted(folder.iterdir(), key=lambda p: int(p.name))
+            if p.name.isdigit()}
+
+
+def last_report() -> Report | None:
+    """The last sweep that ended in this process (None: no sweep ended here)."""
+    return _reports[-1] if _reports else None
+
+
+class SweepReport(Callback):
+    """Hydra callback (``hydra.callbacks`` in configs/train.yaml): collects the failed jobs at the end."""
+
+    def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
+        launcher = str(config.hydra.launcher.get("_target_", ""))
+        _reports.append(Report(failed_jobs(config.hydra.sweep.dir), lines_shown="submitit" not in launcher))
