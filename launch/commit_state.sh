@@ -4,13 +4,28 @@
 # checkout: this checkout's earlier state commit is replaced (amended at HEAD, or dropped from the
 # history above the checkout's first commit and made again on top), so each binary lands once per
 # session. Only small files go in: config.yaml, command.txt, provenance.log, last.pt, best.pt, log.csv,
-# summary.json, train.out of each folder (a file of 5 MB or more is refused, and so is a replay buffer).
+# summary.json, train.out of each folder (a file of 5 MB or more is refused, and so is a replay buffer);
+# a file a run has since deleted (last.pt, once the run has finished) leaves the commit too.
 # Between two state commits the committed files are marked skip-worktree, so that foreground commits
-# (git add -A, git commit -a) never pick up a run's changing last.pt or log.csv.
-#   bash launch/commit_state.sh [OUT_DIR]   (DRY_RUN=1 prints what it would commit)
+# (git add -A, git commit -a) never pick up a run's changing last.pt or log.csv; `--mark` sets just
+# that (launch/paper.sh does, on a fresh clone, before its runs write).
+#   bash launch/commit_state.sh [--mark] [OUT_DIR]   (DRY_RUN=1 prints what it would commit)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+mark_only=""
+if [ "${1:-}" = "--mark" ]; then mark_only=1; shift; fi
 out=${1:-checkpoints/paper}
+out=${out%/}
+NAMES=(config.yaml command.txt provenance.log last.pt best.pt log.csv summary.json train.out)
+
+mark() {  # skip-worktree on every tracked file under OUT_DIR (names may hold spaces)
+  git ls-files -z -- "$out" | xargs -0 -r git update-index --skip-worktree --
+}
+if [ -n "$mark_only" ]; then
+  git rev-parse --git-dir > /dev/null 2>&1 || exit 0  # not a git checkout: nothing to protect
+  mark
+  exit 0
+fi
 [ -d "$out" ] || { echo "OUT_DIR: no folder '$out'"; exit 2; }
 subject="state: run folders of $out"
 base_file="$(git rev-parse --git-dir)/astg-state-base"  # this checkout's first commit: state commits above it are ours
@@ -19,7 +34,7 @@ base=$(cat "$base_file")
 
 files=()
 for dir in "$out"/*/; do
-  for name in config.yaml command.txt provenance.log last.pt best.pt log.csv summary.json train.out; do
+  for name in "${NAMES[@]}"; do
     f="$dir$name"
     [ -f "$f" ] || continue
     size=$(stat -c %s "$f")
@@ -27,22 +42,28 @@ for dir in "$out"/*/; do
     files+=("$f")
   done
 done
-[ "${#files[@]}" -gt 0 ] || { echo "nothing to commit under $out"; exit 0; }
 progress=()
 for dir in "$out"/*/; do
-  name=$(basename "$dir")
-  episodes=$(awk -F, '$2 == "train/episodes" {e = $3} END {print e + 0}' "$dir/log.csv" 2>/dev/null || echo 0)
-  progress+=("$name $episodes")
+  [ -d "$dir" ] || continue
+  episodes=$(awk -F, '$2 == "train/episodes" {e = $3} END {print e + 0}' "$dir/log.csv" 2>/dev/null || true)
+  progress+=("$(basename "$dir") ${episodes:-0}")
 done
-message="$subject"$'\n\n'"RL episodes logged: $(IFS=,; echo "${progress[*]}" | sed 's/,/, /g')"
+message="$subject"$'\n\n'"RL episodes logged: $(IFS=,; echo "${progress[*]:-none}" | sed 's/,/, /g')"
 if [ -n "${DRY_RUN:-}" ]; then printf '%s\n' "${files[@]}"; echo "$message"; exit 0; fi
 
 git diff --cached --quiet || { echo "staged changes: commit them first (the state commit is made on its own)"; exit 1; }
-previous=$(git log --format=%H --fixed-strings --grep="$subject" "$base"..HEAD | head -1)
+only_out() {  # whether a commit touches nothing outside OUT_DIR
+  ! git diff-tree --no-commit-id --name-only -r "$1" | grep -qv "^$out/"
+}
+previous=""
+while read -r sha line; do  # this checkout's state commit: that exact subject, touching OUT_DIR only
+  if [ "$line" = "$subject" ] && only_out "$sha"; then previous=$sha; break; fi
+done < <(git log --format='%H %s' "$base"..HEAD)
 if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
   # drop the old state commit without touching the work tree (the runs are writing there): rebuild the
   # commits above it with OUT_DIR as it was before it (those commits do not touch OUT_DIR)
   index=$(mktemp)
+  trap 'rm -f "$index"' EXIT
   tip=$(git rev-parse "$previous^")
   for commit in $(git rev-list --reverse "$previous"..HEAD); do
     GIT_INDEX_FILE=$index git read-tree "$commit"
@@ -55,15 +76,20 @@ if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
           GIT_AUTHOR_DATE="$(git log -1 --format=%aI "$commit")" \
           git commit-tree "$tree" -p "$tip" -m "$(git log -1 --format=%B "$commit")")
   done
-  rm -f "$index"
   git update-ref -m "commit_state: drop the previous state commit" HEAD "$tip"
   git reset --quiet  # the index follows HEAD; the work tree is left as it is
   previous=""
 fi
-tracked=$(git ls-files -- "$out")
-[ -z "$tracked" ] || git update-index --no-skip-worktree -- $tracked
-git add -f -- "${files[@]}"
+git ls-files -z -- "$out" | xargs -0 -r git update-index --no-skip-worktree --
+git ls-files -z -- "$out" | while IFS= read -r -d '' f; do  # a file the run deleted leaves the commit
+  [ -e "$f" ] || git rm -q --cached -- "$f"
+done
+[ "${#files[@]}" -eq 0 ] || git add -f -- "${files[@]}"
+if git diff --cached --quiet; then  # the state commit (or none needed) already holds this
+  mark
+  echo "nothing new under $out to commit"
+  exit 0
+fi
 if [ -n "$previous" ]; then git commit --quiet --amend -m "$message"; else git commit --quiet -m "$message"; fi
-# the runs go on writing these files: git add -A and commit -a leave them to the next state commit
-git update-index --skip-worktree -- $(git ls-files -- "$out")
+mark  # the runs go on writing these files: git add -A and commit -a leave them to the next state commit
 git log -1 --stat --format='%h %s'

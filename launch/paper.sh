@@ -11,4 +11,6 @@
 #                                     just those)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-exec bash launch/train_runs.sh paper "${1:-checkpoints/paper}"
+out=${1:-checkpoints/paper}
+bash launch/commit_state.sh --mark "$out"  # a fresh clone: the committed run files stay out of other commits
+exec bash launch/train_runs.sh paper "$out"

@@ -59,7 +59,7 @@ def test_the_learning_rate_decays_linearly_over_the_rl_episodes(tmp_path):
     learner.learn(OneBatch(), 2, {"updates": 0, "episodes": 0})
     learner.seek(3)
     learner.learn(OneBatch(), 1, {"updates": 0, "episodes": 3})
-    assert seen == pytest.approx([alg.learning_rate(0), alg.learning_rate(1), alg.learning_rate(3)], rel=1e-12)
+    assert seen == [alg.learning_rate(0), alg.learning_rate(1), alg.learning_rate(3)]  # exactly
 
 
 @pytest.mark.parametrize("override,message", [

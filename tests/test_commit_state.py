@@ -72,3 +72,42 @@ def test_the_state_commit_is_replaced_not_stacked_and_the_work_tree_is_left_alon
     big = commit_state(repo)
     assert big.returncode == 1 and "over the 5 MB limit" in big.stdout
     assert git(repo, "show", "HEAD:checkpoints/paper/astg-s0/last.pt") == "state 3"
+
+
+def test_only_its_own_state_commit_is_replaced_and_deletions_spaces_and_fresh_clones_are_handled(tmp_path):
+    """Review findings: a commit quoting the subject is not a state commit; a file the run deleted
+    leaves the commit; folder names may hold spaces; nothing new is exit 0; a fresh clone's committed
+    run files are kept out of foreground commits once --mark has run."""
+    repo = tmp_path / "repo"
+    (repo / "launch").mkdir(parents=True)
+    shutil.copy(SCRIPT, repo / "launch" / "commit_state.sh")
+    (repo / ".gitignore").write_text("checkpoints/paper/\n")
+    git(repo, "init", "-q")
+    git(repo, "add", ".")
+    git(repo, "commit", "-qm", "landed")
+    run = repo / "checkpoints" / "paper" / "astg s0"
+    run.mkdir(parents=True)
+    (run / "last.pt").write_bytes(b"state 1")
+    (run / "log.csv").write_text("step,key,value,wall_s\n")
+    assert commit_state(repo).returncode == 0
+    (repo / "notes.txt").write_text("x")
+    git(repo, "add", "notes.txt")
+    git(repo, "commit", "-qm", "why 'state: run folders of checkpoints/paper' is amended")
+    (run / "last.pt").unlink()  # the run finished: its state goes
+    (run / "summary.json").write_text("{}")
+    second = commit_state(repo)
+    assert second.returncode == 0, second.stdout + second.stderr
+    assert git(repo, "log", "--format=%s").splitlines() == [
+        "state: run folders of checkpoints/paper", "why 'state: run folders of checkpoints/paper' is amended", "landed"]
+    assert git(repo, "ls-tree", "-r", "--name-only", "HEAD", "checkpoints").splitlines() == [
+        "checkpoints/paper/astg s0/log.csv", "checkpoints/paper/astg s0/summary.json"]
+    again = commit_state(repo)
+    assert again.returncode == 0 and "nothing new" in again.stdout
+
+    clone = tmp_path / "clone"  # the next session: its clone does not carry the skip-worktree marks
+    subprocess.run(["git", "clone", "-q", str(repo), str(clone)], env=GIT_ENV, check=True)
+    shutil.copy(SCRIPT, clone / "launch" / "commit_state.sh")
+    (clone / "checkpoints" / "paper" / "astg s0" / "log.csv").write_text("step,key,value,wall_s\n1,a,1,1\n")
+    assert commit_state(clone, "--mark").returncode == 0
+    git(clone, "add", "-A")
+    assert git(clone, "diff", "--cached", "--name-only") == ""

@@ -321,6 +321,7 @@ def test_a_run_records_the_code_it_started_and_resumed_on(tmp_path):
     assert [line.split()[1:3] for line in lines] == [["start", "episode=0"], ["resume", "episode=8"]]
     commit = lines[0].split("commit=")[1].split()[0]
     assert re.fullmatch(r"[0-9a-f]{40}(\+dirty)?|unknown", commit), commit
+    assert commit == "unknown" or re.search(r" src=[0-9a-f]{12} ", lines[0])
     assert re.search(r" load=\d+\.\d\d/\d+$", lines[1])
 
 
@@ -346,6 +347,11 @@ def test_plugins_make_components_registered_in_python_nameable_from_the_cli(tmp_
     resumed = subprocess.run([*TRAIN, f"resume={run_dir}"], env=ENV, cwd=tmp_path, capture_output=True, text=True,
                              timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
+    evaluated = subprocess.run([sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())",
+                                str(run_dir), "--no-baselines", "--scenarios", "5", "--episodes", "2", "--workers", "2",
+                                "--out", str(tmp_path / "eval"), "--no-progress"], env=ENV, cwd=tmp_path,
+                               capture_output=True, text=True, timeout=300)  # astg-eval imports it too, in its workers
+    assert evaluated.returncode == 0, evaluated.stderr[-2000:]
     (tmp_path / "broken.py").write_text("raise RuntimeError('boom')\n")
     bad = subprocess.run([*TRAIN, "experiment=smoke", "plugins=[broken]", f"run_dir={tmp_path / 'b'}"], env=ENV,
                          cwd=tmp_path, capture_output=True, text=True, timeout=300)

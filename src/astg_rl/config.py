@@ -13,11 +13,16 @@ The shipped YAML files are under :data:`CONFIG_DIR` (``src/astg_rl/configs``, al
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
+import os
+import sys
 import types
 import typing
 from pathlib import Path
 from typing import Any, Mapping, Sequence
+
+from astg_rl.io import first_line
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
@@ -258,3 +263,18 @@ def load_group_yaml(group: str, name_or_path: str) -> dict[str, Any]:
             raise ConfigError(f"{group}: unknown {group} config {name_or_path!r}; known: {shipped_names(group)}")
         path = CONFIG_DIR / group / f"{name_or_path}.yaml"
     return read_yaml(path, f"{group} config")
+
+
+def import_plugins(modules: tuple[str, ...]) -> None:
+    """Imports each module of ``plugins`` (a dotted name, found on sys.path or in the current folder),
+    so that the models, graph layers, algorithms and scenarios it registers can be named in a config;
+    ConfigError naming the module when it cannot be imported."""
+    for name in modules:
+        if not name or not all(part.isidentifier() for part in name.split(".")):
+            raise ConfigError(f"plugins: {name!r} is not a module name (e.g. my_layers or mypkg.layers)")
+        if os.getcwd() not in sys.path:  # console scripts do not put the current folder on sys.path;
+            sys.path.append(os.getcwd())  # it stays, so spawned workers find the module too
+        try:
+            importlib.import_module(name)
+        except Exception as err:  # noqa: BLE001 - any failure of a user module is one line naming it
+            raise ConfigError(f"plugins: cannot import {name!r} ({type(err).__name__}: {first_line(err)})") from None

@@ -22,7 +22,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from astg_rl.checkpoint import CheckpointError, load_checkpoint
-from astg_rl.config import ConfigError, check_in_unit_interval, check_int_at_least, check_one_of
+from astg_rl.config import ConfigError, check_in_unit_interval, check_int_at_least, check_one_of, import_plugins
 from astg_rl.envs.config import EnvConfig, RewardConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
@@ -117,6 +117,7 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
     try:  # what acting needs of the config, typed and range-checked
         base = EnvConfig.from_dict(cfg.get("env"))
         model_cfg, alg = cfg.get("model"), cfg.get("algorithm")
+        import_plugins(tuple(cfg.get("plugins") or ()))  # the modules that registered its layers or model
         model_config(model_cfg)
         if not isinstance(alg, Mapping):
             raise ConfigError("algorithm: missing section")

@@ -8,18 +8,15 @@ every other key is checked here. An unknown key or a bad value raises ConfigErro
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-import os
-import sys
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from typing import Any, Mapping
 
 from omegaconf import OmegaConf
 
-from astg_rl.config import ConfigError, build_dataclass, check_device, check_int_at_least, check_one_of
+from astg_rl.config import (
+    ConfigError, build_dataclass, check_device, check_int_at_least, check_one_of, import_plugins,
+)
 from astg_rl.envs.config import EnvConfig
-from astg_rl.io import first_line
 from astg_rl.envs.scenarios import SCENARIOS
 from astg_rl.learning.algorithms import DeepVConfig, algorithm_config
 from astg_rl.models.factory import model_config
@@ -150,25 +147,6 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
     cfg.algorithm = algorithm_config(sections["algorithm"])
     check_memory(cfg)
     return cfg
-
-
-def import_plugins(modules: tuple[str, ...]) -> None:
-    """Imports each module of ``plugins`` (a dotted name, found on sys.path or in the current folder),
-    so that the models, graph layers, algorithms and scenarios it registers can be named in a config;
-    ConfigError naming the module when it cannot be imported."""
-    for name in modules:
-        if not name or not all(part.isidentifier() for part in name.split(".")):
-            raise ConfigError(f"plugins: {name!r} is not a module name (e.g. my_layers or mypkg.layers)")
-        added = os.getcwd() not in sys.path  # console scripts do not put the current folder on sys.path
-        if added:
-            sys.path.append(os.getcwd())
-        try:
-            importlib.import_module(name)
-        except Exception as err:  # noqa: BLE001 - any failure of a user module is one line naming it
-            raise ConfigError(f"plugins: cannot import {name!r} ({type(err).__name__}: {first_line(err)})") from None
-        finally:
-            if added:
-                sys.path.remove(os.getcwd())
 
 
 MAX_SEED = 2**63 - 1  # torch.manual_seed and the episode seeds take 64-bit integers

@@ -1,7 +1,7 @@
 """The learner: everything that turns replayed transitions into new weights.
 
 One object owns the loss (the value network and its frozen target copy), the optimizer, the learning
-rate schedule (``torch.optim.lr_scheduler.LambdaLR`` over RL episodes, SPEC §2's ``lr`` → ``lr_end``),
+rate schedule (a ``torch.optim.lr_scheduler`` over RL episodes, SPEC §2's ``lr`` → ``lr_end``),
 the target copy every N episodes, the target cache (the target's output at s', refreshed on every
 copy) and SG-D3QN's simulated experience, so the trainer only collects, extends, updates, logs and
 validates:
@@ -40,6 +40,18 @@ def make_optimizer(alg, loss: TargetLoss) -> torch.optim.Optimizer:
     return torch.optim.Adam(loss.online_parameters(), lr=alg.lr, fused=True)
 
 
+class EpisodeLR(torch.optim.lr_scheduler.LRScheduler):
+    """The learning rate of the updates after RL episode e is ``rate(e)`` exactly (``LambdaLR``
+    would multiply the base rate by ``rate(e) / lr``, off by a rounding step for some e)."""
+
+    def __init__(self, optimizer: torch.optim.Optimizer, rate):
+        self.rate = rate
+        super().__init__(optimizer)
+
+    def get_lr(self) -> list[float]:
+        return [self.rate(self.last_epoch) for _ in self.optimizer.param_groups]
+
+
 @dataclass
 class EpisodeLosses:
     """The losses of the updates of one :meth:`Learner.learn` call (empty lists when none ran)."""
@@ -67,7 +79,7 @@ class Learner:
         self.alg, self.loss = alg, loss
         self.optimizer = make_optimizer(alg, loss)
         # the lr of the updates after RL episode e is lr(e) (constant unless lr_end is set)
-        self.schedule = torch.optim.lr_scheduler.LambdaLR(self.optimizer, lambda e: alg.learning_rate(e) / alg.lr)
+        self.schedule = EpisodeLR(self.optimizer, alg.learning_rate)
         self.target_copy = TargetCopy(loss, alg.target_period)
         self.cache = TargetCache(loss)
         k = alg.sim_experience

@@ -212,6 +212,7 @@ def start_run(run_dir: Path, resolved: Mapping[str, Any], fresh: bool, command: 
     except BaseException:
         if fresh:
             (run_dir / COMMAND).unlink(missing_ok=True)
+            (run_dir / PROVENANCE).unlink(missing_ok=True)
             (run_dir / CONFIG).unlink(missing_ok=True)
             if not existed and run_dir.is_dir() and not any(run_dir.iterdir()):
                 run_dir.rmdir()
@@ -219,19 +220,22 @@ def start_run(run_dir: Path, resolved: Mapping[str, Any], fresh: bool, command: 
 
 
 def code_commit() -> str:
-    """The git commit of the code that runs (``+dirty`` when tracked files differ from it), or
-    ``unknown`` outside a git checkout (an installed wheel)."""
-    src = Path(__file__).resolve().parent
+    """``<commit>[+dirty] src=<tree>``: the git commit of the code that runs (``+dirty`` when tracked
+    files differ from it) and the tree of the package ``src/astg_rl`` (the code itself, which a rewritten history
+    keeps, e.g. launch/commit_state.sh rebuilding the commits above a state commit); ``unknown``
+    outside a git checkout (an installed wheel)."""
+    package = Path(__file__).resolve().parents[1]  # src/astg_rl
 
     def git(*args: str) -> str:
-        return subprocess.run(["git", "-C", str(src), *args], capture_output=True, text=True, timeout=10,
+        return subprocess.run(["git", "-C", str(package), *args], capture_output=True, text=True, timeout=10,
                               check=True).stdout.strip()
     try:
         commit = git("rev-parse", "HEAD")
+        tree = git("rev-parse", f"HEAD:{git('rev-parse', '--show-prefix')}")[:12]
         dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
     except (OSError, subprocess.SubprocessError):
         return "unknown"
-    return commit + ("+dirty" if dirty else "")
+    return f"{commit}{'+dirty' if dirty else ''} src={tree}"
 
 
 def provenance_line(what: str, episodes: int) -> str:

@@ -118,7 +118,7 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
         command = None if overrides is None else " ".join(["astg-train", *map(shlex.quote, overrides)])
         with start_run(run_dir, resolved, fresh=not resolved_from_folder, command=command):  # undone if the logger fails
             log = RunLogger(run_dir, cfg.logger, resolved, resume_state=None if state is None else state.get("logger"))
-        record_provenance(run_dir, "start" if state is None else "resume", counters["episodes"])
+            record_provenance(run_dir, "start" if state is None else "resume", counters["episodes"])
 
         def checkpoint(env_counters: dict[str, int] | None) -> None:  # compact unless the buffer must travel
             keep_buffer = (cfg.checkpoint_buffer or not sync) and len(buffer) > 0
