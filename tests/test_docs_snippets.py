@@ -6,6 +6,9 @@
   inside a test: the install and the test command themselves (``.ci/run`` runs exactly those; checked
   here), and training commands that take hours (the full protocol, a placeholder folder), whose
   config is composed and checked as ``astg-train`` would before starting.
+* The shell commands of docs/ (runs of hours, placeholder folders) are checked, not run: an
+  ``astg-train`` line's config composes and validates, an ``astg-eval`` line parses, and every other
+  command names a shipped entry point or launch script.
 """
 
 from __future__ import annotations
@@ -103,3 +106,28 @@ def test_the_readme_shell_commands_run_as_written(tmp_path):
         assert out.returncode == 0, f"{command}:\n{out.stderr[-3000:]}"
         ran.append(command)
     assert len(ran) >= 4 and len(checked) >= 4, (ran, checked)
+
+
+ENTRY_POINTS = {"astg-train", "astg-eval", "astg-progress", "astg-check-worlds", "astg-bench-env", "astg-bench-models",
+                "astg-bench-train"}
+
+
+@pytest.mark.parametrize("page", [p for p in PAGES if p != "README.md" and blocks(p, "bash")])
+def test_the_shell_commands_of_a_docs_page_name_real_commands_and_valid_configs(page):
+    from astg_rl.cli.eval import build_parser
+
+    for body in blocks(page, "bash"):
+        for line in body.splitlines():
+            command = re.split(r"\s+#\s", line, maxsplit=1)[0].strip()
+            if not command:
+                continue
+            words = shlex.split(command)
+            if words[0] == "bash":
+                assert (REPO / words[1]).is_file(), f"{page}: {command!r}: no {words[1]}"
+                continue
+            program = Path(words[0]).name
+            assert program in ENTRY_POINTS, f"{page}: {command!r}: not an entry point of this package"
+            if program == "astg-eval":
+                build_parser().parse_args(words[1:])  # exits (fails the test) on an unknown flag
+            elif program == "astg-train" and not any("<" in w or "..." in w for w in words):
+                check_train_config([w for w in words[1:] if w != "-m"])
