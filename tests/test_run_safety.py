@@ -620,3 +620,7 @@ def test_bad_arguments_are_named_as_the_user_gave_them(tmp_path, capsys):
     env.reset(seed=0)
     with pytest.raises(ConfigError, match=r"^action: index 1e\+20 is out of range$"):
         env.step(1e20)
+    for episode in (2.7, True, "3"):
+        with pytest.raises(ConfigError, match=r"^reset options: episode must be an integer index, got "):
+            env.reset(options={"phase": "test", "episode": episode})
+    env.reset(options={"phase": "test", "episode": 3})

@@ -73,6 +73,9 @@ class CrowdNavGymEnv(gymnasium.Env):
         episode = options.pop("episode", None)
         if options:
             raise ValueError(f"reset options: unknown keys {sorted(options)}; known: ['episode', 'phase']")
+        whole = isinstance(episode, (int, np.integer)) and not isinstance(episode, (bool, np.bool_))
+        if episode is not None and not whole:  # 2.7 would silently run episode 2
+            raise ConfigError(f"reset options: episode must be an integer index, got {episode!r}")
         self.env.set_phase(phase)
         self._td = self.env.reset(episodes=None if episode is None else [int(episode)])
         return self._observation(), self._info()
