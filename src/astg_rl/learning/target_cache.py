@@ -49,7 +49,9 @@ class TargetCache:
         n = len(buffer)
         if n == 0:
             return
-        rows = buffer.storage._storage  # the TensorDict [capacity] the buffer samples from
+        # the TensorDict [capacity] the buffer samples from. Not the public storage.set(): in TorchRL 0.14
+        # setting a new key through it marks the whole capacity as filled (len(buffer) jumps to capacity)
+        rows = buffer.storage._storage
         values = self.outputs(rows[:n])
         if TARGET_OUTPUT not in rows.keys(True):
             rows.set(TARGET_OUTPUT, torch.zeros(rows.shape[0], *values.shape[1:], dtype=values.dtype))
