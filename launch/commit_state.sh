@@ -21,8 +21,8 @@ NAMES=(config.yaml command.txt provenance.log last.pt best.pt log.csv summary.js
 mark() {  # skip-worktree on every tracked file under OUT_DIR (names may hold spaces)
   git ls-files -z -- "$out" | xargs -0 -r git update-index --skip-worktree --
 }
-if [ -n "$mark_only" ]; then
-  git rev-parse --git-dir > /dev/null 2>&1 || exit 0  # not a git checkout: nothing to protect
+if [ -n "$mark_only" ]; then  # nothing to protect outside a git checkout or outside its tree
+  git ls-files --error-unmatch -- "$out" > /dev/null 2>&1 || exit 0
   mark
   exit 0
 fi

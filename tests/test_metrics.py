@@ -68,8 +68,11 @@ def test_the_same_test_worlds_whatever_the_batch():
         return run_episodes(env, make_baseline("orca", env.cfg), 12)
 
     a, b = run(5), run(12)
-    for key in a:
-        assert torch.equal(a[key], b[key]), key
+    for key in a:  # the same worlds and trajectories, bit for bit; the heading's atan2 is vectorised, and on
+        if key == "heading_change":  # some CPUs (AMD EPYC here) a lane's last bit depends on its batch position
+            assert torch.allclose(a[key], b[key], rtol=0, atol=1e-12), key
+        else:
+            assert torch.equal(a[key], b[key]), key
 
 
 def test_worlds_past_the_last_episode_are_not_asked_for_actions(monkeypatch):

@@ -213,7 +213,7 @@ def test_every_shipped_model_config_builds():
 @pytest.mark.parametrize("kwargs,message", [
     ({"name": "transformer"}, "model.name: unknown model"),
     ({"name": "astg", "spatial_layr": "gat"}, "model.spatial_layr: unknown key"),
-    ({"name": "astg", "spatial_layer": "gin"}, "graph layer: unknown layer 'gin'"),
+    ({"name": "astg", "spatial_layer": "gin"}, "model.spatial_layer: unknown graph layer 'gin'"),
     ({"name": "astg", "branches": ["spatial", "social"]}, "model.branches"),
     ({"name": "sarl", "mlp1": []}, "model.mlp1: must be a non-empty list"),
     ({"name": "astg", "gru_hidden": 0}, "model.gru_hidden: must be a positive integer"),

@@ -264,9 +264,12 @@ def test_a_users_own_empty_folder_survives_a_bad_config(tmp_path):
 
 
 def _copy(src: Path, dst: Path) -> Path:
+    """A copy of a run killed during its final test (no summary.json): a resume checks and restores it
+    all (a finished folder is left alone)."""
     dst.mkdir()
     for p in src.iterdir():
-        (dst / p.name).write_bytes(p.read_bytes())
+        if p.name != "summary.json":
+            (dst / p.name).write_bytes(p.read_bytes())
     return dst
 
 
@@ -379,12 +382,12 @@ def test_ctrl_c_is_one_line_saying_how_to_resume(tmp_path):
     run_dir = tmp_path / "run"
     proc = subprocess.Popen([*TRAIN, "experiment=smoke", "algorithm.rl_episodes=400", f"run_dir={run_dir}"],
                             env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
+    deadline = time.time() + 300  # minutes under load (CI beside two training runs)
     while time.time() < deadline and not (run_dir / "last.pt").exists():
         time.sleep(0.2)
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=300)
     lines = [line for line in err.splitlines() if line.strip() and "[torchrl]" not in line]
     assert proc.returncode == 130 and len(lines) == 1, err
     assert lines[0].startswith("astg-train: interrupted; the last checkpoint is at ")
