@@ -138,8 +138,7 @@ class Learner:
 
     # -- state (the keys of last.pt that runs before the learner existed wrote too)
     def state_dict(self) -> dict:
-        return {"loss": self.loss.state_dict(), "optim": self.optimizer.state_dict(),
-                "target_copy": self.target_copy.state_dict()}
+        return {key: component.state_dict() for key, component in self.components().items()}
 
     def components(self) -> dict:
         """Each checkpoint key and the component that loads it."""
