@@ -8,7 +8,10 @@
 # a file a run has since deleted (last.pt, once the run has finished) leaves the commit too.
 # Between two state commits the committed files are marked skip-worktree, so that foreground commits
 # (git add -A, git commit -a) never pick up a run's changing last.pt or log.csv; `--mark` sets just
-# that (launch/paper.sh does, on a fresh clone, before its runs write).
+# that (launch/paper.sh does, on a fresh clone, before its runs write). `--mark` also starts a new stretch of
+# work: HEAD as it is then counts as landed, and no commit at or below it is ever rewritten (a checkout that
+# outlives its session must not replace the previous session's state commit; rerunning paper.sh within a
+# session therefore stacks one more state commit rather than amending).
 #   bash launch/commit_state.sh [--mark] [OUT_DIR]   (DRY_RUN=1 prints what it would commit)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,13 +25,15 @@ mark() {  # skip-worktree on every tracked file under OUT_DIR (names may hold sp
   git ls-files -z -- "$out" | xargs -0 -r git update-index --skip-worktree --
 }
 if [ -n "$mark_only" ]; then  # nothing to protect outside a git checkout or outside its tree
+  git rev-parse --verify -q HEAD > /dev/null 2>&1 || exit 0
+  git rev-parse HEAD > "$(git rev-parse --git-dir)/astg-state-base"  # this stretch's first commit
   git ls-files --error-unmatch -- "$out" > /dev/null 2>&1 || exit 0
   mark
   exit 0
 fi
 [ -d "$out" ] || { echo "OUT_DIR: no folder '$out'"; exit 2; }
 subject="state: run folders of $out"
-base_file="$(git rev-parse --git-dir)/astg-state-base"  # this checkout's first commit: state commits above it are ours
+base_file="$(git rev-parse --git-dir)/astg-state-base"  # this stretch's first commit: state commits above it are ours
 [ -f "$base_file" ] || git rev-parse HEAD > "$base_file"
 base=$(cat "$base_file")
 

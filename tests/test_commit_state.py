@@ -111,3 +111,34 @@ def test_only_its_own_state_commit_is_replaced_and_deletions_spaces_and_fresh_cl
     assert commit_state(clone, "--mark").returncode == 0
     git(clone, "add", "-A")
     assert git(clone, "diff", "--cached", "--name-only") == ""
+
+
+def test_a_checkout_that_outlives_its_session_never_rewrites_the_landed_state_commit(tmp_path):
+    """The next session may find the same checkout (and its base file): paper.sh's --mark starts a new
+    stretch, so its first state commit stacks on the previous session's, which keeps its sha."""
+    repo = tmp_path / "repo"
+    (repo / "launch").mkdir(parents=True)
+    shutil.copy(SCRIPT, repo / "launch" / "commit_state.sh")
+    (repo / ".gitignore").write_text("checkpoints/paper/\n")
+    git(repo, "init", "-q")
+    git(repo, "add", ".")
+    git(repo, "commit", "-qm", "landed")
+    run = repo / "checkpoints" / "paper" / "sarl-s0"
+    run.mkdir(parents=True)
+    (run / "last.pt").write_bytes(b"session 1")
+    assert commit_state(repo).returncode == 0
+    (repo / "code.py").write_text("x = 1\n")
+    git(repo, "add", "code.py")
+    git(repo, "commit", "-qm", "last code of session 1")
+    landed = git(repo, "rev-parse", "HEAD")
+
+    assert commit_state(repo, "--mark").returncode == 0  # session 2 starts on the same checkout
+    (run / "last.pt").write_bytes(b"session 2")
+    second = commit_state(repo)
+    assert second.returncode == 0, second.stdout + second.stderr
+    assert git(repo, "rev-parse", "HEAD~1") == landed
+    assert git(repo, "log", "--format=%s").splitlines() == [
+        "state: run folders of checkpoints/paper", "last code of session 1",
+        "state: run folders of checkpoints/paper", "landed"]
+    assert git(repo, "show", "HEAD~2:checkpoints/paper/sarl-s0/last.pt") == "session 1"
+    assert git(repo, "show", "HEAD:checkpoints/paper/sarl-s0/last.pt") == "session 2"
