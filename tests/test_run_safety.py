@@ -375,20 +375,35 @@ def test_an_empty_checkpoint_file_is_one_line(tmp_path):
 
 
 def test_ctrl_c_is_one_line_saying_how_to_resume(tmp_path):
-    """Issue #19 item 9: Ctrl-C printed a 63-line traceback; now one line with the checkpoint's episode."""
+    """Issue #19 item 9: Ctrl-C printed a 63-line traceback; now one line with the checkpoint's episode.
+    Once in a loaded CI the run went on for 300 s after the signal without a word on stderr: if it does
+    not end, its threads' stacks (faulthandler, SIGUSR1) are in the failure message."""
     import signal
     import time
 
     run_dir = tmp_path / "run"
-    proc = subprocess.Popen([*TRAIN, "experiment=smoke", "algorithm.rl_episodes=400", f"run_dir={run_dir}"],
-                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 300  # minutes under load (CI beside two training runs)
-    while time.time() < deadline and not (run_dir / "last.pt").exists():
-        time.sleep(0.2)
-    time.sleep(1.0)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=300)
-    lines = [line for line in err.splitlines() if line.strip() and "[torchrl]" not in line]
+    wrapper = ("import faulthandler, signal; faulthandler.register(signal.SIGUSR1, all_threads=True); "
+               "from astg_rl.cli.train import main; main()")
+    err_path = tmp_path / "stderr.txt"
+    with open(err_path, "w") as err_file:  # a file, not a pipe nobody reads while the run starts
+        proc = subprocess.Popen([sys.executable, "-c", wrapper, "experiment=smoke", "algorithm.rl_episodes=400",
+                                 f"run_dir={run_dir}"], env=ENV, stdout=subprocess.DEVNULL, stderr=err_file, text=True)
+        deadline = time.time() + 600  # minutes under load (CI beside two training runs)
+        while time.time() < deadline and not (run_dir / "last.pt").exists() and proc.poll() is None:
+            time.sleep(0.2)
+        assert (run_dir / "last.pt").exists(), err_path.read_text()[-3000:]
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=300)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGUSR1)
+            time.sleep(5)
+            proc.kill()
+            proc.wait()
+            pytest.fail("the run did not end within 300 s of SIGINT; its stacks:\n" + err_path.read_text()[-6000:])
+    err = err_path.read_text()
+    lines = [line for line in err.splitlines() if line.strip() and "[torchrl]" not in line and "\r" not in line]
     assert proc.returncode == 130 and len(lines) == 1, err
     assert lines[0].startswith("astg-train: interrupted; the last checkpoint is at ")
     assert lines[0].endswith(f"continue exactly with astg-train resume={run_dir}")

@@ -158,18 +158,73 @@ def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path):
             "astg-train: device: cuda requested, but this machine has no CUDA device (use cpu)"
 
 
-def test_ray_backend_without_ray_says_so(tmp_path):
-    pytest.importorskip("torchrl.collectors.distributed")
-    try:
-        import ray  # noqa: F401
-        pytest.skip("ray is installed")
-    except ImportError:
-        pass
-    out = subprocess.run([*TRAIN, "experiment=smoke", "model=rgl", "algorithm.imitation=false",
-                          f"run_dir={tmp_path / 'r'}", "collector.backend=ray"], env=ENV, capture_output=True,
-                         text=True, timeout=120)
-    assert out.returncode == 2, out.stderr[-1500:]
-    assert "collector.backend: ray needs Ray installed" in out.stderr.splitlines()[-1]
+def test_ray_backend_without_ray_says_so(monkeypatch):
+    import importlib.util
+
+    from astg_rl.config import ConfigError
+    from astg_rl.learning.config import CollectorConfig
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a))
+    with pytest.raises(ConfigError, match=r"collector.backend: ray needs Ray installed \(pip install -e \.\[ray\]\)"):
+        CollectorConfig(backend="ray").validate()
+
+
+def resolved_train_config(*overrides):
+    from omegaconf import OmegaConf
+
+    from astg_rl.learning.config import train_config
+
+    return train_config(OmegaConf.to_container(compose_cfg(*overrides), resolve=True))
+
+
+@pytest.mark.slow
+def test_every_worker_of_a_multisync_round_runs_its_worlds_to_the_end(tmp_path):
+    """A round of the multisync collector is env_batch worlds × max_steps steps per worker (TorchRL's
+    MultiSyncCollector splits frames_per_batch over its workers: given one worker's round, each worker
+    stopped at max_steps / workers, and episodes longer than that never finished)."""
+    from astg_rl.envs.crowd_nav import CrowdNavEnv
+    from astg_rl.learning.factories import make_actor, make_collector, make_value_net, shutting_down, train_env_config
+
+    cfg = resolved_train_config("model=rgl", "collector.backend=multisync", "collector.workers=2", "env_batch=2")
+    env = CrowdNavEnv(train_env_config(cfg), batch_size=cfg.env_batch, phase="train")
+    actor = make_actor(cfg, make_value_net(cfg), env)
+    with torch.no_grad(), shutting_down(make_collector(cfg, actor)) as collector:
+        data = next(iter(collector))
+    assert data.numel() == 2 * cfg.env_batch * cfg.env.max_steps  # both workers' worlds, every step
+    done = data.get(("next", "done")).reshape(-1, cfg.env.max_steps)  # one row per world (time last)
+    assert done.shape[0] == 4 and bool(done.any(dim=-1).all()), "a world's episode was cut short"
+
+
+@pytest.mark.slow
+def test_ray_collection_trains_checkpoints_and_resumes(tmp_path, monkeypatch):
+    """collector.backend=ray on a local Ray (2 actors): the run trains, is interrupted after its first RL
+    checkpoint, and the resumed run finishes from that checkpoint (its buffer travels in last.pt)."""
+    pytest.importorskip("ray")
+    import astg_rl.learning.train as train_module
+
+    run_dir = tmp_path / "ray"
+    cfg = compose_cfg("model=rgl", "collector.backend=ray", "collector.workers=2", "env_batch=2",
+                      "algorithm.rl_episodes=8", "checkpoint_every_episodes=4", "eval.episodes=0", f"run_dir={run_dir}")
+    real_save = train_module.save_checkpoint
+
+    def save_then_stop(path, state):  # a kill right after the first RL checkpoint
+        real_save(path, state)
+        if state["counters"]["il_done"] and state["counters"]["episodes"] >= 4:
+            raise KeyboardInterrupt
+    monkeypatch.setattr(train_module, "save_checkpoint", save_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, run_dir)
+    stopped = load_checkpoint(run_dir / "last.pt")
+    assert 4 <= stopped["counters"]["episodes"] < 8 and stopped["buffer"] is not None
+    monkeypatch.setattr(train_module, "save_checkpoint", real_save)
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        resume = compose("train", overrides=[f"resume={run_dir}"])
+    summary = train(resume, run_dir, [f"resume={run_dir}"])
+    assert summary["episodes"] == 8
+    with open(run_dir / "log.csv") as f:
+        episodes = [int(float(r["value"])) for r in csv.DictReader(f) if r["key"] == "train/episodes"]
+    assert episodes == sorted(set(episodes)) and episodes[-1] == 8 and stopped["counters"]["episodes"] in episodes
 
 
 def test_multirun_sweep_writes_one_folder_per_combination(tmp_path):
@@ -184,7 +239,7 @@ def test_multirun_sweep_writes_one_folder_per_combination(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("launcher", ["basic", "submitit_local", "joblib"])
+@pytest.mark.parametrize("launcher", ["basic", "submitit_local", "joblib", "ray"])
 def test_a_sweep_reports_its_failed_job_on_every_launcher_and_runs_the_others(launcher, tmp_path):
     """One job of the sweep fails (a radius no world can hold): the others finish in their folders, the
     failed one leaves none, and astg-train names it and exits 2, whichever launcher ran the jobs."""

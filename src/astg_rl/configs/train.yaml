@@ -9,7 +9,7 @@ defaults:
   - override hydra/job_logging: stdout  # log to the terminal, no empty train.log in the run folder
 
 seed: 0                           # seeds the worlds, the networks, exploration and sampling
-env_batch: 16                     # worlds collected in parallel per collector (same updates per episode)
+env_batch: 16                     # worlds collected in parallel per collector worker (same updates per episode)
 threads: 1                        # torch threads; one is fastest for these small kernels on small machines
 progress: true                    # tqdm bar over training episodes
 checkpoint_every_episodes: 100    # write run_dir/last.pt this often (also after imitation and at the end)
@@ -19,7 +19,8 @@ bf16: false                       # bfloat16 autocast for the value network's fo
 device: cpu                       # value network, lookahead scoring and updates (cuda, cuda:1, mps); ORCA stays on the CPU
 collector:
   backend: sync                   # sync: one process; multisync / multiasync: worker processes; ray: Ray actors
-  workers: 2                      # worker processes (multisync, multiasync, ray)
+  workers: 2                      # worker processes (multisync, multiasync, ray); each collects env_batch worlds a round
+  ray_address: null               # ray: a running Ray cluster to join (host:6379); null: a local Ray of `workers` CPUs
 eval:
   episodes: 200                   # test episodes evaluated with the best checkpoint at the end (0: skip)
   batch: 100                      # worlds per evaluation batch

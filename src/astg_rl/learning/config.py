@@ -37,7 +37,8 @@ WANDB_MODES = ("offline", "online", "disabled")
 @dataclass
 class CollectorConfig:
     backend: str = "sync"  # sync: one process; multisync / multiasync: worker processes; ray: Ray actors
-    workers: int = 2  # worker processes (multisync, multiasync, ray)
+    workers: int = 2  # worker processes (multisync, multiasync, ray); each collects env_batch worlds a round
+    ray_address: str | None = None  # ray: a running Ray cluster to join (host:6379); null: a local Ray of `workers` CPUs
 
     def validate(self) -> None:
         if self.backend not in COLLECTOR_BACKENDS:
@@ -47,7 +48,7 @@ class CollectorConfig:
             import importlib.util
 
             if importlib.util.find_spec("ray") is None:
-                raise ConfigError("collector.backend: ray needs Ray installed (pip install ray)")
+                raise ConfigError("collector.backend: ray needs Ray installed (pip install -e .[ray])")
 
 
 @dataclass
@@ -83,7 +84,7 @@ class TrainConfig:
     """Every key of a training run; ``env``, ``model`` and ``algorithm`` are their own sections."""
 
     seed: int = 0  # seeds the worlds, the networks, exploration and sampling
-    env_batch: int = 16  # worlds collected in parallel per collector
+    env_batch: int = 16  # worlds collected in parallel per collector worker
     threads: int = 1  # torch threads
     progress: bool = True  # tqdm bar over training episodes
     checkpoint_every_episodes: int = 100  # write last.pt this often

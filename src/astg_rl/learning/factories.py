@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 from contextlib import contextmanager
 from typing import Iterator
 
@@ -44,29 +45,60 @@ def make_buffer(cfg: TrainConfig) -> TensorDictReplayBuffer:
 
 
 def make_collector(cfg: TrainConfig, actor: LookaheadActor):
-    """A TorchRL collector that runs rounds of env_batch worlds × max_steps steps, reset each round."""
+    """A TorchRL collector that runs rounds of env_batch worlds × max_steps steps per worker, reset each
+    round: one process (sync), worker processes (multisync: a round of every worker; multiasync: a round
+    of whichever worker is ready) or Ray actors (ray: a round of every actor)."""
     from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
 
-    frames = cfg.env_batch * cfg.env.max_steps
+    round_frames = cfg.env_batch * cfg.env.max_steps  # one worker's round: every world runs to max_steps
     make_env = EnvFactory(train_env_config(cfg), cfg.env_batch)
-    backend = cfg.collector.backend
-    common = dict(frames_per_batch=frames, total_frames=-1, reset_at_each_iter=True,
-                  auto_register_policy_transforms=False)
+    backend, workers = cfg.collector.backend, cfg.collector.workers
+    common = dict(total_frames=-1, reset_at_each_iter=True)
     if backend == "sync":
-        collector = Collector(make_env, actor, **common)
+        collector = Collector(make_env, actor, frames_per_batch=round_frames, auto_register_policy_transforms=False,
+                              **common)
     elif backend in ("multisync", "multiasync"):
         # the default file-descriptor sharing fails to rebuild some storages in spawned workers here
         # ("unable to resize file ... Invalid argument"); shared files work
         torch.multiprocessing.set_sharing_strategy("file_system")
-        cls = MultiSyncCollector if backend == "multisync" else MultiAsyncCollector
-        collector = cls([make_env] * cfg.collector.workers, actor, **common)
+        # MultiSyncCollector splits frames_per_batch over its workers, MultiAsyncCollector gives each its own
+        cls, frames = (MultiSyncCollector, round_frames * workers) if backend == "multisync" else \
+            (MultiAsyncCollector, round_frames)
+        collector = cls([make_env] * workers, actor, frames_per_batch=frames, auto_register_policy_transforms=False,
+                        **common)
     else:  # ray (the config check has made sure Ray is installed)
-        from torchrl.collectors.distributed import RayCollector
-
-        collector = RayCollector([make_env] * cfg.collector.workers, actor, frames_per_batch=frames,
-                                 total_frames=-1, reset_at_each_iter=True)
+        collector = make_ray_collector(cfg, make_env, actor, round_frames, common)
     collector.set_seed(cfg.seed)
     return collector
+
+
+def make_ray_collector(cfg: TrainConfig, make_env: "EnvFactory", actor: LookaheadActor, round_frames: int,
+                       common: dict):
+    """TorchRL's RayCollector: ``collector.workers`` actors, each a round per batch (``sync``), on the Ray
+    cluster at ``collector.ray_address`` or on a local Ray of ``collector.workers`` CPUs. The weights
+    (and the exploration rate, a buffer of the actor) travel through Ray's object store before each round
+    (TorchRL's RayWeightUpdater); its default weight sync, a Gloo process group, timed out on the local
+    Ray of a loaded 2-core machine."""
+    from tensordict import TensorDict
+    from torchrl.collectors import RayWeightUpdater
+    from torchrl.collectors.distributed import RayCollector
+
+    class CollectorsWeightUpdater(RayWeightUpdater):  # finds the remote collectors once they exist
+        def register_collector(self, collector) -> None:
+            super().register_collector(collector)
+            self.remote_collectors = collector.remote_collectors
+            self._batches_since_weight_update = [0] * len(self.remote_collectors)
+
+    address = cfg.collector.ray_address
+    init = {"address": address} if address else {"num_cpus": cfg.collector.workers}
+    init["object_store_memory"] = None if address else 200 * 2**20  # a local Ray: small weights and rounds
+    init["include_dashboard"] = False
+    weights = TensorDict.from_module(actor).data
+    return RayCollector([make_env] * cfg.collector.workers, actor, frames_per_batch=round_frames * cfg.collector.workers,
+                        sync=True, ray_init_config=init, weight_updater=CollectorsWeightUpdater(weights, []),
+                        remote_configs={"num_cpus": 1, "memory": 2 * 2**30},
+                        collector_kwargs={"auto_register_policy_transforms": False},
+                        **{**common, "total_frames": sys.maxsize})  # RayCollector reads -1 as "none at all"
 
 
 class EnvFactory:
