@@ -185,3 +185,70 @@ def test_the_compact_state_is_small(tmp_path):
     compact_size, full_size = (run_dir / "last.pt").stat().st_size, (full / "last.pt").stat().st_size
     # SARL's weights, target and Adam moments are ~1.5 MB; this 2000-transition buffer alone ~3 MB
     assert compact_size < full_size / 2 and compact_size < 5_000_000
+
+
+@pytest.mark.slow
+def test_a_cluster_signal_mid_rl_saves_the_round_and_the_resumed_run_ends_like_the_uninterrupted_one(
+        uninterrupted, tmp_path):
+    """SLURM's SIGTERM (or the SIGUSR1/2 sent before a time limit) mid-RL, for real: the run finishes its
+    round, writes last.pt there (between two periodic checkpoints), says so in one line and exits 143;
+    resumed, it ends exactly where the uninterrupted run ends."""
+    import signal
+    import subprocess
+    import time
+
+    run_dir = tmp_path / "run"
+    err_path = tmp_path / "stderr.txt"
+    with open(err_path, "w") as err_file:
+        proc = subprocess.Popen([sys.executable, "-c", "from astg_rl.cli.train import main; main()", *ARGS,
+                                 f"run_dir={run_dir}"], stdout=subprocess.DEVNULL, stderr=err_file,
+                                env={**__import__("os").environ, "WANDB_MODE": "disabled"})
+        deadline = time.time() + 600
+        while time.time() < deadline and proc.poll() is None and not any(
+                key == "train/episodes" for _, key, _ in (log_rows(run_dir) if (run_dir / "log.csv").exists() else [])):
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=600)
+    lines = [line for line in err_path.read_text().splitlines() if line.strip() and "[torchrl]" not in line]
+    stopped = load_checkpoint(run_dir / "last.pt")["counters"]["episodes"]
+    assert proc.returncode == 128 + signal.SIGTERM and len(lines) == 1, err_path.read_text()
+    assert lines[0] == (f"astg-train: stopped by SIGTERM; the last checkpoint is at RL episode {stopped}; "
+                        f"continue exactly with astg-train resume={run_dir}")
+    assert 0 < stopped < 24 and not (run_dir / "summary.json").exists()
+    train(resume_cfg(run_dir), run_dir, [f"resume={run_dir}"])
+    a, b = load_checkpoint(uninterrupted / "last.pt"), load_checkpoint(run_dir / "last.pt")
+    for key in ("model", "optim", "counters", "best", "actor_rng", "env_counters", "round_log"):
+        assert_same_tensors(a[key], b[key], key)
+    # torch's global generator; Python's and NumPy's (unused by the run) differ between a CLI and a pytest process
+    assert_same_tensors(a["rng"]["torch_cpu"], b["rng"]["torch_cpu"], "rng.torch_cpu")
+    assert log_rows(uninterrupted) == log_rows(run_dir)
+    assert summary(uninterrupted) == summary(run_dir)
+
+
+def test_the_signal_goes_on_to_its_previous_handler_once_the_state_is_saved(tmp_path, monkeypatch):
+    """submitit requeues a job from its own SIGUSR2 handler: the trainer saves the round first, then hands
+    the signal on to that handler (here a stand-in that records the call)."""
+    import os
+    import signal
+
+    from astg_rl.cli.train import _train
+
+    handed: list[int] = []
+    previous = signal.signal(signal.SIGUSR2, lambda signum, frame: handed.append(signum))
+    real_log = train_module.RunLogger.log
+
+    def log_then_signal(self, values, step):  # the signal lands mid-round, right after its first log row
+        real_log(self, values, step)
+        if "train/episodes" in values and not handed:
+            os.kill(os.getpid(), signal.SIGUSR2)
+    monkeypatch.setattr(train_module.RunLogger, "log", log_then_signal)
+    run_dir = tmp_path / "run"
+    try:
+        with pytest.raises(SystemExit) as exit_info:
+            _train(compose_cfg(f"run_dir={run_dir}"), run_dir, [], "astg-train")
+    finally:
+        signal.signal(signal.SIGUSR2, previous)
+    assert exit_info.value.code == 128 + signal.SIGUSR2 and handed == [signal.SIGUSR2]
+    state = load_checkpoint(run_dir / "last.pt")
+    first_round = next(int(float(value)) for _, key, value in log_rows(run_dir) if key == "train/episodes")
+    assert state["counters"]["episodes"] == first_round and state["counters"]["il_done"]  # that round, saved

@@ -25,6 +25,7 @@ from omegaconf.errors import OmegaConfBaseException
 from astg_rl.cli import EXIT_BAD_INPUT, KNOWN_ERRORS, one_line
 from astg_rl.cli.sweep import last_report, record_failure
 from astg_rl.config import CONFIG_DIR
+from astg_rl.learning.preemption import Preempted, hand_on
 from astg_rl.learning.train import train
 
 
@@ -62,6 +63,9 @@ def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str) -> t
         return 0, ""
     except KeyboardInterrupt:  # the state on disk is exact: say where it stands, in one line
         code, line = EXIT_INTERRUPTED, f"{prog}: interrupted; {interrupted_at(run_dir)}"
+    except Preempted as err:  # a cluster's signal: the state is saved; then the signal's own handler runs
+        print(f"{prog}: {err}; {interrupted_at(run_dir)}", file=sys.stderr, flush=True)
+        sys.exit(hand_on(err))  # submitit's handler requeues the job (and exits); by default 128 + signal
     except (*KNOWN_ERRORS, OSError, OmegaConfBaseException) as err:
         code, line = EXIT_BAD_INPUT, f"{prog}: {one_line(err)}"
     print(line, file=sys.stderr)

@@ -30,6 +30,7 @@ from astg_rl.learning.learner import Learner
 from astg_rl.run_files import LAST, SUMMARY, TEST_PREFIX, VAL_PREFIX
 from astg_rl.learning.imitation import collect_demonstrations, demonstration_rows, fit_imitation, mark_collected
 from astg_rl.learning.logger import RunLogger
+from astg_rl.learning.preemption import SignalWatch, stopping_on_signals
 from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
 from astg_rl.learning.run_folder import (
     hold_run_folder, load_best_weights, prepare_run, read_summary, record_provenance, restore, save_if_better,
@@ -50,12 +51,14 @@ def refill_buffer(cfg, buffer, round_log: RoundLog, demo_rows: int, demonstratio
 
 def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None = None) -> dict[str, Any]:
     """Runs (or resumes) one training run in ``run_dir``; returns a summary with the test metrics.
-    The run holds its folder: a second one on the same folder fails at once, touching nothing."""
-    with hold_run_folder(Path(run_dir)):
-        return _train_held(config, Path(run_dir), overrides)
+    The run holds its folder: a second one on the same folder fails at once, touching nothing. SIGTERM,
+    SIGUSR1 or SIGUSR2 stop it with its state saved (:mod:`astg_rl.learning.preemption`)."""
+    with hold_run_folder(Path(run_dir)), stopping_on_signals() as watch:
+        return _train_held(config, Path(run_dir), overrides, watch)
 
 
-def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None) -> dict[str, Any]:
+def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None,
+                watch: SignalWatch) -> dict[str, Any]:
     # -- config and run folder
     raw = OmegaConf.to_container(config, resolve=True) if isinstance(config, DictConfig) else dict(config)
     resolved, cfg, state = prepare_run(raw, run_dir, overrides or [])
@@ -162,47 +165,50 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
         next_checkpoint = next_multiple(cfg.checkpoint_every_episodes)
         next_val = next_multiple(alg.val_every_episodes)
         iterator = iter(collector)
-        while counters["episodes"] < alg.rl_episodes:
-            actor.epsilon = alg.epsilon(counters["episodes"])
-            if not sync:
-                collector.update_policy_weights_()
-            start = time.perf_counter()
-            at_start = collector.env.episode_counters if sync else {}
-            with autocast:
-                data = next(iterator)
-            counters["collect_s"] += time.perf_counter() - start
-            if sync:
-                round_log.record(at_start, data.get("action"))
-            data = data.reshape(-1)
-            rows = data.select(*REPLAY_KEYS).clone()
-            buffer.extend(learner.annotate(mark_collected(rows) if keep_demos else rows))
-            finished = data.get(("next", "done")).squeeze(-1)
-            events = data.get(("next", "info", "event"))[finished]
-            n_new = min(int(finished.sum()), alg.rl_episodes - counters["episodes"])
+        with watch.rounds():  # a cluster's signal waits for the end of the round, then the state is saved
+            while counters["episodes"] < alg.rl_episodes:
+                actor.epsilon = alg.epsilon(counters["episodes"])
+                if not sync:
+                    collector.update_policy_weights_()
+                start = time.perf_counter()
+                at_start = collector.env.episode_counters if sync else {}
+                with autocast:
+                    data = next(iterator)
+                counters["collect_s"] += time.perf_counter() - start
+                if sync:
+                    round_log.record(at_start, data.get("action"))
+                data = data.reshape(-1)
+                rows = data.select(*REPLAY_KEYS).clone()
+                buffer.extend(learner.annotate(mark_collected(rows) if keep_demos else rows))
+                finished = data.get(("next", "done")).squeeze(-1)
+                events = data.get(("next", "info", "event"))[finished]
+                n_new = min(int(finished.sum()), alg.rl_episodes - counters["episodes"])
 
-            start = time.perf_counter()
-            losses = learner.learn(buffer, n_new, counters)  # the updates the finished episodes earn
-            counters["update_s"] += time.perf_counter() - start
-            bar.update(n_new)
-            log.log({
-                "train/episodes": counters["episodes"], "train/epsilon": actor.epsilon,
-                "train/loss": losses.mean(losses.rl),
-                **({"train/sim_loss": losses.mean(losses.simulated)} if learner.simulated is not None else {}),
-                **{f"train/{k}": v for k, v in outcome_rates(events).items()}, "train/buffer": len(buffer),
-                "time/collect_s": counters["collect_s"], "time/update_s": counters["update_s"],
-            }, step=counters["episodes"])
+                start = time.perf_counter()
+                losses = learner.learn(buffer, n_new, counters)  # the updates the finished episodes earn
+                counters["update_s"] += time.perf_counter() - start
+                bar.update(n_new)
+                log.log({
+                    "train/episodes": counters["episodes"], "train/epsilon": actor.epsilon,
+                    "train/loss": losses.mean(losses.rl),
+                    **({"train/sim_loss": losses.mean(losses.simulated)} if learner.simulated is not None else {}),
+                    **{f"train/{k}": v for k, v in outcome_rates(events).items()}, "train/buffer": len(buffer),
+                    "time/collect_s": counters["collect_s"], "time/update_s": counters["update_s"],
+                }, step=counters["episodes"])
 
-            last_round = counters["episodes"] >= alg.rl_episodes
-            if counters["episodes"] >= next_val or last_round:  # validation; best.pt by (success, return)
-                metrics = evaluate_policy(eval_env_config(cfg), lambda env: actor, alg.val_episodes, "val",
-                                          cfg.eval.batch, alg.gamma)
-                log.log({f"{VAL_PREFIX}{k}": v for k, v in metrics.items()}, step=counters["episodes"])
-                best = save_if_better(run_dir, resolved, weights, metrics, best, counters["episodes"])
-                next_val = next_multiple(alg.val_every_episodes)
-            if counters["episodes"] >= next_checkpoint or last_round:
-                checkpoint(collector.env.episode_counters if sync else None)
-                next_checkpoint = next_multiple(cfg.checkpoint_every_episodes)
+                last_round = counters["episodes"] >= alg.rl_episodes
+                if counters["episodes"] >= next_val or last_round:  # validation; best.pt by (success, return)
+                    metrics = evaluate_policy(eval_env_config(cfg), lambda env: actor, alg.val_episodes, "val",
+                                              cfg.eval.batch, alg.gamma)
+                    log.log({f"{VAL_PREFIX}{k}": v for k, v in metrics.items()}, step=counters["episodes"])
+                    best = save_if_better(run_dir, resolved, weights, metrics, best, counters["episodes"])
+                    next_val = next_multiple(alg.val_every_episodes)
+                if counters["episodes"] >= next_checkpoint or last_round or watch.signum is not None:
+                    checkpoint(collector.env.episode_counters if sync else None)
+                    next_checkpoint = next_multiple(cfg.checkpoint_every_episodes)
+                watch.check()  # the round's state is on disk: stop here if a signal came
         bar.close()
+        watch.check()  # a signal in the last round
 
     # -- final test of the best checkpoint
     summary: dict[str, Any] = {"run_dir": str(run_dir), "episodes": counters["episodes"], "best_val": best,
