@@ -238,6 +238,53 @@ def test_multirun_sweep_writes_one_folder_per_combination(tmp_path):
     assert seeds == [0, 1]
 
 
+@pytest.mark.parametrize("overrides,line", [
+    (["hydra/launcher=slurmm"], "astg-train: hydra/launcher=slurmm: no such config; available: basic, joblib, ray, "
+                                "ray_aws, slurm, submitit_local, submitit_slurm"),
+    (["hydra/launcher=submitit_local", "hydra.launcher.partition=gpu"],
+     "astg-train: hydra.launcher.partition: Key 'partition' not in 'LocalQueueConf'"),
+])
+def test_a_bad_launcher_is_one_line_and_starts_no_job(overrides, line, tmp_path):
+    out = subprocess.run([*TRAIN, "-m", *overrides, "experiment=smoke", f"hydra.sweep.dir={tmp_path / 's'}"], env=ENV,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and out.stderr.strip().splitlines()[-1] == line, out.stderr[-1500:]
+    assert not (tmp_path / "s").exists()
+
+
+def test_the_shipped_slurm_launcher_is_submitit_with_one_core_per_run_and_requeues():
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=["hydra/launcher=slurm", "hydra.launcher.partition=cpu"],
+                      return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("submitit_launcher.SlurmLauncher") and launcher.partition == "cpu"
+    assert launcher.cpus_per_task == 1 and launcher.signal_delay_s == 300 and launcher.max_num_timeout == 20
+
+
+@pytest.mark.slow
+def test_a_sweep_run_again_into_its_folder_continues_its_own_runs_and_refuses_another_config(tmp_path):
+    """A requeued SLURM job (or the sweep run again with a fixed hydra.sweep.dir) finds its folder started:
+    its own run is resumed from last.pt, a finished one is left alone, one of another config is refused."""
+    sweep = ["-m", "experiment=smoke", "model=rgl", "seed=0,1", "eval.episodes=0", f"hydra.sweep.dir={tmp_path}"]
+    first = subprocess.run([*TRAIN, *sweep, "algorithm.rl_episodes=4"], env=ENV, capture_output=True, text=True,
+                           timeout=600)
+    assert first.returncode == 0, first.stderr[-2000:]
+    (tmp_path / "1-rgl-s1" / "summary.json").unlink()  # job 1 as a kill before its end leaves it
+    log = (tmp_path / "1-rgl-s1" / "log.csv").read_text()
+    again = subprocess.run([*TRAIN, *sweep, "algorithm.rl_episodes=4"], env=ENV, capture_output=True, text=True,
+                           timeout=600)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert f"run folder {tmp_path}/0-rgl-s0: finished" in again.stdout
+    assert f"run folder {tmp_path}/1-rgl-s1: resumed at RL episode 4" in again.stdout
+    assert (tmp_path / "1-rgl-s1" / "summary.json").exists() and (tmp_path / "1-rgl-s1" / "log.csv").read_text() == log
+    before = {p: p.read_bytes() for p in (tmp_path / "0-rgl-s0").iterdir()}
+    other = subprocess.run([*TRAIN, *sweep, "algorithm.rl_episodes=6"], env=ENV, capture_output=True, text=True,
+                           timeout=600)
+    assert other.returncode == 2, other.stderr[-2000:]
+    assert f"holds a run of another config (algorithm.rl_episodes differ)" in other.stderr
+    assert other.stderr.splitlines()[-1] == "astg-train: 2 job(s) of the sweep failed: [0, 1]"
+    assert {p: p.read_bytes() for p in (tmp_path / "0-rgl-s0").iterdir()} == before
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("launcher", ["basic", "submitit_local", "joblib", "ray"])
 def test_a_sweep_reports_its_failed_job_on_every_launcher_and_runs_the_others(launcher, tmp_path):

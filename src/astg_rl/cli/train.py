@@ -19,13 +19,14 @@ from pathlib import Path
 import hydra
 import torch
 from hydra.errors import HydraException, OverrideParseException
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from astg_rl.cli import EXIT_BAD_INPUT, KNOWN_ERRORS, one_line
 from astg_rl.cli.sweep import last_report, record_failure
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.preemption import Preempted, hand_on
+from astg_rl.learning.run_folder import sweep_job_resume
 from astg_rl.learning.train import train
 
 
@@ -39,7 +40,8 @@ def _hydra_main(cfg: DictConfig) -> None:
     overrides = list(hc.overrides.task)
     if hc.mode == RunMode.MULTIRUN:  # each job in the folder Hydra made for it; one failed job ends no other
         run_dir = Path(hc.runtime.output_dir)
-        code, line = _train(cfg, run_dir, overrides, f"astg-train: job {hc.job.num} ({' '.join(overrides)})")
+        code, line = _train(cfg, run_dir, overrides, f"astg-train: job {hc.job.num} ({' '.join(overrides)})",
+                            sweep_job=True)
         if code:
             record_failure(hc.sweep.dir, hc.job.num, line)  # read back by the launching process (cli/sweep.py)
             if run_dir.is_dir() and not any(run_dir.iterdir()):
@@ -56,9 +58,16 @@ def _hydra_main(cfg: DictConfig) -> None:
 EXIT_INTERRUPTED = 130  # the shell's code for a run ended by Ctrl-C (SIGINT)
 
 
-def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str) -> tuple[int, str]:
-    """Trains one run: (0, "") or (exit code, the one-line error it printed on stderr)."""
+def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str,
+           sweep_job: bool = False) -> tuple[int, str]:
+    """Trains one run: (0, "") or (exit code, the one-line error it printed on stderr). A sweep job
+    continues its folder if that holds the job's own run (a requeued job; ``sweep_job_resume``)."""
     try:
+        if sweep_job:
+            raw = OmegaConf.to_container(cfg, resolve=True)
+            resume = sweep_job_resume(raw, run_dir)
+            if resume is not None:
+                cfg, overrides = OmegaConf.create({**raw, "resume": resume}), [f"resume={resume}"]
         train(cfg, run_dir, overrides)
         return 0, ""
     except KeyboardInterrupt:  # the state on disk is exact: say where it stands, in one line
@@ -107,7 +116,8 @@ def hydra_error_line(err: BaseException) -> str:
     if match:
         listed = lines[1:lines.index("Config search path:")] if "Config search path:" in lines else lines[1:]
         options = [line for line in listed if not line.startswith("Available")]
-        return f"{match.group(1).replace('/', '=', 1)}: no such config; available: {', '.join(options)}"
+        group, _, name = match.group(1).rpartition("/")  # model/sarll, hydra/launcher/slurmm
+        return f"{group}={name}: no such config; available: {', '.join(options)}"
     return first if cause_line in ("", first) else f"{first} ({cause_line})"
 
 

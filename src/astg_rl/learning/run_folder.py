@@ -176,6 +176,34 @@ def read_config(run_dir: Path) -> dict[str, Any]:
     return data
 
 
+# keys a sweep job's folder may hold with another value and still be the job's own run
+NOT_THE_RUN = ("run_dir", "resume", "progress")
+
+
+def sweep_job_resume(raw: Mapping[str, Any], run_dir: Path) -> str | None:
+    """What a sweep job (``astg-train -m``) does with its folder: None to start afresh (no config.yaml
+    yet), or the folder to resume when it holds the job's own run (its config.yaml equals the job's
+    config but for :data:`NOT_THE_RUN`): a requeued SLURM job, or a sweep run again into its folder,
+    continues it (a finished one has nothing to do). A folder of another config is refused (ConfigError)."""
+    if not (run_dir / CONFIG).exists():
+        return None
+    theirs, ours = read_config(run_dir), dict(raw)
+    differ = []
+    for key in sorted(set(theirs) | set(ours)):
+        a, b = theirs.get(key), ours.get(key)
+        if key in NOT_THE_RUN or a == b:
+            continue
+        if isinstance(a, Mapping) and isinstance(b, Mapping):
+            differ += [f"{key}.{k}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+        else:
+            differ.append(key)
+    if differ:
+        shown = ", ".join(differ[:4]) + (f" and {len(differ) - 4} more" if len(differ) > 4 else "")
+        raise ConfigError(f"run_dir: {str(run_dir)!r} holds a run of another config ({shown} differ); move it "
+                          f"away or sweep into another hydra.sweep.dir")
+    return str(run_dir)
+
+
 MAX_CONFIG_BYTES = 1 << 20  # a run's config.yaml is a few kB
 _RESOLVER = re.compile(r"\$\{\s*[\w.]+\s*:")  # ${name:...}, a resolver call (oc.env, oc.decode, ...)
 
