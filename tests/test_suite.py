@@ -52,6 +52,35 @@ def test_worker_processes_give_the_single_process_results(trained_run):
     assert list(two) == ["astg-smoke", "orca", "straight"]
 
 
+@pytest.mark.slow
+def test_ray_tasks_and_submitit_jobs_write_the_metrics_of_one_process(trained_run, tmp_path, monkeypatch, capsys):
+    """astg-eval --backend ray (a local Ray of 2 CPUs) and --backend submitit (local processes here: no
+    sbatch) write the metrics.json of one process, byte for byte; the workers start in another folder."""
+    pytest.importorskip("ray")
+    monkeypatch.chdir(tmp_path)
+    args = [str(trained_run), "--baselines", "orca", "--scenarios", "5", "5+2", "--episodes", "3", "--batch", "2",
+            "--no-progress"]
+    written = {}
+    for backend, extra in (("one", ["--workers", "1"]), ("ray", ["--backend", "ray", "--workers", "2"]),
+                           ("submitit", ["--backend", "submitit", "--workers", "2"])):
+        out = tmp_path / backend
+        assert eval_main([*args, *extra, "--out", str(out)]) == 0
+        written[backend] = (out / "metrics.json").read_bytes()
+    assert written["ray"] == written["one"] and written["submitit"] == written["one"]
+    assert any((tmp_path / "submitit" / "submitit").glob("*_result.pkl"))  # submitit's own record of its jobs
+
+
+@pytest.mark.parametrize("args,line", [
+    (["--ray-address", "h:6379"], "astg-eval: --ray-address: only with --backend ray"),
+    (["--backend", "submitit", "--timeout-min", "0"], "astg-eval: --timeout-min: must be >= 1, got 0"),
+    (["--slurm-partition", "cpu"], "astg-eval: --slurm-partition: only with --backend submitit"),
+])
+def test_a_backend_flag_out_of_place_is_one_line(args, line, tmp_path, capsys):
+    assert eval_main(["--baselines", "orca", "--episodes", "1", "--out", str(tmp_path / "o"), *args]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [line]
+    assert not (tmp_path / "o").exists()
+
+
 def test_a_run_from_other_world_physics_is_refused(trained_run):
     from astg_rl.envs.config import ConfigError
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib.util
 import os
 import sys
 import time
@@ -33,7 +34,8 @@ from astg_rl.eval.job_cache import JobCache
 from astg_rl.eval.plots import plot_curves, plot_outcomes
 from astg_rl.eval.published import published
 from astg_rl.eval.suite import (
-    SCENARIO_LABELS, baseline_method, evaluate, record_episode, select_scenarios, trained_method,
+    JOB_BACKENDS, SCENARIO_LABELS, JobBackend, baseline_method, evaluate, record_episode, select_scenarios,
+    trained_method,
 )
 from astg_rl.eval.tables import (
     COLUMNS, beside_paper, grouped_table, metrics_table, one_row_per_method, outcomes_table, over_seeds,
@@ -85,7 +87,15 @@ def build_parser() -> argparse.ArgumentParser:
                         help="where trained value networks score the lookahead (cpu, cuda, ...; ORCA stays on the CPU)")
     parser.add_argument("--workers", type=int, default=None,
                         help="processes for the (method, scenario) jobs, one thread each (default: the cores "
-                             "with --device cpu, else 1: one process per accelerator)")
+                             "with --device cpu, else 1: one process per accelerator); with --backend ray the "
+                             "CPUs of a local Ray, with submitit the jobs at a time")
+    parser.add_argument("--backend", default="local", choices=JOB_BACKENDS,
+                        help="where the jobs run: local processes, Ray tasks (a local Ray, or --ray-address), "
+                             "submitit jobs (SLURM where sbatch exists, else local processes); the metrics are "
+                             "the same on each")
+    parser.add_argument("--ray-address", default=None, help="--backend ray: a running Ray cluster (host:6379)")
+    parser.add_argument("--slurm-partition", default=None, help="--backend submitit: the SLURM partition")
+    parser.add_argument("--timeout-min", type=int, default=120, help="--backend submitit: a job's time limit")
     return parser
 
 
@@ -106,6 +116,16 @@ def _main(args: argparse.Namespace) -> int:
         args.workers = (os.cpu_count() or 1) if args.device == "cpu" else 1
     if args.workers < 1:
         raise ConfigError(f"--workers: must be >= 1, got {args.workers}")
+    if args.timeout_min < 1:
+        raise ConfigError(f"--timeout-min: must be >= 1, got {args.timeout_min}")
+    if args.backend == "ray" and importlib.util.find_spec("ray") is None:
+        raise ConfigError('--backend: ray needs Ray installed (pip install -e ".[ray]")')
+    if args.backend == "submitit" and importlib.util.find_spec("submitit") is None:
+        raise ConfigError('--backend: submitit needs submitit installed (pip install -e ".[cluster]")')
+    if args.ray_address is not None and args.backend != "ray":
+        raise ConfigError("--ray-address: only with --backend ray")
+    if args.slurm_partition is not None and args.backend != "submitit":
+        raise ConfigError("--slurm-partition: only with --backend submitit")
     if args.render is not None and args.render < 0:
         raise ConfigError(f"--render: must be a test episode >= 0, got {args.render}")
     check_non_negative("--safety-space", args.safety_space)  # nan or a negative margin would be silently wrong
@@ -129,9 +149,11 @@ def _main(args: argparse.Namespace) -> int:
     ensure_writable(str(out))  # before the evaluation, not after it
     if not args.render_only:
         start = time.perf_counter()
+        backend = None if args.backend == "local" and args.workers == 1 else JobBackend(
+            args.backend, args.workers, args.ray_address, str(out / "submitit"), args.slurm_partition, args.timeout_min)
         results = evaluate(methods, base, scenarios, args.episodes, args.batch, args.seed,
                            progress=not args.no_progress, workers=args.workers,
-                           cache=JobCache(out / "jobs", reuse=args.resume))
+                           cache=JobCache(out / "jobs", reuse=args.resume), backend=backend)
         write_report(out, methods, scenarios, results, args, time.perf_counter() - start)
     if render_label is not None:
         rollouts = {m.name: record_episode(m, base, render_label, args.render, args.seed) for m in methods}

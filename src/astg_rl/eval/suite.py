@@ -11,9 +11,10 @@ import dataclasses
 import os
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Callable, Iterator, Mapping
 
 import torch
 from tensordict import TensorDictBase
@@ -82,7 +83,7 @@ class Method:
     action_mode: str
     make: Callable[[CrowdNavEnv], TensorDictModuleBase]
     source: str  # where it came from (checkpoint path or "baseline")
-    spec: tuple = ()  # how to rebuild it in another process: ("baseline", name, safety) or ("trained", path, name, device)
+    spec: tuple = ()  # how to rebuild it in another process: ("baseline", name, safety) or ("trained", abs path, name, device)
     digest: str = ""  # what its actions depend on: the checkpoint's sha256, or the baseline's settings
     device: str = "cpu"  # where a trained method's value network scores
     gamma: float | None = None  # a trained method's γ: its discounted return is reported with it (validation's too)
@@ -142,8 +143,8 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
         model.eval()
         return LookaheadActor.for_algorithm(model, env, alg, reward=train_reward)
 
-    return Method(label, base, "discrete", make, str(ckpt), ("trained", path, name, device), file_digest(ckpt), device,
-                  gamma=float(alg["gamma"]))
+    spec = ("trained", os.path.abspath(path), label, device)  # a worker may start in another folder (Ray, SLURM)
+    return Method(label, base, "discrete", make, str(ckpt), spec, file_digest(ckpt), device, gamma=float(alg["gamma"]))
 
 
 def check_world(method: Method, base: EnvConfig) -> None:
@@ -169,14 +170,15 @@ def scenario_config(method: Method, base: EnvConfig, scenario: SuiteScenario, se
 
 def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenario], episodes: int, batch: int,
              seed: int, progress: bool = False, gamma: float = 0.9, workers: int = 1,
-             cache: JobCache | None = None) -> dict[str, dict[str, dict[str, float]]]:
+             cache: JobCache | None = None, backend: JobBackend | None = None) -> dict[str, dict[str, dict[str, float]]]:
     """{method: {scenario label: metrics}} on test episodes 0..episodes−1 of every scenario.
 
     A trained method's discounted return is computed with its own γ (as its validations were, which
     picked its best.pt); ``gamma`` (the SPEC's 0.9) is for the methods that have none, the baselines.
 
     With ``workers`` > 1 the (method, scenario) jobs are spread over that many processes, one torch
-    thread each; every job is a fixed set of worlds, so the results are those of one process. With a
+    thread each (or over the Ray tasks or submitit jobs of ``backend``); every job is a fixed set of
+    worlds, so the results are those of one process. With a
     ``cache``, each finished job is stored as it ends and a job stored with the same key is not run
     again (a killed evaluation resumes where it stopped).
     """
@@ -195,14 +197,14 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
             cache.put(jobs[i][0].name, jobs[i][1].label, keys[i], values, seconds)
 
     bar = tqdm(total=len(todo), disable=not progress, desc="(method, scenario) jobs", leave=False)
-    if workers > 1 and len(todo) > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+    if backend is None and workers > 1 and len(todo) > 1:
+        backend = JobBackend("local", workers)
+    if backend is not None and todo:
+        from concurrent.futures import as_completed
 
-        with ProcessPoolExecutor(min(workers, len(todo)), mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=_init_worker, initargs=(os.getpid(),)) as pool:
-            running = {pool.submit(_evaluate_job, (jobs[i][0].spec, base, jobs[i][1], episodes, batch, seed,
-                                                   discounts[i])): i for i in todo}
+        with backend.executor() as submit:
+            running = {submit(_evaluate_job, (jobs[i][0].spec, base, jobs[i][1], episodes, batch, seed,
+                                              discounts[i])): i for i in todo}
             failure: BaseException | None = None
             for future in as_completed(running):
                 try:
@@ -222,6 +224,62 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
     for (method, scenario), values in zip(jobs, metrics):
         results[method.name][scenario.label] = values
     return results
+
+
+JOB_BACKENDS = ("local", "ray", "submitit")
+
+
+@dataclasses.dataclass
+class JobBackend:
+    """Where the suite's (method, scenario) jobs run, each one torch thread:
+
+    - ``local``: ``workers`` processes of this machine;
+    - ``ray``: Ray tasks of one CPU each, on a local Ray of ``workers`` CPUs or on the cluster at ``address``;
+    - ``submitit``: one submitit job each, at most ``workers`` at a time: SLURM jobs where ``sbatch``
+      exists (``partition``, ``timeout_min``), else local processes; logs in ``folder``.
+    """
+
+    kind: str = "local"
+    workers: int = 1
+    address: str | None = None
+    folder: str = "submitit"
+    partition: str | None = None
+    timeout_min: int = 120
+
+    @contextmanager
+    def executor(self) -> Iterator:
+        """``submit(fn, args) -> concurrent.futures.Future`` for the block."""
+        if self.kind == "local":
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                     initializer=_init_worker, initargs=(os.getpid(),)) as pool:
+                yield pool.submit
+        elif self.kind == "ray":
+            import ray
+
+            started = not ray.is_initialized()
+            if started:
+                ray.init(**({"address": self.address} if self.address else {"num_cpus": self.workers}),
+                         include_dashboard=False, log_to_driver=False)
+            task = ray.remote(num_cpus=1)(_evaluate_job)
+            try:
+                yield lambda fn, args: task.remote(args).future()
+            finally:
+                if started:
+                    ray.shutdown()
+        elif self.kind == "submitit":
+            import submitit
+            from concurrent.futures import ThreadPoolExecutor
+
+            executor = submitit.AutoExecutor(folder=self.folder)
+            executor.update_parameters(timeout_min=self.timeout_min, cpus_per_task=1, name="astg-eval",
+                                       **({"slurm_partition": self.partition} if self.partition else {}))
+            with ThreadPoolExecutor(self.workers) as waiting:  # one thread waits on each job it submitted
+                yield lambda fn, args: waiting.submit(lambda: executor.submit(fn, args).result())
+        else:
+            raise ConfigError(f"--backend: must be {', '.join(JOB_BACKENDS)}, got {self.kind!r}")
 
 
 def _init_worker(parent: int) -> None:
@@ -269,6 +327,7 @@ def _evaluate_one(method: Method, base: EnvConfig, scenario: SuiteScenario, epis
 
 def _evaluate_job(args) -> tuple[dict[str, float], float]:
     """One (method, scenario) job in a worker process: the method is rebuilt from its spec."""
+    torch.set_num_threads(1)  # a Ray task or a submitit job starts with the machine's threads
     spec, base, scenario, episodes, batch, seed, gamma = args
     return _evaluate_one(method_from_spec(spec), base, scenario, episodes, batch, seed, gamma)
 
