@@ -376,18 +376,22 @@ def test_an_empty_checkpoint_file_is_one_line(tmp_path):
 
 def test_ctrl_c_is_one_line_saying_how_to_resume(tmp_path):
     """Issue #19 item 9: Ctrl-C printed a 63-line traceback; now one line with the checkpoint's episode.
-    Once in a loaded CI the run went on for 300 s after the signal without a word on stderr: if it does
-    not end, its threads' stacks (faulthandler, SIGUSR1) are in the failure message."""
+    In CI the run went on for 300 s after the signal without a word: CI ran under `nohup ... &`, whose
+    children start with SIGINT ignored. If the run does not end, its threads' stacks (faulthandler on
+    SIGQUIT; SIGUSR1 is the trainer's) are in the failure message."""
     import signal
     import time
 
     run_dir = tmp_path / "run"
-    wrapper = ("import faulthandler, signal; faulthandler.register(signal.SIGUSR1, all_threads=True); "
+    wrapper = ("import faulthandler, signal; faulthandler.register(signal.SIGQUIT, all_threads=True); "
                "from astg_rl.cli.train import main; main()")
     err_path = tmp_path / "stderr.txt"
     with open(err_path, "w") as err_file:  # a file, not a pipe nobody reads while the run starts
+        # a shell without job control starts background jobs with SIGINT ignored (CI under nohup ... &), and
+        # a Python started so never raises KeyboardInterrupt: give the run the terminal's default
         proc = subprocess.Popen([sys.executable, "-c", wrapper, "experiment=smoke", "algorithm.rl_episodes=400",
-                                 f"run_dir={run_dir}"], env=ENV, stdout=subprocess.DEVNULL, stderr=err_file, text=True)
+                                 f"run_dir={run_dir}"], env=ENV, stdout=subprocess.DEVNULL, stderr=err_file, text=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         deadline = time.time() + 600  # minutes under load (CI beside two training runs)
         while time.time() < deadline and not (run_dir / "last.pt").exists() and proc.poll() is None:
             time.sleep(0.2)
@@ -397,7 +401,7 @@ def test_ctrl_c_is_one_line_saying_how_to_resume(tmp_path):
         try:
             proc.wait(timeout=300)
         except subprocess.TimeoutExpired:
-            proc.send_signal(signal.SIGUSR1)
+            proc.send_signal(signal.SIGQUIT)
             time.sleep(5)
             proc.kill()
             proc.wait()

@@ -200,9 +200,17 @@ def test_every_worker_of_a_multisync_round_runs_its_worlds_to_the_end(tmp_path):
 def test_ray_collection_trains_checkpoints_and_resumes(tmp_path, monkeypatch):
     """collector.backend=ray on a local Ray (2 actors): the run trains, is interrupted after its first RL
     checkpoint, and the resumed run finishes from that checkpoint (its buffer travels in last.pt)."""
-    pytest.importorskip("ray")
+    ray = pytest.importorskip("ray")
     import astg_rl.learning.train as train_module
 
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)  # one local Ray for the run and its resume
+    try:
+        ray_run_stops_and_resumes(tmp_path, monkeypatch, train_module)
+    finally:
+        ray.shutdown()
+
+
+def ray_run_stops_and_resumes(tmp_path, monkeypatch, train_module):
     run_dir = tmp_path / "ray"
     cfg = compose_cfg("model=rgl", "collector.backend=ray", "collector.workers=2", "env_batch=2",
                       "algorithm.rl_episodes=8", "checkpoint_every_episodes=4", "eval.episodes=0", f"run_dir={run_dir}")

@@ -22,7 +22,8 @@ FAILED = ".failed"  # under the sweep folder: one file per failed job, holding i
 @dataclass
 class Report:
     """The end of one sweep: its failed jobs {number: error line}, and whether the jobs' stderr reached
-    this terminal (basic, joblib and Ray launchers; submitit writes each job's into its own log)."""
+    this terminal as printed (basic and joblib launchers; submitit writes each job's into its own log, Ray
+    prefixes it with its worker)."""
 
     failed: dict[int, str]
     lines_shown: bool
@@ -55,4 +56,7 @@ class SweepReport(Callback):
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
         launcher = str(config.hydra.launcher.get("_target_", ""))
-        _reports.append(Report(failed_jobs(config.hydra.sweep.dir), lines_shown="submitit" not in launcher))
+        # submitit writes each job's stderr into its own log, Ray prefixes it with the worker's pid (or
+        # keeps it on another node): only the basic and joblib launchers show a job's line as it was printed
+        shown = not any(name in launcher for name in ("submitit", "ray"))
+        _reports.append(Report(failed_jobs(config.hydra.sweep.dir), lines_shown=shown))
