@@ -21,6 +21,18 @@ def commit_state(repo: Path, *args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=60)
 
 
+def landed_repo(tmp_path: Path) -> Path:
+    """A repository with this script, checkpoints/paper/ ignored (runs write there), one landed commit."""
+    repo = tmp_path / "repo"
+    (repo / "launch").mkdir(parents=True)
+    shutil.copy(SCRIPT, repo / "launch" / "commit_state.sh")
+    (repo / ".gitignore").write_text("checkpoints/paper/\n")
+    git(repo, "init", "-q")
+    git(repo, "add", ".")
+    git(repo, "commit", "-qm", "landed")
+    return repo
+
+
 def test_the_state_commit_is_replaced_not_stacked_and_the_work_tree_is_left_alone(tmp_path):
     repo = tmp_path / "repo"
     (repo / "launch").mkdir(parents=True)
@@ -78,13 +90,7 @@ def test_only_its_own_state_commit_is_replaced_and_deletions_spaces_and_fresh_cl
     """Review findings: a commit quoting the subject is not a state commit; a file the run deleted
     leaves the commit; folder names may hold spaces; nothing new is exit 0; a fresh clone's committed
     run files are kept out of foreground commits once --mark has run."""
-    repo = tmp_path / "repo"
-    (repo / "launch").mkdir(parents=True)
-    shutil.copy(SCRIPT, repo / "launch" / "commit_state.sh")
-    (repo / ".gitignore").write_text("checkpoints/paper/\n")
-    git(repo, "init", "-q")
-    git(repo, "add", ".")
-    git(repo, "commit", "-qm", "landed")
+    repo = landed_repo(tmp_path)
     run = repo / "checkpoints" / "paper" / "astg s0"
     run.mkdir(parents=True)
     (run / "last.pt").write_bytes(b"state 1")
@@ -116,13 +122,7 @@ def test_only_its_own_state_commit_is_replaced_and_deletions_spaces_and_fresh_cl
 def test_a_checkout_that_outlives_its_session_never_rewrites_the_landed_state_commit(tmp_path):
     """The next session may find the same checkout (and its base file): paper.sh's --mark starts a new
     stretch, so its first state commit stacks on the previous session's, which keeps its sha."""
-    repo = tmp_path / "repo"
-    (repo / "launch").mkdir(parents=True)
-    shutil.copy(SCRIPT, repo / "launch" / "commit_state.sh")
-    (repo / ".gitignore").write_text("checkpoints/paper/\n")
-    git(repo, "init", "-q")
-    git(repo, "add", ".")
-    git(repo, "commit", "-qm", "landed")
+    repo = landed_repo(tmp_path)
     run = repo / "checkpoints" / "paper" / "sarl-s0"
     run.mkdir(parents=True)
     (run / "last.pt").write_bytes(b"session 1")
