@@ -72,6 +72,8 @@ def test_ray_tasks_and_submitit_jobs_write_the_metrics_of_one_process(trained_ru
 
 @pytest.mark.parametrize("args,line", [
     (["--ray-address", "h:6379"], "astg-eval: --ray-address: only with --backend ray"),
+    (["--backend", "ray", "--ray-address", "127.0.0.1:1"],
+     "astg-eval: --ray-address: no Ray cluster answers at '127.0.0.1:1' (Connection refused)"),
     (["--backend", "submitit", "--timeout-min", "0"], "astg-eval: --timeout-min: must be >= 1, got 0"),
     (["--slurm-partition", "cpu"], "astg-eval: --slurm-partition: only with --backend submitit"),
 ])

@@ -170,6 +170,24 @@ def test_ray_backend_without_ray_says_so(monkeypatch):
         CollectorConfig(backend="ray").validate()
 
 
+@pytest.mark.parametrize("address,line", [
+    ("127.0.0.1:1", "collector.ray_address: no Ray cluster answers at '127.0.0.1:1' (Connection refused)"),
+    ("ray://127.0.0.1:1", "collector.ray_address: no Ray cluster answers at 'ray://127.0.0.1:1' (Connection refused)"),
+    ("nowhere", "collector.ray_address: a Ray cluster's address is host:port, got 'nowhere'"),
+])
+def test_a_ray_address_that_does_not_answer_is_one_line_at_once(address, line):
+    """ray.init waits minutes on an address where nothing listens; the config check answers in seconds."""
+    pytest.importorskip("ray")
+    from astg_rl.config import ConfigError
+    from astg_rl.learning.config import CollectorConfig
+
+    with pytest.raises(ConfigError) as err:
+        CollectorConfig(backend="ray", ray_address=address).validate()
+    assert str(err.value) == line
+    with pytest.raises(ConfigError, match=r"collector.ray_address: only with collector.backend=ray \(got sync\)"):
+        CollectorConfig(ray_address=address).validate()
+
+
 def resolved_train_config(*overrides):
     from omegaconf import OmegaConf
 

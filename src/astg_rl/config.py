@@ -94,6 +94,25 @@ def check_device(key: str, value: Any) -> None:
         raise ConfigError(f"{key}: unsupported device type {device.type!r} (cpu, cuda or mps)")
 
 
+def check_ray_address(key: str, address: Any, timeout_s: float = 5.0) -> None:
+    """Raises ConfigError unless a Ray cluster's address (``host:port``, ``ray://host:port``; ``auto``
+    is left to Ray) accepts a connection within ``timeout_s``: ``ray.init`` itself waits minutes on an
+    address where nothing answers."""
+    import socket
+
+    if not isinstance(address, str) or not address.strip():
+        raise ConfigError(f"{key}: a Ray cluster's address is host:port, got {address!r}")
+    if address == "auto":
+        return
+    host, _, port = address.split("://", 1)[-1].rpartition(":")
+    if not host or not port.isdigit():
+        raise ConfigError(f"{key}: a Ray cluster's address is host:port, got {address!r}")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as err:
+        raise ConfigError(f"{key}: no Ray cluster answers at {address!r} ({err.strerror or err})") from None
+
+
 def check_sizes(key: str, sizes: Any) -> None:
     """Raises ConfigError unless ``sizes`` is a non-empty sequence of positive integers."""
     ok = isinstance(sizes, (list, tuple)) and len(sizes) > 0 and all(is_int(s) and s > 0 for s in sizes)

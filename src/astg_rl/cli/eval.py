@@ -27,7 +27,7 @@ import torch
 import yaml
 
 from astg_rl.cli import one_line_errors
-from astg_rl.config import ConfigError, check_device, check_non_negative
+from astg_rl.config import ConfigError, check_device, check_non_negative, check_ray_address
 from astg_rl.envs.config import load_env_config
 from astg_rl.envs.render import render_gif, render_png
 from astg_rl.eval.job_cache import JobCache
@@ -124,6 +124,8 @@ def _main(args: argparse.Namespace) -> int:
         raise ConfigError('--backend: submitit needs submitit installed (pip install -e ".[cluster]")')
     if args.ray_address is not None and args.backend != "ray":
         raise ConfigError("--ray-address: only with --backend ray")
+    if args.ray_address is not None:
+        check_ray_address("--ray-address", args.ray_address)
     if args.slurm_partition is not None and args.backend != "submitit":
         raise ConfigError("--slurm-partition: only with --backend submitit")
     if args.render is not None and args.render < 0:

@@ -14,7 +14,7 @@ from typing import Any, Mapping
 from omegaconf import OmegaConf
 
 from astg_rl.config import (
-    ConfigError, build_dataclass, check_device, check_int_at_least, check_one_of, import_plugins,
+    ConfigError, build_dataclass, check_device, check_int_at_least, check_one_of, check_ray_address, import_plugins,
 )
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.scenarios import SCENARIOS
@@ -49,6 +49,10 @@ class CollectorConfig:
 
             if importlib.util.find_spec("ray") is None:
                 raise ConfigError("collector.backend: ray needs Ray installed (pip install -e .[ray])")
+        if self.ray_address is not None:
+            if self.backend != "ray":
+                raise ConfigError(f"collector.ray_address: only with collector.backend=ray (got {self.backend})")
+            check_ray_address("collector.ray_address", self.ray_address)
 
 
 @dataclass
