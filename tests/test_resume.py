@@ -252,3 +252,27 @@ def test_the_signal_goes_on_to_its_previous_handler_once_the_state_is_saved(tmp_
     state = load_checkpoint(run_dir / "last.pt")
     first_round = next(int(float(value)) for _, key, value in log_rows(run_dir) if key == "train/episodes")
     assert state["counters"]["episodes"] == first_round and state["counters"]["il_done"]  # that round, saved
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_every_committed_run_folder_resumes_on_todays_keys_and_a_sweep_job_continues_it():
+    """A key added since a run was written (e.g. collector.ray_address) must not stop its resume: every
+    shipped and in-flight folder (checkpoints/, checkpoints/paper/) reads with no key left to today's
+    default, and the sweep job of its model and seed (paper.sh as a sweep) would continue it."""
+    from omegaconf import OmegaConf
+
+    from astg_rl.learning.config import defaulted_keys, train_config
+    from astg_rl.learning.run_folder import read_config, sweep_job_resume
+
+    folders = sorted(p.parent for p in REPO.glob("checkpoints/**/config.yaml"))
+    assert folders
+    for folder in folders:
+        data = read_config(folder)
+        assert defaulted_keys(data, train_config(data)) == [], folder
+    for folder in (f for f in folders if f.parent.name == "paper"):
+        model, seed = folder.name.rsplit("-s", 1)
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+            job = compose("train", overrides=[f"model={model}", f"seed={seed}", "progress=false"])
+        assert sweep_job_resume(OmegaConf.to_container(job, resolve=True), folder) == str(folder)

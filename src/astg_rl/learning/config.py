@@ -197,13 +197,18 @@ def check_memory(cfg: TrainConfig, available: int | None = None) -> None:
 
 def _key_paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
     """Dotted paths of a nested mapping's leaves (an empty mapping is a leaf)."""
-    paths: set[str] = set()
+    return set(leaves(mapping, prefix))
+
+
+def leaves(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """{dotted path: value} of a nested mapping's leaves (an empty mapping is a leaf)."""
+    found: dict[str, Any] = {}
     for key, value in mapping.items():
         if isinstance(value, Mapping) and value:
-            paths |= _key_paths(value, f"{prefix}{key}.")
+            found.update(leaves(value, f"{prefix}{key}."))
         else:
-            paths.add(f"{prefix}{key}")
-    return paths
+            found[f"{prefix}{key}"] = value
+    return found
 
 
 # Keys added after runs were written whose default is what every earlier run did: a config.yaml
@@ -211,7 +216,7 @@ def _key_paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
 DEFAULT_WHEN_ABSENT = frozenset({
     "env.reward.kind", "env.reward.progress", "algorithm.reward", "algorithm.rl_optimizer",
     "algorithm.rl_momentum", "algorithm.min_target_copies", "algorithm.sim_experience",
-    "algorithm.keep_demonstrations", "plugins",
+    "algorithm.keep_demonstrations", "plugins", "collector.ray_address",
 })
 
 

@@ -29,7 +29,7 @@ from omegaconf.errors import OmegaConfBaseException
 from astg_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError
 from astg_rl.io import WriteError, atomic_write, ensure_writable, first_line
-from astg_rl.learning.config import TrainConfig, defaulted_keys, train_config
+from astg_rl.learning.config import DEFAULT_WHEN_ABSENT, TrainConfig, defaulted_keys, leaves, train_config
 
 from astg_rl.run_files import BEST, COMMAND, CONFIG, LAST, LOCK, PROVENANCE, RUN_FILES, SUMMARY, is_better
 
@@ -187,16 +187,10 @@ def sweep_job_resume(raw: Mapping[str, Any], run_dir: Path) -> str | None:
     continues it (a finished one has nothing to do). A folder of another config is refused (ConfigError)."""
     if not (run_dir / CONFIG).exists():
         return None
-    theirs, ours = read_config(run_dir), dict(raw)
-    differ = []
-    for key in sorted(set(theirs) | set(ours)):
-        a, b = theirs.get(key), ours.get(key)
-        if key in NOT_THE_RUN or a == b:
-            continue
-        if isinstance(a, Mapping) and isinstance(b, Mapping):
-            differ += [f"{key}.{k}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
-        else:
-            differ.append(key)
+    theirs, ours = leaves(read_config(run_dir)), leaves(raw)
+    differ = sorted(key for key in set(theirs) | set(ours) if key.split(".")[0] not in NOT_THE_RUN
+                    and theirs.get(key) != ours.get(key)
+                    and not (key not in theirs and key in DEFAULT_WHEN_ABSENT))  # a key newer than the run
     if differ:
         shown = ", ".join(differ[:4]) + (f" and {len(differ) - 4} more" if len(differ) > 4 else "")
         raise ConfigError(f"run_dir: {str(run_dir)!r} holds a run of another config ({shown} differ); move it "
