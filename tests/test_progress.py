@@ -88,3 +88,27 @@ def test_the_summary_of_a_run_in_flight_shows_how_far_it_got(tmp_path, capsys):
     assert rows["early"] == "| early | 40 | 2.0 | – | – | – |"
     assert rows["between"].startswith("| between | 250 | 15.0 | 1.00 / 11.40 (200, 11.0) | 1.00 / 11.40 |")
     assert rows["imitating"] == "| imitating | – | – | – | – | – |"
+
+
+def test_learning_curves_of_several_runs_against_episodes(tmp_path, capsys, monkeypatch):
+    """Issue #22: curves against RL episodes (validation success, collision, timeout, t_weighted, return,
+    and the training loss), several runs on one figure; a run that lacks a series draws none for it."""
+    import astg_rl.eval.progress as progress
+
+    rows = [*ROWS, (100, "train/loss", 0.004, 300.0), (200, "train/episodes", 200, 600.0),
+            (200, "train/loss", 0.002, 600.0), (100, "eval/val_collision", 0.05, 330.0),
+            (200, "eval/val_collision", 0.0, 660.0), (0, "train/loss", 9.0, 10.0), (100, "train/loss", 0.003, 310.0)]
+    a, b = write_log(tmp_path / "a", rows), write_log(tmp_path / "b")
+    series = progress.read_series(a, ["train/loss", "eval/val_collision", "eval/val_timeout"])
+    # one value per step: the later row of a step wins (a resumed log's repeated round)
+    assert series == {"train/loss": [(0, 9.0), (100, 0.003), (200, 0.002)],
+                      "eval/val_collision": [(100, 0.05), (200, 0.0)], "eval/val_timeout": []}
+    drawn = {}
+    real = progress.plot_learning_curves
+    monkeypatch.setattr("astg_rl.cli.progress.plot_learning_curves",
+                        lambda runs, path: drawn.update(runs) or real(runs, path))
+    out = tmp_path / "curves.png"
+    assert progress_main([str(a), str(b), "--curves", str(out)]) == 0
+    assert out.read_bytes()[:4] == b"\x89PNG" and f"written {out}" in capsys.readouterr().out
+    assert set(drawn) == {"a", "b"} and drawn["b"]["eval/val_success"] == [(100, 0.9), (200, 1.0)]
+    assert drawn["b"]["eval/val_collision"] == [] and len(drawn["a"]["train/loss"]) == 3

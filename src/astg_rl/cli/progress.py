@@ -3,10 +3,13 @@
     astg-progress checkpoints/astg-s0 experiments/fast-sweep/A-il1000x20-rl1000x20 --out fig.png
     astg-progress runs/a runs/b --labels fast "full protocol" --minutes 30
     astg-progress checkpoints/* --summary                 # one row per run
+    astg-progress checkpoints/paper/* --curves curves.png # success, collisions, timeouts, t_weighted,
+                                                          # return and loss against RL episodes
 
 Prints, per run, every validation (RL episode, wall-clock minute, success, t_weighted.nav) and the
 first one that meets ``--success`` and ``--t-weighted`` (the paper's ASTG row for 5 humans by default);
-``--out`` also draws validation success and t_weighted against minutes.
+``--out`` also draws validation success and t_weighted against minutes; ``--curves`` draws the
+learning curves of every run on one figure against RL episodes.
 """
 
 from __future__ import annotations
@@ -17,7 +20,8 @@ from pathlib import Path
 from astg_rl.cli import one_line_errors
 from astg_rl.config import ConfigError
 from astg_rl.eval.progress import (
-    first_reaching, plot_time_to_quality, read_reached, read_test, read_validations, summary_table,
+    CURVES, first_reaching, plot_learning_curves, plot_time_to_quality, read_reached, read_series, read_test,
+    read_validations, summary_table,
 )
 from astg_rl.io import ensure_writable
 
@@ -29,7 +33,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--minutes", type=float, default=None, help="show the first N minutes only")
     parser.add_argument("--success", type=float, default=0.99, help="target validation success")
     parser.add_argument("--t-weighted", type=float, default=11.45, help="target validation t_weighted.nav (s)")
-    parser.add_argument("--out", default=None, help="PNG of the curves")
+    parser.add_argument("--out", default=None, help="PNG of validation success and t_weighted against minutes")
+    parser.add_argument("--curves", default=None, metavar="PNG",
+                        help="PNG of the learning curves against RL episodes: validation success, collision, "
+                             "timeout, t_weighted, discounted return, and the training loss")
     parser.add_argument("--summary", action="store_true",
                         help="one row per run (best and last validation, the run's own test) instead of every validation")
     return parser
@@ -46,8 +53,9 @@ def main(argv: list[str] | None = None) -> int:
         raise ConfigError(f"--labels: runs share the label(s) {repeated}; give each run its own with --labels")
     if args.minutes is not None and args.minutes <= 0:
         raise ConfigError(f"--minutes: must be > 0, got {args.minutes}")
-    if args.out:
-        ensure_writable(str(Path(args.out).resolve().parent))  # the figure's folder (the figure may exist)
+    for figure in (args.out, args.curves):
+        if figure:
+            ensure_writable(str(Path(figure).resolve().parent))  # the figure's folder (the figure may exist)
     runs = {label: read_validations(run) for label, run in zip(labels, args.runs)}
     if args.summary:
         print(summary_table(runs, {label: read_test(run) for label, run in zip(labels, args.runs)},
@@ -64,6 +72,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.out:
         plot_time_to_quality(runs, args.out, args.minutes, (args.success, args.t_weighted))
         print(f"\nwritten {args.out}")
+    if args.curves:
+        keys = [key for key, _ in CURVES]
+        plot_learning_curves({label: read_series(run, keys) for label, run in zip(labels, args.runs)}, args.curves)
+        print(f"\nwritten {args.curves}")
     return 0
 
 

@@ -1,4 +1,5 @@
-"""Time to quality: the validations of training runs against wall-clock minutes, from their ``log.csv``.
+"""Time to quality: the validations of training runs against wall-clock minutes, from their ``log.csv``;
+and learning curves against RL episodes (:func:`read_series`, :func:`plot_learning_curves`).
 
 A run's ``log.csv`` has rows ``step,key,value,wall_s`` (``wall_s`` counts from the start of the run,
 imitation included, across resumes). :func:`read_validations` takes the ``eval/val_*`` rows of one run;
@@ -138,6 +139,54 @@ def plot_time_to_quality(runs: Mapping[str, Sequence[Validation]], path: str, mi
             ax.set_xlim(0, minutes)
         ax.grid(alpha=0.3)
     left.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=110))
+    plt.close(fig)
+    return path
+
+
+# the panels of plot_learning_curves: (log.csv key, axis label)
+CURVES = (("eval/val_success", "validation success"), ("eval/val_collision", "validation collision rate"),
+          ("eval/val_timeout", "validation timeout rate"), ("eval/val_t_weighted", "validation t_weighted.nav (s)"),
+          ("eval/val_discounted_return", "validation discounted return"), ("train/loss", "training loss (per round)"))
+
+
+def read_series(run_dir: str | Path, keys: Sequence[str]) -> dict[str, list[tuple[int, float]]]:
+    """{key: [(RL episode, value), ...]} of ``keys`` in ``run_dir/log.csv``, in episode order; one value per
+    step, the last row of a step (a round logged again after a resume) winning."""
+    path = Path(run_dir) / LOG
+    if not path.is_file():
+        raise ConfigError(f"run {str(run_dir)!r}: no log.csv in it")
+    series: dict[str, dict[int, float]] = {key: {} for key in keys}
+    try:
+        with open(path, newline="") as f:
+            for row in csv.DictReader(f):
+                if row["key"] in series:
+                    series[row["key"]][int(row["step"])] = float(row["value"])
+    except (KeyError, TypeError, ValueError, UnicodeDecodeError) as err:
+        raise ConfigError(f"run {str(run_dir)!r}: log.csv is not a training log ({err})") from None
+    return {key: sorted(values.items()) for key, values in series.items()}
+
+
+def plot_learning_curves(runs: Mapping[str, Mapping[str, Sequence[tuple[int, float]]]], path: str) -> str:
+    """The :data:`CURVES` of several runs against RL episodes, one panel per series, one line per run
+    (``runs``: {label: :func:`read_series` of the run})."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5))
+    for ax, (key, label) in zip(axes.flat, CURVES):
+        for run, series in runs.items():
+            points = series.get(key, [])
+            ax.plot([e for e, _ in points], [v for _, v in points], marker="o" if key.startswith("eval/") else None,
+                    ms=3, lw=1 if key.startswith("eval/") else 0.6, label=run)
+        ax.set(xlabel="RL episodes", ylabel=label)
+        if key == "train/loss":
+            ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=110))
     plt.close(fig)
