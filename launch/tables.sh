@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The README's results from the shipped checkpoints (issue #11), with no training: every policy of
-# checkpoints/ and the ORCA and straight baselines on the whole suite (nine scenarios x 1000 test
+# checkpoints/ (the ten of launch/fast.sh and CrowdNav's CADRL, LSTM-RL and OM-SARL of launch/zoo.sh, all on
+# the fast schedule) and the ORCA and straight baselines on the whole suite (nine scenarios x 1000 test
 # episodes, the same worlds for every method, the paper's rows alongside), the ablation render (one test
 # episode of ASTG, spatial-only and temporal-only side by side, humans coloured by attention) and the
 # time-to-quality curves; then, for the shipped checkpoints into results/fast with 1000 episodes, the
@@ -18,7 +19,8 @@ episodes=${EPISODES:-1000}
 workers=${WORKERS:-$(nproc)}
 render_episode=${RENDER_EPISODE:-3}
 runs=()
-for name in astg-s0 astg-s1 astg-s2 astg_spatial-s0 astg_temporal-s0 sarl-s0 sarl-s1 sarl-s2 rgl-s0 sgdqn-s0; do
+for name in astg-s0 astg-s1 astg-s2 astg_spatial-s0 astg_temporal-s0 sarl-s0 sarl-s1 sarl-s2 rgl-s0 sgdqn-s0 \
+            zoo/cadrl-s0 zoo/lstm_rl-s0 zoo/om_sarl-s0; do
   if [ -f "$ck/$name/summary.json" ]; then runs+=("$ck/$name"); else echo "skipping $ck/$name: not trained to the end"; fi
 done
 imitation_of() {  # the imitation optimizer a run folder was trained with (runs before the key: Adam)

@@ -5,8 +5,8 @@ import torch
 
 from astg_rl.envs.config import ConfigError
 from astg_rl.envs.crowd_nav import CrowdNavEnv
-from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS
-from astg_rl.policies import make_baseline, nearest_action
+from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS, nearest_action
+from astg_rl.policies import make_baseline
 from tests.helpers import place_humans
 
 
@@ -41,7 +41,8 @@ def test_baselines_drive_a_discrete_env_through_the_nearest_action():
     rollout = env.rollout(200, make_baseline("straight", env.cfg, action_table=env.actions))
     assert rollout.get("action").dtype == torch.int64
     assert (rollout.get(("next", "info", "event"))[:, -1] == EVENT_SUCCESS).all()
-    assert nearest_action(torch.tensor([[0.0, 0.99]]), env.actions).item() == 1 + 4 * 5 + 4
+    robot = env.reset().get(("robot", "state"))[:1]
+    assert nearest_action(robot, torch.tensor([[0.0, 0.99]]), env.actions).item() == 1 + 4 * 5 + 4
 
 
 def test_unknown_baseline_and_negative_safety_space():

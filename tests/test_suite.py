@@ -259,8 +259,8 @@ def test_shipped_checkpoints_load_and_act_as_shipped(folder):
 
 
 def test_the_readme_tables_are_those_of_the_shipped_checkpoints():
-    """results/fast (the README's tables, from launch/tables.sh) holds, for every shipped policy and both
-    baselines on every scenario of the suite, a 1000-episode job whose key is what astg-eval computes
+    """results/fast (the README's tables, from launch/tables.sh) holds, for every shipped policy (the
+    fast-schedule ten and CrowdNav's models of checkpoints/zoo) and both baselines on every scenario of the suite, a 1000-episode job whose key is what astg-eval computes
     today from the shipped weights: a retrained checkpoint or a change of the evaluation's code
     version left unevaluated fails here, and metrics.json reports exactly those jobs."""
     from astg_rl.eval.job_cache import JobCache
@@ -269,7 +269,8 @@ def test_the_readme_tables_are_those_of_the_shipped_checkpoints():
     folder = Path(__file__).resolve().parents[1] / "results" / "fast"
     cache, base = JobCache(folder / "jobs"), load_env_config("train_mix")
     report = json.loads((folder / "metrics.json").read_text())
-    methods = [trained_method(str(folder)) for folder in SHIPPED] + [baseline_method(n) for n in ("orca", "straight")]
+    zoo = sorted(p.parent for p in folder.parents[1].joinpath("checkpoints", "zoo").glob("*/summary.json"))
+    methods = [trained_method(str(run)) for run in SHIPPED + zoo] + [baseline_method(n) for n in ("orca", "straight")]
     assert report["episodes"] == 1000 and sorted(report["results"]) == sorted(m.name for m in methods)
     for method in methods:
         for scenario in PAPER_SUITE:

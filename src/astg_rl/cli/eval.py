@@ -158,9 +158,10 @@ def _main(args: argparse.Namespace) -> int:
     if render_label is not None:
         rollouts = {m.name: record_episode(m, base, render_label, args.render, args.seed) for m in methods}
         stem = out / f"episode{args.render}_{render_label.label.replace('+', 'p')}"
-        render_png(rollouts, f"{stem}.png")  # time marks from each rollout's own Δt
+        heading = base.robot.kinematics == "unicycle"  # every method's robot is the base env's (check_world)
+        render_png(rollouts, f"{stem}.png", heading=heading)  # time marks from each rollout's own Δt
         for name, rollout in ({} if args.no_gif else rollouts).items():
-            render_gif(rollout, f"{stem}_{name}.gif", title=name)
+            render_gif(rollout, f"{stem}_{name}.gif", title=name, heading=heading)
     print(f"\nwritten to {out}/")
     return 0
 

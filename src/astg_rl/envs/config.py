@@ -29,7 +29,7 @@ from astg_rl.config import (
 )
 from astg_rl.envs.scenarios import SCENARIOS
 
-__all__ = ["AgentConfig", "ConfigError", "EnvConfig", "HUMAN_POLICIES", "HumanConfig", "ORCAConfig", "PlacementConfig", "REWARD_KINDS", "RewardConfig",
+__all__ = ["AgentConfig", "ConfigError", "EnvConfig", "HUMAN_POLICIES", "HumanConfig", "ORCAConfig", "PlacementConfig", "KINEMATICS", "REWARD_KINDS", "RewardConfig",
            "RobotConfig", "env_config_names", "load_env_config"]
 
 
@@ -41,14 +41,19 @@ class AgentConfig:
     v_pref: float
 
 
+KINEMATICS = ("holonomic", "unicycle")  # how the robot moves (RobotConfig.kinematics)
+
+
 @dataclass
 @defaults_from_yaml("env/default.yaml", "robot")
 class RobotConfig(AgentConfig):
-    """The robot: start and goal on the crossing circle's y-axis, holonomic."""
+    """The robot: start and goal on the crossing circle's y-axis; holonomic or a unicycle."""
 
     start: tuple[float, float] | None
     goal: tuple[float, float] | None
     visible: bool
+    kinematics: str
+    rotation_constraint: float
 
 
 HUMAN_POLICIES = ("orca", "linear")  # how the dynamic humans move (HumanConfig.policy)
@@ -235,6 +240,12 @@ class EnvConfig:
         if self.human.randomize_attributes and self.human.radius_range[1] >= self.circle_radius:
             raise ConfigError(f"env.human.radius_range: must lie below env.circle_radius ({self.circle_radius} m), "
                               f"got {list(self.human.radius_range)!r}")
+        if self.robot.kinematics not in KINEMATICS:
+            raise ConfigError(f"env.robot.kinematics: unknown kinematics {self.robot.kinematics!r}; known: "
+                              f"{', '.join(KINEMATICS)}")
+        c = self.robot.rotation_constraint
+        if not is_number(c) or not 0 < c <= math.pi:
+            raise ConfigError(f"env.robot.rotation_constraint: must lie in (0, π] rad, got {c!r}")
         if self.human.policy not in HUMAN_POLICIES:
             raise ConfigError(f"env.human.policy: unknown human policy {self.human.policy!r}; known: "
                               f"{', '.join(HUMAN_POLICIES)}")

@@ -7,7 +7,7 @@ phase.
 
 | key | shape | meaning |
 |---|---|---|
-| ("robot", "state") | [B, 9] | px, py, vx, vy, r, gx, gy, v_pref, θ (world frame) |
+| ("robot", "state") | [B, 9] | px, py, vx, vy, r, gx, gy, v_pref, θ (world frame; θ the heading) |
 | ("humans", "state") | [B, N, 5] | px, py, vx, vy, r (world frame) |
 | ("humans", "history") | [B, N, H, 5] | last H human states, oldest first |
 | ("humans", "goal") | [B, N, 2] | ORCA goals (simulator state; policies do not read it) |
@@ -17,7 +17,7 @@ phase.
 | ("info", "d_min"), ("info", "discomfort") | [B, 1] | closest body gap of the step, discomfort step |
 | ("info", "human_contacts") | [B, 1] | pairs of human bodies overlapping after the step (logged only) |
 | ("info", "phase"), ("info", "episode") | [B] | which fixed world the env is running |
-| "action" | [B] or [B, 2] | index into the 81 actions, or (vx, vy) in continuous mode |
+| "action" | [B] or [B, 2] | index into the 81 actions, or (vx, vy) in continuous mode ((v, rotation) for a unicycle) |
 
 Episode i of a phase ("train", "val", "test", "imitation") is a fixed world whatever B is and in whatever order
 worlds reset: each reset world takes the next index of the current phase's counter
@@ -39,7 +39,7 @@ from astg_rl.config import ConfigError
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.dynamics import (
     StepParams,
-    action_velocities,
+    action_table,
     clip_speed,
     human_contacts,
     robot_next_state,
@@ -115,7 +115,7 @@ class CrowdNavEnv(EnvBase):
         self.n_dynamic, self.n_static = SCENARIOS[cfg.scenario].counts(cfg)
         self.n_humans = self.n_dynamic + self.n_static
         self.num_worlds = batch[0]
-        self.actions = action_velocities(cfg.n_speeds, cfg.n_headings, cfg.robot.v_pref)
+        self.actions = action_table(cfg)  # [A, 2] (vx, vy), or (v, rotation) for a unicycle robot
         self._crowd = CROWDS[cfg.human.policy](self.num_worlds, self.n_humans, cfg)  # the humans' motion
         self._counters = {name: 0 for name in PHASES}
         self.set_phase(phase)
@@ -175,6 +175,10 @@ class CrowdNavEnv(EnvBase):
             self.observation_spec["humans", "v_pref"] = Unbounded((b, n))
         if self.cfg.action_mode == "discrete":
             self.action_spec = Categorical(self.actions.shape[0], shape=shape, dtype=torch.int64)
+        elif self.cfg.robot.kinematics == "unicycle":  # (v, rotation)
+            v, c = self.cfg.robot.v_pref, self.cfg.robot.rotation_constraint
+            self.action_spec = Bounded(torch.tensor([0.0, -c]).expand(b, 2), torch.tensor([v, c]).expand(b, 2),
+                                       shape=(b, 2))
         else:
             v = self.cfg.robot.v_pref
             self.action_spec = Bounded(-v, v, shape=(b, 2))
@@ -273,8 +277,11 @@ class CrowdNavEnv(EnvBase):
         return zeros
 
     # ------------------------------------------------------------------ step
-    def robot_velocity(self, action: torch.Tensor) -> torch.Tensor:
-        """Robot velocity [B, 2] for an action: a discrete index [B] or a velocity [B, 2]."""
+    def robot_command(self, action: torch.Tensor) -> torch.Tensor:
+        """The action-table row [B, 2] an action stands for: a discrete index [B], or a continuous
+        action [B, 2] clipped to what the robot can do. Rows are velocities (vx, vy), speed at most
+        v_pref; for a unicycle robot (v, rotation) with v in [0, v_pref] and |rotation| at most the
+        rotation constraint."""
         b = self.num_worlds
         if self.cfg.action_mode == "discrete":
             if action.dtype.is_floating_point or action.dtype == torch.bool or tuple(action.shape) != (b,):
@@ -286,11 +293,15 @@ class CrowdNavEnv(EnvBase):
             return self.actions[action.long()]  # any integer dtype (uint8 would otherwise index as a mask)
         if tuple(action.shape) != (b, 2):
             raise ConfigError(f"action: expected velocities of shape [{b}, 2], got {list(action.shape)}")
-        velocity = action.to(torch.float32)
-        if not torch.isfinite(velocity).all():
-            bad = velocity[~torch.isfinite(velocity).all(-1)].tolist()
-            raise ConfigError(f"action: velocities must be finite numbers, got {bad}")
-        return clip_speed(velocity, self.cfg.robot.v_pref)
+        command, robot = action.to(torch.float32), self.cfg.robot
+        if not torch.isfinite(command).all():
+            bad = command[~torch.isfinite(command).all(-1)].tolist()
+            what = "(v, rotation) pairs" if robot.kinematics == "unicycle" else "velocities"
+            raise ConfigError(f"action: {what} must be finite numbers, got {bad}")
+        if robot.kinematics == "unicycle":
+            return torch.stack([command[:, 0].clamp(0.0, robot.v_pref),
+                                command[:, 1].clamp(-robot.rotation_constraint, robot.rotation_constraint)], dim=-1)
+        return clip_speed(command, robot.v_pref)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         robot, humans, goal, static, mask, info, step, action = (
@@ -299,7 +310,7 @@ class CrowdNavEnv(EnvBase):
                 ("humans", "mask"), "info", "step_count", "action"))
         step = step + 1
 
-        robot_next = robot_next_state(robot, self.robot_velocity(action), self.cfg.time_step)
+        robot_next = robot_next_state(robot, self.robot_command(action), self.cfg.time_step, self.params.kinematics)
         v_pref = tensordict.get(V_PREF) if V_PREF in self.world_state_keys else None
         pos, vel = self._crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy(), robot.numpy(),
                                     None if v_pref is None else v_pref.numpy())

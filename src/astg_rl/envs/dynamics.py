@@ -15,6 +15,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from astg_rl.envs.config import EnvConfig
+from astg_rl.envs.frames import wrap_angle
 
 # Event codes of ("info", "event").
 EVENT_NONE = 0
@@ -43,6 +44,7 @@ class StepParams:
     reward_timeout: float
     reward_kind: str = "crowdnav"  # the reward registry's kind (RewardConfig.kind)
     reward_progress: float = 0.0  # x the distance to the goal gained in the step
+    kinematics: str = "holonomic"  # how an action-table row moves the robot (RobotConfig.kinematics)
 
     @classmethod
     def from_config(cls, cfg: EnvConfig) -> "StepParams":
@@ -57,6 +59,7 @@ class StepParams:
             reward_timeout=cfg.reward.timeout,
             reward_kind=cfg.reward.kind,
             reward_progress=cfg.reward.progress,
+            kinematics=cfg.robot.kinematics,
         )
 
 
@@ -73,6 +76,66 @@ def action_velocities(n_speeds: int = 5, n_headings: int = 16, v_pref: float = 1
     vy = torch.sin(headings)[:, None] * speeds[None, :]
     moves = torch.stack([vx.reshape(-1), vy.reshape(-1)], dim=-1)
     return torch.cat([torch.zeros(1, 2, dtype=torch.float64), moves]).to(torch.float32)
+
+
+def unicycle_actions(n_speeds: int = 5, n_rotations: int = 16, v_pref: float = 1.0,
+                     rotation_constraint: float = math.pi / 3) -> torch.Tensor:
+    """The discrete unicycle action set [1 + n_speeds * n_rotations, 2] (v, rotation), as CrowdNav's.
+
+    Index 0 is stop (heading kept); index ``1 + h * n_speeds + k`` is speed k (spaced as in
+    :func:`action_velocities`) after turning by rotation h of ``linspace(−c, c, R)``, c the rotation
+    constraint (one rotation: 0, straight on).
+    """
+    k = torch.arange(n_speeds, dtype=torch.float64)
+    speeds = (torch.exp((k + 1) / n_speeds) - 1) / (math.e - 1) * v_pref
+    if n_rotations == 1:
+        rotations = torch.zeros(1, dtype=torch.float64)
+    else:
+        rotations = torch.linspace(-rotation_constraint, rotation_constraint, n_rotations, dtype=torch.float64)
+    moves = torch.stack([speeds[None, :].expand(n_rotations, -1).reshape(-1),
+                         rotations[:, None].expand(-1, n_speeds).reshape(-1)], dim=-1)
+    return torch.cat([torch.zeros(1, 2, dtype=torch.float64), moves]).to(torch.float32)
+
+
+def action_table(cfg: EnvConfig) -> torch.Tensor:
+    """The env's discrete actions [A, 2]: (vx, vy) for a holonomic robot, (v, rotation) for a unicycle."""
+    if cfg.robot.kinematics == "unicycle":
+        return unicycle_actions(cfg.n_speeds, cfg.n_headings, cfg.robot.v_pref, cfg.robot.rotation_constraint)
+    return action_velocities(cfg.n_speeds, cfg.n_headings, cfg.robot.v_pref)
+
+
+def executed_velocity(robot_state: torch.Tensor, action: torch.Tensor,
+                      kinematics: str = "holonomic") -> tuple[torch.Tensor, torch.Tensor]:
+    """(velocity [..., 2], heading [..., 1]) the robot [..., 9] moves with under action rows [..., 2].
+
+    Holonomic: the row is the velocity and the heading θ is kept. Unicycle: the row is (v, rotation);
+    the robot turns first, θ' = θ + rotation (in [−π, π)), then moves at v along θ' (CrowdNav's order).
+    """
+    lead = torch.broadcast_shapes(robot_state.shape[:-1], action.shape[:-1])
+    theta = robot_state[..., 8:9].expand(*lead, 1)
+    if kinematics == "holonomic":
+        return action.expand(*lead, 2), theta
+    heading = wrap_angle(theta + action[..., 1:2])
+    return action[..., 0:1] * torch.cat([torch.cos(heading), torch.sin(heading)], dim=-1), heading
+
+
+def nearest_action(robot_state: torch.Tensor, velocity: torch.Tensor, table: torch.Tensor,
+                   kinematics: str = "holonomic") -> torch.Tensor:
+    """The index [...] of the action-table row [A, 2] whose executed velocity is nearest to ``velocity``
+    [..., 2] for the robot [..., 9] (for a unicycle: the nearest feasible move from its heading)."""
+    moves, _ = executed_velocity(robot_state.unsqueeze(-2), table, kinematics)  # [..., A, 2]
+    return (velocity.unsqueeze(-2) - moves).norm(dim=-1).argmin(dim=-1)
+
+
+def feasible_unicycle(robot_state: torch.Tensor, velocity: torch.Tensor, v_max: float,
+                      rotation_constraint: float) -> torch.Tensor:
+    """The continuous unicycle action (v, rotation) [..., 2] whose move is nearest to ``velocity`` [..., 2]:
+    turn towards it by at most the constraint, then go at its projection on the new heading (0 to v_max)."""
+    want = torch.atan2(velocity[..., 1:2], velocity[..., 0:1])
+    rotation = wrap_angle(want - robot_state[..., 8:9]).clamp(-rotation_constraint, rotation_constraint)
+    heading = robot_state[..., 8:9] + rotation
+    along = velocity[..., 0:1] * torch.cos(heading) + velocity[..., 1:2] * torch.sin(heading)
+    return torch.cat([along.clamp(0.0, v_max), rotation], dim=-1)
 
 
 def preferred_velocity(position: torch.Tensor, goal: torch.Tensor, v_pref: torch.Tensor | float) -> torch.Tensor:
@@ -172,16 +235,23 @@ def human_contacts(human_state: torch.Tensor, mask: torch.Tensor) -> torch.Tenso
     return (overlap & pair & upper).sum(dim=(-2, -1)).unsqueeze(-1)
 
 
-def robot_next_state(robot_state: torch.Tensor, velocity: torch.Tensor, time_step: float) -> torch.Tensor:
-    """Holonomic robot moved by ``velocity`` for one step: [..., 9], [..., 2] -> [..., 9].
+def robot_next_state(robot_state: torch.Tensor, action: torch.Tensor, time_step: float,
+                     kinematics: str = "holonomic") -> torch.Tensor:
+    """The robot moved by action rows for one step: [..., 9], [..., 2] -> [..., 9].
 
-    Position += velocity·Δt, velocity := velocity; radius, goal, v_pref and θ are kept.
+    Holonomic: the row is the velocity; position += velocity·Δt, velocity := velocity; radius, goal,
+    v_pref and θ are kept. Unicycle: the row is (v, rotation); θ := θ + rotation, then the same move at
+    the velocity v·(cos θ, sin θ) (see :func:`executed_velocity`).
     """
-    lead = torch.broadcast_shapes(robot_state.shape[:-1], velocity.shape[:-1])
+    lead = torch.broadcast_shapes(robot_state.shape[:-1], action.shape[:-1])
     robot_state = robot_state.expand(*lead, robot_state.shape[-1])
-    velocity = velocity.expand(*lead, 2)
+    if kinematics == "holonomic":
+        velocity = action.expand(*lead, 2)
+        pos = robot_state[..., 0:2] + velocity * time_step
+        return torch.cat([pos, velocity, robot_state[..., 4:]], dim=-1)
+    velocity, heading = executed_velocity(robot_state, action, kinematics)
     pos = robot_state[..., 0:2] + velocity * time_step
-    return torch.cat([pos, velocity, robot_state[..., 4:]], dim=-1)
+    return torch.cat([pos, velocity, robot_state[..., 4:8], heading], dim=-1)
 
 
 def constant_velocity_humans(human_state: torch.Tensor, time_step: float) -> torch.Tensor:
@@ -198,22 +268,23 @@ def shift_history(history: torch.Tensor, frame: torch.Tensor) -> torch.Tensor:
     return torch.cat([history[..., 1:, :], frame.unsqueeze(-2)], dim=-2)
 
 
-def lookahead(td: TensorDictBase, velocities: torch.Tensor, params: StepParams) -> TensorDict:
-    """Propagates observation ``td`` [*B] under K candidate robot velocities (SPEC §2).
+def lookahead(td: TensorDictBase, actions: torch.Tensor, params: StepParams) -> TensorDict:
+    """Propagates observation ``td`` [*B] under K candidate robot actions (SPEC §2).
 
-    velocities: [K, 2] or [*B, K, 2]. Humans move at constant velocity (static ones stay), the
+    actions: rows of the action table, [K, 2] or [*B, K, 2] (velocities, or (v, rotation) for a
+    unicycle robot: ``params.kinematics``). Humans move at constant velocity (static ones stay), the
     reward comes from :func:`step_outcome`, the history window shifts in the propagated frame.
     Returns a TensorDict [*B, K] with ("robot", "state"), ("humans", "state" | "history" | "mask" |
     "static"), "reward", "terminated" and ("info", "event" | "d_min" | "discomfort"); the human
     entries are expanded views (humans do not depend on the robot's action).
     """
     batch = td.batch_size
-    k = velocities.shape[-2]
+    k = actions.shape[-2]
     robot = td.get(("robot", "state")).unsqueeze(-2)  # [*B, 1, 9]
     humans = td.get(("humans", "state"))
     mask = td.get(("humans", "mask"))
     step = td.get("step_count").unsqueeze(-2)  # [*B, 1, 1]
-    robot_next = robot_next_state(robot, velocities.expand(*batch, k, 2), params.time_step)
+    robot_next = robot_next_state(robot, actions.expand(*batch, k, 2), params.time_step, params.kinematics)
     humans_next = constant_velocity_humans(humans, params.time_step)
     history_next = shift_history(td.get(("humans", "history")), humans_next)
     out = step_outcome(

@@ -7,12 +7,19 @@ The frame has its origin at the robot and its x-axis pointing to the goal,
 
 from __future__ import annotations
 
+import math
+
 import torch
+
+
+def goal_angle(robot_state: torch.Tensor) -> torch.Tensor:
+    """rot = atan2(gy − py, gx − px), the direction to the goal: [..., 9] -> [..., 1]."""
+    return torch.atan2(robot_state[..., 6:7] - robot_state[..., 1:2], robot_state[..., 5:6] - robot_state[..., 0:1])
 
 
 def goal_frame(robot_state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """cos(rot), sin(rot) of the goal-aligned frame: [..., 9] -> ([..., 1], [..., 1])."""
-    rot = torch.atan2(robot_state[..., 6:7] - robot_state[..., 1:2], robot_state[..., 5:6] - robot_state[..., 0:1])
+    rot = goal_angle(robot_state)
     return torch.cos(rot), torch.sin(rot)
 
 
@@ -28,6 +35,16 @@ def robot_centric_robot(robot_state: torch.Tensor) -> torch.Tensor:
     d_goal = (robot_state[..., 5:7] - robot_state[..., 0:2]).norm(dim=-1, keepdim=True)
     vel = rotate(robot_state[..., 2:4], cos, sin)
     return torch.cat([d_goal, vel, robot_state[..., 7:8], robot_state[..., 4:5]], dim=-1)
+
+
+def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
+    """Angles into [−π, π)."""
+    return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
+
+
+def robot_heading(robot_state: torch.Tensor) -> torch.Tensor:
+    """θ' = θ − rot in [−π, π): the robot's heading in the goal frame (a unicycle's; CrowdNav's θ). [..., 9] -> [..., 1]."""
+    return wrap_angle(robot_state[..., 8:9] - goal_angle(robot_state))
 
 
 def robot_centric_humans(robot_state: torch.Tensor, human_state: torch.Tensor) -> torch.Tensor:

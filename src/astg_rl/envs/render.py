@@ -4,7 +4,8 @@ Input is a rollout tensordict of one world, ``[T]`` (``env.rollout(...)`` of a b
 squeezed) or ``[1, T]``: the root holds the state before each step and ``"next"`` the state after
 it; the episode is cut at its first done step. Matplotlib's Agg backend and Pillow do the drawing;
 no ffmpeg is needed. When the rollout carries ``("attention", "social")`` [T, N], humans are
-coloured by their attention weight.
+coloured by their attention weight. For a unicycle robot (``heading=True``) a line from the robot's
+centre to its rim shows its heading θ.
 """
 
 from __future__ import annotations
@@ -29,10 +30,11 @@ class Episode:
     """One world's episode as NumPy arrays: robot [T+1, 9], humans [T+1, N, 5], static [N].
 
     ``time_step`` defaults to the rollout's own Δt (its "time" entries), so the time marks are right
-    under any env config.
+    under any env config; ``heading``: draw the robot's heading (a unicycle robot's θ).
     """
 
-    def __init__(self, rollout: TensorDictBase, time_step: float | None = None):
+    def __init__(self, rollout: TensorDictBase, time_step: float | None = None, heading: bool = False):
+        self.heading = heading
         if rollout.batch_dims == 2:
             if rollout.batch_size[0] != 1:
                 raise ValueError(f"render: expected one world, got a rollout of batch {list(rollout.batch_size)}")
@@ -58,6 +60,11 @@ class Episode:
     @property
     def steps(self) -> int:
         return self.robot.shape[0] - 1
+
+    def heading_line(self, t: int) -> tuple[list[float], list[float]]:
+        """x and y of the segment from the robot's centre to its rim along θ at step t."""
+        px, py, r, theta = (float(self.robot[t, i]) for i in (0, 1, 4, 8))
+        return [px, px + r * np.cos(theta)], [py, py + r * np.sin(theta)]
 
 
 def _human_colours(ep: Episode, t: int) -> list:
@@ -98,15 +105,19 @@ def _draw_trajectories(ax, ep: Episode, mark_every: float) -> None:
                 continue
             ax.add_patch(Circle(ep.humans[t, i, 0:2], ep.humans[t, i, 4], fill=False, color=colours[i], lw=1))
         ax.add_patch(Circle(ep.robot[t, 0:2], ep.robot[t, 4], fill=True, color="gold", alpha=0.6))
+        if ep.heading:
+            ax.plot(*ep.heading_line(t), "-", color="black", lw=1)
         ax.text(ep.robot[t, 0], ep.robot[t, 1], f"{t * ep.time_step:.0f}", fontsize=7, ha="center", va="center")
 
 
 def render_png(rollouts: TensorDictBase | Mapping[str, TensorDictBase], path: str, time_step: float | None = None,
-               mark_every: float = 1.0) -> str:
-    """Trajectories with time marks every ``mark_every`` seconds; one panel per rollout, side by side."""
+               mark_every: float = 1.0, heading: bool | Mapping[str, bool] = False) -> str:
+    """Trajectories with time marks every ``mark_every`` seconds; one panel per rollout, side by side.
+    ``heading``: draw the robot's heading, for every rollout or by rollout title."""
     if isinstance(rollouts, TensorDictBase):
         rollouts = {"": rollouts}
-    episodes = {title: Episode(r, time_step) for title, r in rollouts.items()}
+    headings = heading if isinstance(heading, Mapping) else {title: heading for title in rollouts}
+    episodes = {title: Episode(r, time_step, bool(headings.get(title, False))) for title, r in rollouts.items()}
     fig, axes = plt.subplots(1, len(episodes), figsize=(5 * len(episodes), 5), squeeze=False)
     for ax, (title, ep) in zip(axes[0], episodes.items()):
         _setup_axes(ax, ep, title or None)
@@ -118,15 +129,17 @@ def render_png(rollouts: TensorDictBase | Mapping[str, TensorDictBase], path: st
 
 
 def render_gif(rollout: TensorDictBase, path: str, time_step: float | None = None, fps: int = 8,
-               title: str | None = None) -> str:
-    """An animation of the episode, one frame per step, written as a GIF with Pillow."""
-    ep = Episode(rollout, time_step)
+               title: str | None = None, heading: bool = False) -> str:
+    """An animation of the episode, one frame per step, written as a GIF with Pillow (``heading``: with
+    the robot's heading)."""
+    ep = Episode(rollout, time_step, heading)
     fig, ax = plt.subplots(figsize=(5, 5))
     _setup_axes(ax, ep, title)
     n = ep.humans.shape[1]
     humans = [ax.add_patch(Circle((0, 0), ep.humans[0, i, 4], fill=True, alpha=0.7)) for i in range(n)]
     robot = ax.add_patch(Circle((0, 0), ep.robot[0, 4], color="gold"))
     (trail,) = ax.plot([], [], "-", color="gold", lw=1.5)
+    (pointer,) = ax.plot([], [], "-", color="black", lw=1.5)
     clock = ax.text(0.02, 0.96, "", transform=ax.transAxes, va="top")
 
     def frame(t: int):
@@ -137,8 +150,10 @@ def render_gif(rollout: TensorDictBase, path: str, time_step: float | None = Non
             patch.set_visible(bool(ep.mask[i]))
         robot.set_center(ep.robot[t, 0:2])
         trail.set_data(ep.robot[: t + 1, 0], ep.robot[: t + 1, 1])
+        if ep.heading:
+            pointer.set_data(*ep.heading_line(t))
         clock.set_text(f"t = {t * ep.time_step:.2f} s")
-        return [*humans, robot, trail, clock]
+        return [*humans, robot, trail, pointer, clock]
 
     anim = animation.FuncAnimation(fig, frame, frames=ep.steps + 1, blit=False)
     atomic_write(path, lambda p: anim.save(p, writer=animation.PillowWriter(fps=fps)))

@@ -128,7 +128,7 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
     except ConfigError as err:
         raise CheckpointError(f"checkpoint {str(ckpt)!r}: its config is not valid ({err})") from None
     try:  # the weights must fit the network its config describes: fail now, not in a worker
-        make_model(model_cfg, action_count=base.action_count).load_state_dict(state["model"])
+        make_model(model_cfg, action_count=base.action_count, kinematics=base.robot.kinematics).load_state_dict(state["model"])
     except (RuntimeError, KeyError, TypeError) as err:
         raise CheckpointError(f"checkpoint {str(ckpt)!r}: its weights do not fit its model "
                               f"({first_line(err, 160)})") from None
@@ -137,7 +137,7 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
     label = name or (p.name if p.is_dir() else f"{model_cfg['name']}-{p.stem}")  # a file name: no ':' or '/'
 
     def make(env: CrowdNavEnv) -> LookaheadActor:
-        model = make_model(model_cfg, action_count=env.cfg.action_count)
+        model = make_model(model_cfg, action_count=env.cfg.action_count, kinematics=env.cfg.robot.kinematics)
         model.load_state_dict(state["model"])
         model.to(device)
         model.eval()
@@ -309,17 +309,20 @@ def job_key(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: 
 # while they hold it, so those jobs stay valid (the worlds and the metrics are the same)
 ENV_KEYS_ADDED = {("reward", "kind"): "crowdnav", ("reward", "progress"): 0.0, ("robot", "visible"): False,
                   ("human", "policy"): "orca", ("human", "randomize_attributes"): False,
-                  ("placement", "square_width"): 10.0}
-# keys that change nothing while another key is off: (section, key) -> (the switch in that section, off)
-ENV_KEYS_INERT = {("human", "v_pref_range"): "randomize_attributes", ("human", "radius_range"): "randomize_attributes"}
+                  ("placement", "square_width"): 10.0, ("robot", "kinematics"): "holonomic"}
+# keys that change nothing while another key is off: (section, key) -> (the switch in that section, its
+# value when off)
+ENV_KEYS_INERT = {("human", "v_pref_range"): ("randomize_attributes", False),
+                  ("human", "radius_range"): ("randomize_attributes", False),
+                  ("robot", "rotation_constraint"): ("kinematics", "holonomic")}
 
 
 def env_key(cfg: EnvConfig) -> dict:
     """An env config as a job's key: its fields, less :data:`ENV_KEYS_ADDED` at their old value and
     :data:`ENV_KEYS_INERT` while their switch is off (so jobs stored before those keys stay valid)."""
     data = dataclasses.asdict(cfg)
-    for (section, key), switch in ENV_KEYS_INERT.items():
-        if not data[section][switch]:
+    for (section, key), (switch, off) in ENV_KEYS_INERT.items():
+        if data[section][switch] == off:
             del data[section][key]
     for (section, key), old in ENV_KEYS_ADDED.items():
         if data[section][key] == old:

@@ -218,7 +218,7 @@ DEFAULT_WHEN_ABSENT = frozenset({
     "algorithm.rl_momentum", "algorithm.min_target_copies", "algorithm.sim_experience",
     "algorithm.keep_demonstrations", "plugins", "collector.ray_address", "keep_last",
     "env.robot.visible", "env.human.policy", "env.placement.square_width", "env.human.randomize_attributes",
-    "env.human.v_pref_range", "env.human.radius_range",
+    "env.human.v_pref_range", "env.human.radius_range", "env.robot.kinematics", "env.robot.rotation_constraint",
 })
 
 

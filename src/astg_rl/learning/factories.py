@@ -24,7 +24,7 @@ REPLAY_KEYS = (*OBSERVATION_KEYS, "action", ("next", "reward"), ("next", "termin
 
 def make_value_net(cfg: TrainConfig):
     """The model of ``cfg.model`` on ``cfg.device`` (compiled with ``cfg.compile``), sized for the env's actions."""
-    model = make_model(cfg.model, action_count=cfg.env.action_count).to(cfg.device)
+    model = make_model(cfg.model, action_count=cfg.env.action_count, kinematics=cfg.env.robot.kinematics).to(cfg.device)
     return torch.compile(model) if cfg.compile else model
 
 

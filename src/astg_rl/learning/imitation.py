@@ -19,7 +19,7 @@ from torchrl.envs.utils import step_mdp
 from astg_rl.checkpoint import NonFiniteError
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
-from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS
+from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS, nearest_action
 from astg_rl.learning.losses import DEMONSTRATION, VALUE_TARGET
 from astg_rl.policies.baselines import make_baseline
 from astg_rl.tdutils import module_device
@@ -70,7 +70,8 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
             stepped = env.step(policy(td))
             step = stepped.select(*OBSERVATION_KEYS, ("info", "episode"), ("next", "done"), ("next", "info", "event"),
                                   *followed).clone()
-            step.set("action", nearest_action(env.actions, env.robot_velocity(stepped.get("action"))))  # as executed
+            moved = stepped.get(("next", "robot", "state"))[..., 2:4]  # the velocity the robot moved with
+            step.set("action", nearest_action(td.get(("robot", "state")), moved, env.actions, env.params.kinematics))
             steps.append(step)
             finished |= stepped.get(("next", "done")).squeeze(-1)
             td = step_mdp(stepped)
@@ -89,11 +90,6 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
             if len(kept) == num_episodes:
                 break
     return torch.cat(kept)
-
-
-def nearest_action(actions: torch.Tensor, velocity: torch.Tensor) -> torch.Tensor:
-    """The index of the action-table row [A, 2] nearest to each velocity [B, 2]: [B] int64."""
-    return (actions.unsqueeze(0) - velocity.unsqueeze(-2)).norm(dim=-1).argmin(dim=-1)
 
 
 def demonstration_rows(data: TensorDict, keys, capacity: int) -> TensorDict:

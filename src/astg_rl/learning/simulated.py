@@ -49,7 +49,7 @@ class SimulatedExperience:
         n, k = batch.shape[0], self.top_k
         top = q_values.topk(k, dim=-1).indices  # [N, k]
         robot = batch.get(("robot", "state")).unsqueeze(1)  # [N, 1, 9]
-        robot_next = robot_next_state(robot, self.actions[top], self.params.time_step)  # [N, k, 9]
+        robot_next = robot_next_state(robot, self.actions[top], self.params.time_step, self.params.kinematics)  # [N, k, 9]
         humans = batch.get(("humans", "state"))
         nxt = batch.get("next")
         humans_next = nxt.get(("humans", "state"))

@@ -35,7 +35,7 @@ TEMPORAL = ("embeddings", "temporal")  # [..., N, 32]  H_T
 class SpatialGraph(TensorDictModuleBase):
     """e^i = MLP_S(s^r ⊕ s^i); (ẽ, α) = graph layer over the humans; H_S = E + Ẽ.
 
-    Reads ("features", "robot") [..., 5], ("features", "humans") [..., N, 7], ("humans", "mask");
+    Reads ("features", "robot") [..., 5] (or [..., 6] with the heading), ("features", "humans") [..., N, 7], ("humans", "mask");
     writes ("embeddings", "spatial") [..., N, D] and ("attention", "spatial") [..., N, N].
     """
 
@@ -154,15 +154,18 @@ class ASTGConfig:
             raise ConfigError(f"model.branches: must be a non-empty subset of {list(BRANCHES)}, got {list(self.branches)}")
 
 
-def make_astg(cfg: ASTGConfig | None = None) -> TensorDictSequential:
-    """ASTG (both branches) or an ablation (``branches=("spatial",)`` / ``("temporal",)``)."""
+def make_astg(cfg: ASTGConfig | None = None, heading: bool = False) -> TensorDictSequential:
+    """ASTG (both branches) or an ablation (``branches=("spatial",)`` / ``("temporal",)``); with
+    ``heading`` (a unicycle robot) s^r carries the robot's heading (6 entries)."""
     cfg = cfg or ASTGConfig()
     cfg.validate()
-    modules: list[TensorDictModuleBase] = [RobotCentricFeatures(history="temporal" in cfg.branches)]
+    robot_dim = ROBOT_DIM + int(heading)
+    modules: list[TensorDictModuleBase] = [RobotCentricFeatures(history="temporal" in cfg.branches, heading=heading)]
     keys, dim = [], 0
     if "spatial" in cfg.branches:
         d = cfg.spatial_mlp[-1]
-        modules.append(SpatialGraph(cfg.spatial_mlp, make_graph_layer(cfg.spatial_layer, d, d, **cfg.layer_kwargs)))
+        modules.append(SpatialGraph(cfg.spatial_mlp, make_graph_layer(cfg.spatial_layer, d, d, **cfg.layer_kwargs),
+                                    robot_dim=robot_dim))
         keys.append(SPATIAL)
         dim += d
     if "temporal" in cfg.branches:
@@ -172,5 +175,5 @@ def make_astg(cfg: ASTGConfig | None = None) -> TensorDictSequential:
         keys.append(TEMPORAL)
         dim += d
     modules.append(SocialAttention(keys, dim, cfg.attention_mlp))
-    modules.append(ValueHead([ROBOT_FEATURES, CROWD], ROBOT_DIM + dim, cfg.value_mlp))
+    modules.append(ValueHead([ROBOT_FEATURES, CROWD], robot_dim + dim, cfg.value_mlp))
     return TensorDictSequential(*modules)

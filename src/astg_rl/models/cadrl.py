@@ -63,6 +63,6 @@ class CADRLConfig:
         check_sizes("model.value_mlp", self.value_mlp)
 
 
-def make_cadrl(cfg: CADRLConfig | None = None) -> TensorDictSequential:
+def make_cadrl(cfg: CADRLConfig | None = None, heading: bool = False) -> TensorDictSequential:
     cfg = cfg or CADRLConfig()
-    return TensorDictSequential(RobotCentricFeatures(history=False), PairValues(cfg.value_mlp))
+    return TensorDictSequential(RobotCentricFeatures(history=False, heading=heading), PairValues(cfg.value_mlp))

@@ -5,12 +5,14 @@
     model = make_model(load_model_config("sarl"))                # from configs/model/sarl.yaml
 
 Add a model: a config dataclass (with ``validate``), a builder returning a TensorDictModule that
-writes "state_value", and a :func:`register_model` call.
+writes "state_value", and a :func:`register_model` call. A builder that also takes ``heading: bool``
+serves a unicycle robot (``env.robot.kinematics=unicycle``), whose heading it should read.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
@@ -62,16 +64,25 @@ def model_config(name: str | Mapping[str, Any], **overrides: Any) -> tuple[str, 
     return model_name, cfg
 
 
-def make_model(name: str | Mapping[str, Any], action_count: int | None = None, **overrides: Any) -> TensorDictModuleBase:
+def make_model(name: str | Mapping[str, Any], action_count: int | None = None, kinematics: str = "holonomic",
+               **overrides: Any) -> TensorDictModuleBase:
     """Builds a registered model from its name or config mapping, with keyword overrides.
 
     ``action_count`` is the env's number of discrete actions; a model with an ``n_actions`` key left
-    at None (SG-DQN's Q-head) takes it from there.
+    at None (SG-DQN's Q-head) takes it from there. ``kinematics`` is the env's robot
+    (``env.robot.kinematics``): for a unicycle the builder is called with ``heading=True`` and the model
+    reads the robot's heading (CrowdNav's θ); a builder without that argument is refused.
     """
     model_name, cfg = model_config(name, **overrides)
     if action_count is not None and getattr(cfg, "n_actions", False) is None:
         cfg = dataclasses.replace(cfg, n_actions=action_count)
-    return MODELS[model_name].build(cfg)
+    build = MODELS[model_name].build
+    if kinematics == "holonomic":
+        return build(cfg)
+    if "heading" not in inspect.signature(build).parameters:
+        raise ConfigError(f"model.name: {model_name!r} cannot read a unicycle robot's heading (its builder takes no "
+                          f"heading argument); use env.robot.kinematics=holonomic")
+    return build(cfg, heading=True)
 
 
 def load_model_config(name_or_path: str) -> dict[str, Any]:

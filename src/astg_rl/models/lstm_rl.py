@@ -72,10 +72,10 @@ class LSTMRLConfig:
         check_sizes("model.value_mlp", self.value_mlp)
 
 
-def make_lstm_rl(cfg: LSTMRLConfig | None = None) -> TensorDictSequential:
+def make_lstm_rl(cfg: LSTMRLConfig | None = None, heading: bool = False) -> TensorDictSequential:
     cfg = cfg or LSTMRLConfig()
     return TensorDictSequential(
-        RobotCentricFeatures(history=False),
+        RobotCentricFeatures(history=False, heading=heading),
         HumansByDistance(cfg.hidden),
         ValueHead([SELF_STATE, CROWD], SELF_STATE_DIM + cfg.hidden, cfg.value_mlp),
     )

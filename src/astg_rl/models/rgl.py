@@ -65,11 +65,11 @@ class RGLConfig:
             raise ConfigError("model.human_mlp: its output size must equal robot_mlp's")
 
 
-def make_rgl(cfg: RGLConfig | None = None) -> TensorDictSequential:
+def make_rgl(cfg: RGLConfig | None = None, heading: bool = False) -> TensorDictSequential:
     cfg = cfg or RGLConfig()
     cfg.validate()
     return TensorDictSequential(
-        RobotCentricFeatures(history=False),
+        RobotCentricFeatures(history=False, heading=heading),
         RelationalGraph(cfg.robot_mlp, cfg.human_mlp, cfg.layers),
         ValueHead([ROBOT_NODE], cfg.robot_mlp[-1], cfg.value_mlp),
     )

@@ -106,10 +106,10 @@ class SARLConfig:
             check_sizes(f"model.{key}", getattr(self, key))
 
 
-def make_sarl(cfg: SARLConfig | None = None) -> TensorDictSequential:
+def make_sarl(cfg: SARLConfig | None = None, heading: bool = False) -> TensorDictSequential:
     cfg = cfg or SARLConfig()
     return TensorDictSequential(
-        RobotCentricFeatures(history=False),
+        RobotCentricFeatures(history=False, heading=heading),
         SARLEmbedding(cfg.mlp1, cfg.mlp2),
         *_sarl_pooling_and_value(cfg),
     )
@@ -140,10 +140,10 @@ class OMSARLConfig(SARLConfig):
             raise ConfigError(f"model.om_channels: must be 1 or 3, got {self.om_channels!r}")
 
 
-def make_om_sarl(cfg: OMSARLConfig | None = None) -> TensorDictSequential:
+def make_om_sarl(cfg: OMSARLConfig | None = None, heading: bool = False) -> TensorDictSequential:
     cfg = cfg or OMSARLConfig()
     return TensorDictSequential(
-        RobotCentricFeatures(history=False),
+        RobotCentricFeatures(history=False, heading=heading),
         OccupancyMaps(cfg.om_cells, cfg.om_cell_size, cfg.om_channels),
         SARLEmbedding(cfg.mlp1, cfg.mlp2, occupancy_dim=cfg.om_cells ** 2 * cfg.om_channels),
         *_sarl_pooling_and_value(cfg),

@@ -43,8 +43,10 @@ class SocialGraph(TensorDictModuleBase):
     in_keys = [("robot", "state"), HUMAN_FEATURES, MASK]
     out_keys = [ROBOT_NODE, ("attention", "graph1"), ("attention", "graph2")]
 
-    def __init__(self, robot_mlp=(64, 32), human_mlp=(64, 32), layer: str = "gat", layer_kwargs=None):
+    def __init__(self, robot_mlp=(64, 32), human_mlp=(64, 32), layer: str = "gat", layer_kwargs=None,
+                 heading: bool = False):
         super().__init__()
+        self.heading = heading  # a unicycle robot: its heading in the goal frame is the robot input's θ
         dim = robot_mlp[-1]
         self.robot = mlp(FULL_ROBOT_DIM, robot_mlp, last_activation=True)
         self.human = mlp(HUMAN_STATE_DIM, human_mlp, last_activation=True)
@@ -55,7 +57,7 @@ class SocialGraph(TensorDictModuleBase):
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         humans = td.get(HUMAN_FEATURES)[..., :HUMAN_STATE_DIM]  # px', py', vx', vy', r
-        x, node_mask = crowd_graph_nodes(self.robot(full_robot_state(td.get(("robot", "state")))),
+        x, node_mask = crowd_graph_nodes(self.robot(full_robot_state(td.get(("robot", "state")), self.heading)),
                                          self.human(humans), td.get(MASK))
         adj = robot_star_adjacency(node_mask)
         h1, w1 = self.layer1(x, adj)
@@ -110,12 +112,12 @@ class SGDQNConfig:
             raise ConfigError("model.human_mlp: its output size must equal robot_mlp's")
 
 
-def make_sgdqn(cfg: SGDQNConfig | None = None) -> TensorDictSequential:
+def make_sgdqn(cfg: SGDQNConfig | None = None, heading: bool = False) -> TensorDictSequential:
     cfg = cfg or SGDQNConfig()
     cfg.validate()
     dim = cfg.robot_mlp[-1]
     return TensorDictSequential(
         RobotCentricFeatures(history=False),
-        SocialGraph(cfg.robot_mlp, cfg.human_mlp, cfg.layer),
+        SocialGraph(cfg.robot_mlp, cfg.human_mlp, cfg.layer, heading=heading),
         DuelingHead(dim, cfg.trunk_mlp, cfg.value_mlp, cfg.advantage_mlp, cfg.n_actions),
     )

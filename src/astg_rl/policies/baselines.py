@@ -1,8 +1,9 @@
 """Robot baselines that need no training: the ORCA robot and straight-to-goal.
 
 Both are TensorDictModules reading ``("robot", "state")`` (and the humans, for ORCA) and writing a
-continuous ``"action"`` (vx, vy) [*B, 2]. Given the env's discrete action table they write the index
-of the nearest discrete action instead, so they also drive a discrete env.
+continuous ``"action"`` [*B, 2]: the velocity they want (vx, vy), or for a unicycle robot the nearest
+feasible (v, rotation). Given the env's discrete action table they write the index of the action whose
+move is nearest instead, so they also drive a discrete env.
 """
 
 from __future__ import annotations
@@ -15,28 +16,32 @@ from tensordict.nn import TensorDictModuleBase
 
 from astg_rl.config import ConfigError
 from astg_rl.envs.config import EnvConfig
+from astg_rl.envs.dynamics import feasible_unicycle, nearest_action
 from astg_rl.envs.orca import ORCARobotPlanner
 
 
-def nearest_action(velocity: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
-    """Index [...] of the action in ``table`` [A, 2] closest to each velocity [..., 2]."""
-    return (velocity.unsqueeze(-2) - table).norm(dim=-1).argmin(dim=-1)
-
-
 class _VelocityPolicy(TensorDictModuleBase):
+    """Writes the action that moves the robot nearest to :meth:`velocity`: that velocity (holonomic),
+    the nearest feasible (v, rotation) (unicycle), or, given a discrete action table, the index of the
+    row whose move is nearest (:func:`~astg_rl.envs.dynamics.nearest_action`)."""
+
     out_keys = ["action"]
 
-    def __init__(self, action_table: torch.Tensor | None = None):
+    def __init__(self, cfg: EnvConfig, action_table: torch.Tensor | None = None):
         super().__init__()
         self.action_table = action_table
+        self.kinematics = cfg.robot.kinematics
+        self.v_max, self.rotation_constraint = cfg.robot.v_pref, cfg.robot.rotation_constraint
 
     def velocity(self, td: TensorDictBase) -> torch.Tensor:
         raise NotImplementedError
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        velocity = self.velocity(td)
+        velocity, robot = self.velocity(td), td.get(("robot", "state"))
         if self.action_table is not None:
-            td.set("action", nearest_action(velocity, self.action_table))
+            td.set("action", nearest_action(robot, velocity, self.action_table, self.kinematics))
+        elif self.kinematics == "unicycle":
+            td.set("action", feasible_unicycle(robot, velocity, self.v_max, self.rotation_constraint))
         else:
             td.set("action", velocity)
         return td
@@ -47,9 +52,9 @@ class StraightToGoal(_VelocityPolicy):
 
     in_keys = [("robot", "state")]
 
-    def __init__(self, time_step: float, action_table: torch.Tensor | None = None):
-        super().__init__(action_table)
-        self.time_step = time_step
+    def __init__(self, cfg: EnvConfig, action_table: torch.Tensor | None = None):
+        super().__init__(cfg, action_table)
+        self.time_step = cfg.time_step
 
     def velocity(self, td: TensorDictBase) -> torch.Tensor:
         robot = td.get(("robot", "state"))
@@ -65,7 +70,7 @@ class ORCARobot(_VelocityPolicy):
     in_keys = [("robot", "state"), ("humans", "state"), ("humans", "static"), ("humans", "mask")]
 
     def __init__(self, cfg: EnvConfig, safety_space: float = 0.0, action_table: torch.Tensor | None = None):
-        super().__init__(action_table)
+        super().__init__(cfg, action_table)
         self.planner = ORCARobotPlanner(cfg, safety_space)
 
     def velocity(self, td: TensorDictBase) -> torch.Tensor:
@@ -77,7 +82,7 @@ class ORCARobot(_VelocityPolicy):
 
 BASELINES: dict[str, Callable[..., _VelocityPolicy]] = {
     "orca": lambda cfg, action_table=None, safety_space=0.0: ORCARobot(cfg, safety_space, action_table),
-    "straight": lambda cfg, action_table=None, **_: StraightToGoal(cfg.time_step, action_table),
+    "straight": lambda cfg, action_table=None, **_: StraightToGoal(cfg, action_table),
 }
 
 

@@ -9,7 +9,7 @@ discomfort_dist: 0.2       # body gap below which a step is a discomfort step (m
 history: 4                 # frames H of human history in the observation (1 s)
 action_mode: discrete      # discrete: the 81 actions of SPEC §1.5; continuous: (vx, vy) velocities
 n_speeds: 5                # discrete speeds, exponentially spaced up to v_pref
-n_headings: 16             # discrete headings, evenly spaced over 2π
+n_headings: 16             # discrete headings, evenly spaced over 2π (unicycle: rotations over ±rotation_constraint)
 seed: 0                    # base seed: episode i of a phase is a function of (seed, phase, i)
 robot:
   radius: 0.3              # body radius (m)
@@ -17,6 +17,8 @@ robot:
   start: null              # start position [x, y]; null means (0, -circle_radius)
   goal: null               # goal position [x, y]; null means (0, circle_radius)
   visible: false           # true: the humans' ORCA sees the robot at its actual velocity (CrowdNav's visible setting)
+  kinematics: holonomic    # holonomic: moves along any (vx, vy); unicycle: turns by at most rotation_constraint, then moves along its heading
+  rotation_constraint: 1.0471975511965976  # unicycle: the largest turn per step (rad; π/3 as in CrowdNav's RGL and SG-D3QN)
 human:
   radius: 0.3              # body radius (m)
   v_pref: 1.0              # preferred and maximum speed (m/s); static humans have 0
