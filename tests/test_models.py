@@ -370,3 +370,33 @@ def test_om_sarl_occupancy_map_cells_follow_the_human_heading():
     assert ahead[2, 3] == 1 and ahead.sum() == 1
     left = grid([0.0, 0.7])
     assert left[0, 2] == 1 and left.sum() == 1
+
+
+def test_om_sarl_three_channel_map_holds_the_mean_velocity_in_the_grid_frame():
+    """om_channels=3 (CrowdNav's om_channel_size 3): per cell [occupied, mean vx, mean vy] of the humans in
+    it, in the centre human's frame. Two neighbours in cell (row 2, column 3) of a human walking along +x,
+    moving at (0.2, 0.4) and (0.4, 0.0): that cell holds [1, 0.3, 0.2]; with the human walking along +y,
+    both are in cell (row 0, column 2) and their mean velocity is seen rotated by −90°: (0.2, −0.3)."""
+    from tensordict import TensorDict
+
+    from astg_rl.models.features import HUMAN_FEATURES
+    from astg_rl.models.sarl import OCCUPANCY, OccupancyMaps
+
+    humans = torch.zeros(1, 3, 7)
+    humans[0, 0, 2:4] = torch.tensor([1.0, 0.0])
+    humans[0, 1, 0:4] = torch.tensor([1.5, 0.5, 0.2, 0.4])
+    humans[0, 2, 0:4] = torch.tensor([1.6, 0.6, 0.4, 0.0])
+    mask = torch.ones(1, 3, dtype=torch.bool)
+    maps = OccupancyMaps(4, 1.0, 3)(TensorDict({HUMAN_FEATURES: humans, ("humans", "mask"): mask}, [1])).get(OCCUPANCY)
+    assert maps.shape == (1, 3, 48)
+    cells = maps[0, 0].reshape(16, 3)
+    assert cells[2 * 4 + 3].tolist() == pytest.approx([1.0, 0.3, 0.2])
+    assert cells[torch.arange(16) != 11].abs().sum() == 0
+    humans[0, 0, 2:4] = torch.tensor([0.0, 1.0])  # the centre human turns to +y: x' = y, y' = −x
+    turned = OccupancyMaps(4, 1.0, 3)(TensorDict({HUMAN_FEATURES: humans, ("humans", "mask"): mask}, [1])).get(OCCUPANCY)
+    cell = turned[0, 0].reshape(16, 3)
+    assert cell[:, 0].nonzero().flatten().tolist() == [0 * 4 + 2]
+    assert cell[2, 1:].tolist() == pytest.approx([0.2, -0.3])
+    model = make_model("om_sarl", om_channels=3)
+    states = CrowdNavEnv(batch_size=2, scenario="train_mix").reset()
+    assert model(states).get("state_value").shape == (2, 1)

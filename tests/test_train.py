@@ -521,3 +521,41 @@ def test_training_says_where_it_stands_and_a_finished_run_is_left_alone(tmp_path
     assert restart.returncode == 0, restart.stderr[-2000:]
     assert restart.stdout.splitlines()[0] == (f"run folder {early}: resumed, but there is no last.pt yet (stopped "
                                               f"before its first checkpoint): from the start")
+
+
+@pytest.mark.slow
+def test_a_defect_in_one_sweep_job_leaves_its_traceback_in_its_folder_and_the_others_run(tmp_path):
+    """An exception that is not bad input (a plugin's graph layer that divides by zero) fails only its job,
+    and astg-train names the job, the error and where its traceback is in one line and exits 2: in the
+    run's train.out when the run had started (here, the layer fails once gradients are on: imitation), on
+    the job's output when it failed before (in its first forward pass, building the collector; that job's
+    folder is left as it was, none). The other job finishes."""
+    (tmp_path / "faulty_layers.py").write_text(
+        "import torch\n"
+        "from astg_rl.models import register_graph_layer\n"
+        "from astg_rl.models.layers import RelationGCNLayer\n"
+        "class Faulty(RelationGCNLayer):\n"
+        "    def forward(self, x, adj):\n"
+        "        if torch.is_grad_enabled():\n"
+        "            return 1 / 0\n"
+        "        return super().forward(x, adj)\n"
+        "class Broken(RelationGCNLayer):\n"
+        "    def forward(self, x, adj):\n"
+        "        return 1 / 0\n"
+        "register_graph_layer('faulty', Faulty)\n"
+        "register_graph_layer('broken', Broken)\n")
+    sweep = tmp_path / "sweep"
+    out = subprocess.run([*TRAIN, "-m", "experiment=smoke", "plugins=[faulty_layers]",
+                          "model.spatial_layer=gat,faulty,broken", "eval.episodes=0", "algorithm.rl_episodes=2",
+                          f"hydra.sweep.dir={sweep}"], env=ENV, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 2, out.stderr[-3000:]
+    lines = [line for line in out.stderr.splitlines() if line.startswith("astg-train")]
+    assert lines[-1] == "astg-train: 2 job(s) of the sweep failed: [1, 2]"
+    assert lines[-3].startswith("astg-train: job 1 (") and "model.spatial_layer=faulty" in lines[-3]
+    assert lines[-3].endswith(f"ZeroDivisionError: division by zero (traceback in {sweep / '1-astg-s0' / 'train.out'})")
+    assert lines[-2].startswith("astg-train: job 2 (") and "model.spatial_layer=broken" in lines[-2]
+    assert lines[-2].endswith("ZeroDivisionError: division by zero (traceback in the job's output above)")
+    log = (sweep / "1-astg-s0" / "train.out").read_text()
+    assert "Traceback (most recent call last)" in log and "return 1 / 0" in log
+    assert not (sweep / "1-astg-s0" / "summary.json").exists() and not (sweep / "2-astg-s0").exists()
+    assert (sweep / "0-astg-s0" / "summary.json").exists()

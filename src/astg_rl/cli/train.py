@@ -54,11 +54,13 @@ def _hydra_main(cfg: DictConfig) -> None:
                 code, line = _train(cfg, run_dir, overrides, prog, folder_log)
             except Exception as err:  # a defect, not bad input: its traceback into train.out, the others go on
                 traceback.print_exc()
-                code, line = 1, f"{prog}: {type(err).__name__}: {one_line(err)} (traceback in {run_dir / TRAIN_OUT})"
+                # a run that failed before it started (no config.yaml) leaves its folder as it was: no train.out
+                where = run_dir / TRAIN_OUT if folder_log.file is not None else "the job's output above"
+                code, line = 1, f"{prog}: {type(err).__name__}: {one_line(err)} (traceback in {where})"
                 print(line, file=sys.stderr)
         if code:
             record_failure(hc.sweep.dir, hc.job.num, line)  # read back by the launching process (cli/sweep.py)
-        if (code or os.environ.get(DRY_RUN) == "1") and run_dir.is_dir() and not any(run_dir.iterdir()):
+        if (code or dry_run()) and run_dir.is_dir() and not any(run_dir.iterdir()):
             run_dir.rmdir()  # the folder Hydra made for the job, left as it was
         return
     if not str(cfg.run_dir or "").strip():  # Path("") is the current directory: refused before any folder is held
@@ -85,7 +87,7 @@ def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str,
             if resume is not None:
                 cfg = OmegaConf.create({**raw, "resume": resume})
                 overrides = [f"resume={resume}", f"keep_last={str(raw['keep_last']).lower()}"]
-        if os.environ.get(DRY_RUN) == "1":
+        if dry_run():
             print(planned(cfg, run_dir, overrides), flush=True)
         else:
             if job_log is not None:
@@ -157,6 +159,11 @@ class FolderLog:
 
 
 DRY_RUN = "ASTG_TRAIN_DRY_RUN"  # set by ``astg-train --dry-run`` for its jobs, wherever a launcher runs them
+
+
+def dry_run() -> bool:
+    """True in a job of ``astg-train --dry-run`` (it only says what it would do)."""
+    return os.environ.get(DRY_RUN) == "1"
 
 
 def planned(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> str:
