@@ -97,19 +97,30 @@ def test_continuous_unicycle_actions_are_clipped_to_speed_and_rotation():
 
 
 def test_the_nearest_feasible_move_to_a_wanted_velocity():
-    robot = torch.zeros(3, 9)
+    robot = torch.zeros(4, 9)
     robot[:, 8] = math.pi / 2  # facing +y
     wanted = torch.tensor([[0.5 * math.cos(math.pi / 2 + 0.2), 0.5 * math.sin(math.pi / 2 + 0.2)],
-                           [1.0, 0.0], [0.0, -1.0]])
+                           [1.0, 0.0], [0.0, -1.0], [0.0, 0.0]])
     action = feasible_unicycle(robot, wanted, 1.0, C)
     assert action[0].tolist() == pytest.approx([0.5, 0.2], abs=1e-6)  # inside the constraint: itself
     assert action[1].tolist() == pytest.approx([math.cos(math.pi / 6), -C], abs=1e-6)  # turn the most, project
-    assert action[2, 0].item() == 0.0  # straight behind: stand still
-    table = unicycle_actions()
-    best = nearest_action(robot, wanted, table, "unicycle")
-    moves = robot_next_state(robot.unsqueeze(-2), table, 1.0, "unicycle")[..., 2:4]  # [3, 81, 2]
-    distance = (moves - wanted.unsqueeze(-2)).norm(dim=-1)
-    assert torch.equal(distance.gather(-1, best.unsqueeze(-1)).squeeze(-1), distance.min(dim=-1).values)
+    assert action[2].tolist() == pytest.approx([0.0, -C])  # straight behind: turn the most, stand still
+    assert action[3].tolist() == [0.0, 0.0]  # a stop neither turns nor moves
+
+
+def test_the_nearest_discrete_action_is_the_nearest_move_from_the_heading():
+    """Three rotations (−c, 0, c) × 5 speeds: from heading π/2, (0, 0.99) is straight on at full speed
+    (1 + 1·5 + 4); a move of 0.48 m/s turned by +c is rotation 2 at speed 2 (0.4785 m/s); from heading 0,
+    (0, 0.6) is out of reach: the largest left turn at the speed nearest its projection 0.6·sin(π/3) = 0.52
+    m/s, again speed 2."""
+    table = unicycle_actions(5, 3)
+    robot = torch.zeros(3, 9)
+    robot[:2, 8] = math.pi / 2
+    turned = math.pi / 2 + C
+    wanted = torch.tensor([[0.0, 0.99], [0.48 * math.cos(turned), 0.48 * math.sin(turned)], [0.0, 0.6]])
+    assert nearest_action(robot, wanted, table, "unicycle").tolist() == [1 + 1 * 5 + 4, 1 + 2 * 5 + 2, 1 + 2 * 5 + 2]
+    assert unicycle_actions(5, 4, rotation_constraint=math.pi)[1::5, 1].tolist() == pytest.approx(
+        [-math.pi, -math.pi / 2, 0.0, math.pi / 2])  # c = π: each turn once
 
 
 def test_the_orca_demonstrator_drives_a_unicycle_and_its_labels_are_feasible_moves():
@@ -123,8 +134,9 @@ def test_the_orca_demonstrator_drives_a_unicycle_and_its_labels_are_feasible_mov
     robot, moved = data.get(("robot", "state")), data.get(("next", "robot", "state"))
     turn = torch.remainder(moved[:, 8] - robot[:, 8] + math.pi, 2 * math.pi) - math.pi
     assert (turn.abs() <= C + 1e-5).all() and (turn.abs() > 1e-3).any()
-    table = unicycle_actions()
-    assert torch.equal(data.get("action"), nearest_action(robot, moved[:, 2:4], table, "unicycle"))
+    table = unicycle_actions()  # each label's move from the state's heading is within the table's spacing of the move made
+    moves = robot_next_state(robot, table[data.get("action")], 0.25, "unicycle")[:, 2:4]
+    assert (moves - moved[:, 2:4]).norm(dim=-1).max() < 0.2
 
 
 def _states(kinematics):
@@ -188,8 +200,20 @@ def test_renders_draw_the_heading(tmp_path):
     xs, ys = episode.heading_line(3)
     theta = float(episode.robot[3, 8])
     assert [xs[1] - xs[0], ys[1] - ys[0]] == pytest.approx([0.3 * math.cos(theta), 0.3 * math.sin(theta)])
-    assert render_png({"straight": rollout}, str(tmp_path / "e.png"), heading={"straight": True})
-    assert render_gif(rollout, str(tmp_path / "e.gif"), heading=True)
+    render_png({"straight": rollout}, str(tmp_path / "with.png"), heading={"straight": True})
+    render_png({"straight": rollout}, str(tmp_path / "without.png"))
+    assert (tmp_path / "with.png").read_bytes() != (tmp_path / "without.png").read_bytes()
+    render_gif(rollout, str(tmp_path / "with.gif"), heading=True)
+    render_gif(rollout, str(tmp_path / "without.gif"))
+    assert (tmp_path / "with.gif").read_bytes() != (tmp_path / "without.gif").read_bytes()
+
+
+def test_the_gymnasium_view_of_a_continuous_unicycle_bounds_speed_and_rotation():
+    from astg_rl.envs.gym import CrowdNavGymEnv
+
+    gym_env = CrowdNavGymEnv(robot={"kinematics": "unicycle"}, action_mode="continuous")
+    assert gym_env.action_space.low.tolist() == pytest.approx([0.0, -C])
+    assert gym_env.action_space.high.tolist() == pytest.approx([1.0, C])
 
 
 def test_suite_jobs_of_a_holonomic_robot_keep_their_key_and_a_unicycle_is_another_job():

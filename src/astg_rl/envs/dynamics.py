@@ -84,12 +84,14 @@ def unicycle_actions(n_speeds: int = 5, n_rotations: int = 16, v_pref: float = 1
 
     Index 0 is stop (heading kept); index ``1 + h * n_speeds + k`` is speed k (spaced as in
     :func:`action_velocities`) after turning by rotation h of ``linspace(−c, c, R)``, c the rotation
-    constraint (one rotation: 0, straight on).
+    constraint (one rotation: 0, straight on; c = π: R turns evenly over the circle, −π included, π not).
     """
     k = torch.arange(n_speeds, dtype=torch.float64)
     speeds = (torch.exp((k + 1) / n_speeds) - 1) / (math.e - 1) * v_pref
     if n_rotations == 1:
         rotations = torch.zeros(1, dtype=torch.float64)
+    elif rotation_constraint >= math.pi:  # −π and π are the same turn: spread R turns over the circle once
+        rotations = torch.linspace(-math.pi, math.pi, n_rotations + 1, dtype=torch.float64)[:-1]
     else:
         rotations = torch.linspace(-rotation_constraint, rotation_constraint, n_rotations, dtype=torch.float64)
     moves = torch.stack([speeds[None, :].expand(n_rotations, -1).reshape(-1),
@@ -130,9 +132,11 @@ def nearest_action(robot_state: torch.Tensor, velocity: torch.Tensor, table: tor
 def feasible_unicycle(robot_state: torch.Tensor, velocity: torch.Tensor, v_max: float,
                       rotation_constraint: float) -> torch.Tensor:
     """The continuous unicycle action (v, rotation) [..., 2] whose move is nearest to ``velocity`` [..., 2]:
-    turn towards it by at most the constraint, then go at its projection on the new heading (0 to v_max)."""
+    turn towards it by at most the constraint, then go at its projection on the new heading (0 to v_max);
+    a wanted stop (0, 0) neither turns nor moves."""
     want = torch.atan2(velocity[..., 1:2], velocity[..., 0:1])
     rotation = wrap_angle(want - robot_state[..., 8:9]).clamp(-rotation_constraint, rotation_constraint)
+    rotation = torch.where(velocity.norm(dim=-1, keepdim=True) > 0, rotation, torch.zeros_like(rotation))  # stop: no turn
     heading = robot_state[..., 8:9] + rotation
     along = velocity[..., 0:1] * torch.cos(heading) + velocity[..., 1:2] * torch.sin(heading)
     return torch.cat([along.clamp(0.0, v_max), rotation], dim=-1)

@@ -2,7 +2,7 @@
 
 Observation: a dict of NumPy arrays, ``robot`` [9], ``humans`` [N, 5], ``history`` [N, H, 5],
 ``mask`` and ``static`` [N] (int8). Action: ``Discrete(81)`` or a ``Box`` velocity in continuous
-mode. ``info`` carries ``event`` ("none", "success", "collision", "timeout"), ``d_min``,
+mode ((v, rotation) for a unicycle robot). ``info`` carries ``event`` ("none", "success", "collision", "timeout"), ``d_min``,
 ``discomfort``, ``time`` and ``episode``. ``reset(seed=s)`` restarts the episode counter of seed s;
 ``reset(options={"phase": "test", "episode": i})`` runs a chosen fixed world.
 """
@@ -39,9 +39,9 @@ class CrowdNavGymEnv(gymnasium.Env):
         })
         if self.env.cfg.action_mode == "discrete":
             self.action_space = spaces.Discrete(self.env.actions.shape[0])
-        else:
-            v = self.env.cfg.robot.v_pref
-            self.action_space = spaces.Box(-v, v, shape=(2,), dtype=np.float32)
+        else:  # the env's bounds: (vx, vy) in [−v_pref, v_pref]², or a unicycle's (v, rotation) in [0, v_pref] × [−c, c]
+            space = self.env.action_spec.space
+            self.action_space = spaces.Box(space.low[0].numpy(), space.high[0].numpy(), dtype=np.float32)
         self._td = None
 
     def _observation(self) -> dict[str, np.ndarray]:

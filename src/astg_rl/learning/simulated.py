@@ -28,7 +28,7 @@ class SimulatedExperience:
     """Builds the simulated transitions of a replay batch.
 
     Args:
-        actions: the env's action table [A, 2] (world-frame velocities).
+        actions: the env's action table [A, 2] (world-frame velocities, or a unicycle's (v, rotation)).
         params: the training env's :class:`StepParams` (its reward is the training reward).
         top_k: simulated actions per sampled state (SG-D3QN: 5).
     """

@@ -15,9 +15,12 @@ from astg_rl.models.common import human_adjacency, masked_mean, masked_softmax
 
 def plain_astg_value(model: TensorDictSequential, robot_state: torch.Tensor, human_state: torch.Tensor,
                      history: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """V(s) [..., 1] of a full ASTG ``model`` (both branches) from the raw observation:
-    robot_state [..., 9], human_state [..., N, 5], history [..., N, H, 5], mask [..., N]."""
-    _, spatial, temporal, social, head = model
+    """V(s) [..., 1] of a full ASTG ``model`` (both branches; a holonomic robot's, without the heading
+    input) from the raw observation: robot_state [..., 9], human_state [..., N, 5], history [..., N, H, 5],
+    mask [..., N]."""
+    features, spatial, temporal, social, head = model
+    if features.heading:
+        raise ValueError("plain_astg_value: the plain reference has no heading input (a unicycle robot's model)")
     robot = robot_centric_robot(robot_state)
     humans = robot_centric_humans(robot_state, human_state)
     window = robot_centric_humans(robot_state, history)
