@@ -327,16 +327,17 @@ def test_an_edited_or_incomplete_job_file_is_run_again_not_trusted(tmp_path):
 
 def test_crowdnav_tables_put_each_model_beside_the_sarl_papers_row():
     """launch/zoo_tables.sh's table: every one of our runs is followed by the SARL paper's row of the same
-    model (lstm_rl-s0 by LSTM-RL, whatever the spelling), the paper's other rows come last, and the visible
+    model (lstm_rl-s0 by LSTM-RL, whatever the spelling; om_sarl-s0 by LM-SARL, the paper's name for SARL with
+    the local map), the paper's other rows come last, and the visible
     setting has a discomfort column where the invisible one has none."""
     from astg_rl.eval.published import crowdnav_published
     from astg_rl.eval.tables import CROWDNAV_COLUMNS, beside_paper, metrics_table
 
     ours = {name: {"success": 0.9, "collision": 0.1, "t_succ": 11.0, "discounted_return": 0.3, "discomfort": 0.05}
-            for name in ("cadrl-s0", "lstm_rl-s0", "sarl-s0", "orca")}
+            for name in ("cadrl-s0", "lstm_rl-s0", "om_sarl-s0", "sarl-s0", "orca")}
     rows = list(beside_paper(ours, crowdnav_published("invisible")))
-    assert rows == ["cadrl-s0", "CADRL (CRI paper)", "lstm_rl-s0", "LSTM-RL (CRI paper)", "sarl-s0", "SARL (CRI paper)",
-                    "orca", "ORCA (CRI paper)", "LM-SARL (CRI paper)"]
+    assert rows == ["cadrl-s0", "CADRL (CRI paper)", "lstm_rl-s0", "LSTM-RL (CRI paper)", "om_sarl-s0",
+                    "LM-SARL (CRI paper)", "sarl-s0", "SARL (CRI paper)", "orca", "ORCA (CRI paper)"]
     visible = metrics_table(crowdnav_published("visible"), CROWDNAV_COLUMNS).splitlines()
     assert visible[2] == "| ORCA (CRI paper) | 0.99 | 0.00 | 12.29 | 0.284 | 0.00 |"
     assert metrics_table(crowdnav_published("invisible"), CROWDNAV_COLUMNS).splitlines()[2].endswith("| 0.054 | – |")

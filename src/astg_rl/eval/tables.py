@@ -84,11 +84,17 @@ def one_row_per_method(results: Mapping[str, Mapping]) -> dict[str, Mapping]:
     return rows
 
 
+# The SARL paper's LM-SARL (SARL with a local map of the humans around each human) is CrowdNav's SARL
+# with_om, our om_sarl.
+FAMILY_ALIASES = {"lmsarl": "omsarl"}
+
+
 def method_family(name: str) -> str:
     """"astg (3 seeds)", "astg-s0", "ASTG (paper)" -> "astg"; "SG-DQN (paper)", "sgdqn-s0" -> "sgdqn"."""
     name = re.sub(r" \(.*\)$", "", name)
     match = SEEDED.match(name)
-    return (match["method"] if match else name).lower().replace("-", "").replace("_", "")
+    family = (match["method"] if match else name).lower().replace("-", "").replace("_", "")
+    return FAMILY_ALIASES.get(family, family)
 
 
 def beside_paper(ours: Mapping[str, Mapping], paper: Mapping[str, Mapping]) -> dict[str, Mapping]:
