@@ -559,3 +559,29 @@ def test_a_defect_in_one_sweep_job_leaves_its_traceback_in_its_folder_and_the_ot
     assert "Traceback (most recent call last)" in log and "return 1 / 0" in log
     assert not (sweep / "1-astg-s0" / "summary.json").exists() and not (sweep / "2-astg-s0").exists()
     assert (sweep / "0-astg-s0" / "summary.json").exists()
+
+
+def test_a_sweep_reports_only_its_own_failures_and_a_dry_run_leaves_the_sweep_folder_as_it_was(tmp_path):
+    """Job 0 of a first sweep fails (bad input); a second sweep into the same folder, whose job 0 is
+    fine, exits 0: an earlier sweep's failure records are not this one's. A dry run into that folder keeps
+    its multirun.yaml byte for byte, touches no failure record, and reports its own failing job; a dry run
+    into a new folder leaves no folder."""
+    sweep = tmp_path / "sweep"
+    args = [*TRAIN, "-m", "experiment=smoke", "model=rgl", "eval.episodes=0", "algorithm.rl_episodes=2",
+            f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=run"]
+    failed = subprocess.run([*args, "env.robot.radius=9"], env=ENV, capture_output=True, text=True, timeout=300)
+    assert failed.returncode == 2 and "astg-train: 1 job(s) of the sweep failed: [0]" in failed.stderr
+    fine = subprocess.run([*args, "env.robot.radius=0.3"], env=ENV, capture_output=True, text=True, timeout=300)
+    assert fine.returncode == 0, fine.stderr[-2000:]
+    record = (sweep / "multirun.yaml").read_bytes()
+    assert b"env.robot.radius=0.3" in record
+    dry = subprocess.run([TRAIN[0], *TRAIN[1:3], "--dry-run", *args[3:], "env.robot.radius=9"], env=ENV,
+                         capture_output=True, text=True, timeout=300)
+    assert dry.returncode == 2 and "astg-train: 1 job(s) of the sweep failed: [0]" in dry.stderr
+    assert (sweep / "multirun.yaml").read_bytes() == record
+    assert sorted(p.name for p in sweep.iterdir()) == ["multirun.yaml", "run"]
+    new = tmp_path / "new"
+    planned = subprocess.run([TRAIN[0], *TRAIN[1:3], "--dry-run", *args[3:-2], f"hydra.sweep.dir={new}"], env=ENV,
+                             capture_output=True, text=True, timeout=300)
+    assert planned.returncode == 0 and "would start a fresh run" in planned.stdout, planned.stderr[-2000:]
+    assert not new.exists()

@@ -27,7 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from astg_rl.cli import EXIT_BAD_INPUT, KNOWN_ERRORS, one_line
-from astg_rl.cli.sweep import last_report, record_failure
+from astg_rl.cli.sweep import DRY_RUN, dry_run, last_report, record_failure
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.preemption import Preempted, hand_on
 from astg_rl.learning.run_folder import prepare_run, sweep_job_resume
@@ -158,12 +158,6 @@ class FolderLog:
                 self.file.close()
 
 
-DRY_RUN = "ASTG_TRAIN_DRY_RUN"  # set by ``astg-train --dry-run`` for its jobs, wherever a launcher runs them
-
-
-def dry_run() -> bool:
-    """True in a job of ``astg-train --dry-run`` (it only says what it would do)."""
-    return os.environ.get(DRY_RUN) == "1"
 
 
 def planned(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> str:
