@@ -385,3 +385,34 @@ def test_the_shipped_zoo_runs_load_and_act_in_their_own_world(folder):
     metrics = evaluate([trained_method(str(folder))], base, [PAPER_SUITE[0]], episodes=2, batch=2, seed=0)
     assert metrics[folder.name]["5"]["success"] + metrics[folder.name]["5"]["collision"] + \
         metrics[folder.name]["5"]["timeout"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("setting,runs", [
+    ("invisible", ["zoo/cadrl-s0", "zoo/lstm_rl-s0", "zoo/om_sarl-s0", "sarl-s0"]),
+    ("visible", ["visible/astg-s0", "visible/sarl-s0"]),
+])
+def test_the_crowdnav_tables_are_those_of_the_shipped_zoo_checkpoints(setting, runs):
+    """results/zoo and results/visible (launch/zoo_tables.sh; the README's CrowdNav table and
+    docs/results.md) hold a 1000-episode job on 5 circle-crossing humans for each shipped run and the ORCA
+    robot whose key is what astg-eval computes today (the visible ones with the robot visible), and
+    crowdnav.md is today's table of those jobs beside the SARL paper's rows."""
+    from astg_rl.eval.job_cache import JobCache
+    from astg_rl.eval.published import crowdnav_published
+    from astg_rl.eval.suite import job_key
+    from astg_rl.eval.tables import CROWDNAV_COLUMNS, metrics_table
+
+    repo = Path(__file__).resolve().parents[1]
+    folder = repo / "results" / ("zoo" if setting == "invisible" else "visible")
+    base = load_env_config("train_mix", {"robot.visible": setting == "visible"})
+    methods = [trained_method(str(repo / "checkpoints" / run)) for run in runs] + [baseline_method("orca")]
+    report = json.loads((folder / "metrics.json").read_text())["results"]
+    assert sorted(report) == sorted(m.name for m in methods)
+    scenario = next(s for s in PAPER_SUITE if s.label == "5")
+    for method in methods:
+        gamma = 0.9 if method.gamma is None else method.gamma
+        found = JobCache(folder / "jobs").get(method.name, "5", job_key(method, base, scenario, 1000, 0, gamma))
+        assert found is not None, f"{method.name}: no job for the shipped weights"
+        assert found["episodes"] == 1000
+    ours = {name: {k: math.nan if v is None else v for k, v in rows["5"].items()} for name, rows in report.items()}
+    table = metrics_table(beside_paper(ours, crowdnav_published(setting)), CROWDNAV_COLUMNS)
+    assert (folder / "crowdnav.md").read_text() == table + "\n"
