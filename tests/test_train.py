@@ -318,7 +318,7 @@ def test_a_sweep_run_again_into_its_folder_continues_its_own_runs_and_refuses_an
     other = subprocess.run([*TRAIN, *sweep, "algorithm.rl_episodes=6"], env=ENV, capture_output=True, text=True,
                            timeout=600)
     assert other.returncode == 2, other.stderr[-2000:]
-    assert f"holds a run of another config (algorithm.rl_episodes differ)" in other.stderr
+    assert "holds a run of another config (algorithm.rl_episodes differ)" in other.stderr
     assert other.stderr.splitlines()[-1] == "astg-train: 2 job(s) of the sweep failed: [0, 1]"
     assert {p: p.read_bytes() for p in (tmp_path / "0-rgl-s0").iterdir()} == before
 
