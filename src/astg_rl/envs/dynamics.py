@@ -63,14 +63,19 @@ class StepParams:
         )
 
 
+def action_speeds(n_speeds: int, v_pref: float) -> torch.Tensor:
+    """The discrete speeds [n_speeds] (float64), exponentially spaced: ``(e^{(k+1)/S} - 1) / (e - 1) * v_pref``."""
+    k = torch.arange(n_speeds, dtype=torch.float64)
+    return (torch.exp((k + 1) / n_speeds) - 1) / (math.e - 1) * v_pref
+
+
 def action_velocities(n_speeds: int = 5, n_headings: int = 16, v_pref: float = 1.0) -> torch.Tensor:
     """The discrete holonomic action set [1 + n_speeds * n_headings, 2] (vx, vy), world frame.
 
     Index 0 is stop; index ``1 + h * n_speeds + k`` is speed k (exponentially spaced,
     ``(e^{(k+1)/S} - 1) / (e - 1) * v_pref``) along heading h of ``linspace(0, 2π, H)``.
     """
-    k = torch.arange(n_speeds, dtype=torch.float64)
-    speeds = (torch.exp((k + 1) / n_speeds) - 1) / (math.e - 1) * v_pref
+    speeds = action_speeds(n_speeds, v_pref)
     headings = torch.arange(n_headings, dtype=torch.float64) * (2 * math.pi / n_headings)
     vx = torch.cos(headings)[:, None] * speeds[None, :]
     vy = torch.sin(headings)[:, None] * speeds[None, :]
@@ -86,8 +91,7 @@ def unicycle_actions(n_speeds: int = 5, n_rotations: int = 16, v_pref: float = 1
     :func:`action_velocities`) after turning by rotation h of ``linspace(−c, c, R)``, c the rotation
     constraint (one rotation: 0, straight on; c = π: R turns evenly over the circle, −π included, π not).
     """
-    k = torch.arange(n_speeds, dtype=torch.float64)
-    speeds = (torch.exp((k + 1) / n_speeds) - 1) / (math.e - 1) * v_pref
+    speeds = action_speeds(n_speeds, v_pref)
     if n_rotations == 1:
         rotations = torch.zeros(1, dtype=torch.float64)
     elif rotation_constraint >= math.pi:  # −π and π are the same turn: spread R turns over the circle once
@@ -249,10 +253,6 @@ def robot_next_state(robot_state: torch.Tensor, action: torch.Tensor, time_step:
     """
     lead = torch.broadcast_shapes(robot_state.shape[:-1], action.shape[:-1])
     robot_state = robot_state.expand(*lead, robot_state.shape[-1])
-    if kinematics == "holonomic":
-        velocity = action.expand(*lead, 2)
-        pos = robot_state[..., 0:2] + velocity * time_step
-        return torch.cat([pos, velocity, robot_state[..., 4:]], dim=-1)
     velocity, heading = executed_velocity(robot_state, action, kinematics)
     pos = robot_state[..., 0:2] + velocity * time_step
     return torch.cat([pos, velocity, robot_state[..., 4:8], heading], dim=-1)
