@@ -90,6 +90,29 @@ def test_the_summary_of_a_run_in_flight_shows_how_far_it_got(tmp_path, capsys):
     assert rows["imitating"] == "| imitating | – | – | – | – | – |"
 
 
+def test_the_summary_says_the_load_each_piece_of_a_run_started_under(tmp_path, capsys):
+    """Issue #18 reports a run's wall time with the load it ran under: with a provenance.log (one line per
+    start and resume, load=<1-min load>/<cores>) the summary says how many pieces and their load range;
+    a run without one shows –, and a provenance line with no load is one line naming the run."""
+    resumed, once, shipped = (write_log(tmp_path / n) for n in ("resumed", "once", "shipped"))
+    (resumed / "provenance.log").write_text(
+        "2026-12-17T13:11:57Z start episode=0 commit=abc torch=2.13.0+cpu load=0.85/2\n"
+        "2026-12-17T16:17:36Z resume episode=1310 commit=def+dirty src=9fc torch=2.13.0+cpu load=1.53/2\n"
+        "2026-12-17T19:28:47Z resume episode=3826 commit=123 src=e60 torch=2.13.0+cpu load=1.65/2\n")
+    (once / "provenance.log").write_text("2026-12-17T13:11:57Z start episode=0 commit=abc torch=2.13.0+cpu load=0.07/16\n")
+    assert progress_main([str(resumed), str(once), str(shipped), "--summary"]) == 0
+    rows = {r.split(" | ")[0][2:]: r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")}
+    assert rows["run"].endswith("| pieces, load at their starts / cores |")
+    assert rows["resumed"].endswith("| 3, 0.85–1.65 / 2 |") and rows["once"].endswith("| 1, 0.07 / 16 |")
+    assert rows["shipped"].endswith("| – | – |")  # no test, no provenance
+    assert progress_main([str(shipped), "--summary"]) == 0  # no run with a provenance: no column
+    assert "pieces" not in capsys.readouterr().out
+    (once / "provenance.log").write_text("2026-12-17T13:11:57Z start episode=0 commit=abc\n")
+    assert progress_main([str(once), "--summary"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"astg-progress: run {str(once)!r}: provenance.log line") and err.count("\n") == 1
+
+
 def test_learning_curves_of_several_runs_against_episodes(tmp_path, capsys, monkeypatch):
     """Issue #22: curves against RL episodes (validation success, collision, timeout, t_weighted, return,
     and the training loss), several runs on one figure; a run that lacks a series draws none for it."""

@@ -258,19 +258,29 @@ def test_shipped_checkpoints_load_and_act_as_shipped(folder):
     assert metrics["success"] + metrics["collision"] + metrics["timeout"] == pytest.approx(1.0)
 
 
-def test_the_readme_tables_are_those_of_the_shipped_checkpoints():
+REPO = Path(__file__).resolve().parents[1]
+PAPER_RUNS = sorted(p.parent for p in (REPO / "checkpoints" / "paper").glob("*/summary.json"))
+
+
+@pytest.mark.parametrize("results,runs", [
+    ("fast", SHIPPED + sorted(p.parent for p in (REPO / "checkpoints" / "zoo").glob("*/summary.json"))),
+    ("paper", PAPER_RUNS),
+], ids=["fast", "paper"])
+def test_the_result_tables_are_those_of_the_shipped_checkpoints(results, runs):
     """results/fast (the README's tables, from launch/tables.sh) holds, for every shipped policy (the
-    fast-schedule ten and CrowdNav's models of checkpoints/zoo) and both baselines on every scenario of the suite, a 1000-episode job whose key is what astg-eval computes
-    today from the shipped weights: a retrained checkpoint or a change of the evaluation's code
-    version left unevaluated fails here, and metrics.json reports exactly those jobs."""
+    fast-schedule ten and CrowdNav's models of checkpoints/zoo), and results/paper (docs/results.md's
+    first tables, from launch/paper_tables.sh) for every paper-protocol run trained to the end, with both
+    baselines on every scenario of the suite, a 1000-episode job whose key is what astg-eval computes
+    today from the shipped weights: a retrained checkpoint, a paper run finished but not evaluated, or a
+    change of the evaluation's code version left unevaluated fails here, and metrics.json reports
+    exactly those jobs."""
     from astg_rl.eval.job_cache import JobCache
     from astg_rl.eval.suite import job_key
 
-    folder = Path(__file__).resolve().parents[1] / "results" / "fast"
+    folder = REPO / "results" / results
     cache, base = JobCache(folder / "jobs"), load_env_config("train_mix")
     report = json.loads((folder / "metrics.json").read_text())
-    zoo = sorted(p.parent for p in folder.parents[1].joinpath("checkpoints", "zoo").glob("*/summary.json"))
-    methods = [trained_method(str(run)) for run in SHIPPED + zoo] + [baseline_method(n) for n in ("orca", "straight")]
+    methods = [trained_method(str(run)) for run in runs] + [baseline_method(n) for n in ("orca", "straight")]
     assert report["episodes"] == 1000 and sorted(report["results"]) == sorted(m.name for m in methods)
     for method in methods:
         for scenario in PAPER_SUITE:
@@ -385,6 +395,34 @@ def test_the_shipped_zoo_runs_load_and_act_in_their_own_world(folder):
     metrics = evaluate([trained_method(str(folder))], base, [PAPER_SUITE[0]], episodes=2, batch=2, seed=0)
     assert metrics[folder.name]["5"]["success"] + metrics[folder.name]["5"]["collision"] + \
         metrics[folder.name]["5"]["timeout"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("folder", PAPER_RUNS, ids=[p.name for p in PAPER_RUNS])
+def test_the_finished_paper_runs_ship_as_the_paper_protocol(folder):
+    """A paper-protocol run trained to the end (launch/paper.sh, keep_last=false) ships its best.pt bound
+    to config.yaml, the command that trained it (no experiment preset: the SPEC schedule as it is, into
+    this folder), its log, provenance (the commit and load of every piece) and summary; its resumable
+    state is dropped; and astg-eval acts with it."""
+    from omegaconf import OmegaConf
+
+    from astg_rl.checkpoint import load_checkpoint
+
+    names = {p.name for p in folder.iterdir() if not p.name.startswith(".")}
+    assert names == {"best.pt", "command.txt", "config.yaml", "log.csv", "provenance.log", "summary.json", "train.out"}
+    assert (folder / "best.pt").stat().st_size < 5_000_000
+    config = OmegaConf.to_container(OmegaConf.load(folder / "config.yaml"))
+    command = (folder / "command.txt").read_text().split()
+    assert command[:2] == ["astg-train", f"model={config['model']['name']}"] and not any(
+        c.startswith("experiment=") for c in command) and f"run_dir=checkpoints/paper/{folder.name}" in command
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):  # the model's SPEC schedule
+        spec = OmegaConf.to_container(compose("train", overrides=[f"model={config['model']['name']}"]).algorithm)
+    assert {k: spec[k] for k in config["algorithm"]} == config["algorithm"]
+    assert json.loads((folder / "summary.json").read_text())["episodes"] == config["algorithm"]["rl_episodes"]
+    assert "start episode=0 commit=" in (folder / "provenance.log").read_text().splitlines()[0]
+    assert load_checkpoint(folder / "best.pt", expect=config)["config"]["model"] == config["model"]
+    metrics = evaluate([trained_method(str(folder))], load_env_config("train_mix"), [PAPER_SUITE[0]], episodes=2,
+                       batch=2, seed=0)[folder.name]["5"]
+    assert metrics["success"] + metrics["collision"] + metrics["timeout"] == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize("setting,runs", [

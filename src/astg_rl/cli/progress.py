@@ -21,7 +21,7 @@ from astg_rl.cli import one_line_errors
 from astg_rl.config import ConfigError
 from astg_rl.eval.progress import (
     CURVES, first_reaching, plot_learning_curves, plot_time_to_quality, read_reached, read_series, read_test,
-    read_validations, summary_table,
+    read_loads, read_validations, summary_table,
 )
 from astg_rl.io import ensure_writable
 
@@ -59,7 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     runs = {label: read_validations(run) for label, run in zip(labels, args.runs)}
     if args.summary:
         print(summary_table(runs, {label: read_test(run) for label, run in zip(labels, args.runs)},
-                            {label: read_reached(run) for label, run in zip(labels, args.runs)}))
+                            {label: read_reached(run) for label, run in zip(labels, args.runs)},
+                            {label: read_loads(run) for label, run in zip(labels, args.runs)}))
     for label, vals in ({} if args.summary else runs).items():
         shown = [v for v in vals if args.minutes is None or v.minute <= args.minutes]
         hit = first_reaching(shown, args.success, args.t_weighted)

@@ -16,7 +16,7 @@ from typing import Mapping, Sequence
 
 from astg_rl.config import ConfigError
 from astg_rl.io import atomic_write
-from astg_rl.run_files import LOG, SUMMARY, VAL_PREFIX, is_better
+from astg_rl.run_files import LOG, PROVENANCE, SUMMARY, VAL_PREFIX, is_better
 
 
 @dataclass
@@ -77,24 +77,55 @@ def read_test(run_dir: str | Path) -> dict | None:
         raise ConfigError(f"run {str(run_dir)!r}: summary.json is not readable ({err})") from None
 
 
+def read_loads(run_dir: str | Path) -> list[tuple[float, int]] | None:
+    """(1-minute load average, cores) of the machine at each start and resume of the run, from its
+    ``provenance.log`` (lines ``... load=<load>/<cores>``), or None for a run that has none."""
+    path = Path(run_dir) / PROVENANCE
+    if not path.is_file():
+        return None
+    loads = []
+    for line in path.read_text().splitlines():
+        field = next((f[len("load="):] for f in line.split() if f.startswith("load=")), None)
+        try:
+            load, cores = field.split("/")
+            loads.append((float(load), int(cores)))
+        except (AttributeError, ValueError):
+            raise ConfigError(f"run {str(run_dir)!r}: provenance.log line {line!r} has no load=<load>/<cores>") from None
+    return loads
+
+
+def _loads(loads: list[tuple[float, int]] | None) -> str:
+    if not loads:
+        return "–"
+    low, high = min(load for load, _ in loads), max(load for load, _ in loads)
+    cores = "/".join(sorted({str(c) for _, c in loads}))
+    return f"{len(loads)}, {low:.2f}–{high:.2f} / {cores}" if len(loads) > 1 else f"1, {low:.2f} / {cores}"
+
+
 def _number(value: float | None) -> str:
     return "–" if value is None or value != value else f"{value:.2f}"
 
 
 def summary_table(runs: Mapping[str, Sequence[Validation]], tests: Mapping[str, dict | None],
-                  reached: Mapping[str, tuple[int, float] | None] | None = None) -> str:
+                  reached: Mapping[str, tuple[int, float] | None] | None = None,
+                  loads: Mapping[str, list[tuple[float, int]] | None] | None = None) -> str:
     """One markdown row per run: its last RL episode and minute (``reached``, from :func:`read_reached`,
     else its last validation), the best validation as the trainer picks best.pt (success, then the
-    discounted return), the last validation, and the run's own test when it has one."""
+    discounted return), the last validation, and the run's own test when it has one. With ``loads``
+    (from :func:`read_loads`) for any run, a last column says in how many pieces the run trained and the
+    machine's load at their starts (the load the wall time was measured under)."""
     reached = reached or {}
+    with_loads = any(v for v in (loads or {}).values())
     lines = ["| run | RL episodes | minutes | best validation: success / t_weighted (episode, minute) | "
-             "last validation | own test: success / collision / timeout, t_weighted (episodes) |",
-             "|---|---|---|---|---|---|"]
+             "last validation | own test: success / collision / timeout, t_weighted (episodes) |"
+             + (" pieces, load at their starts / cores |" if with_loads else ""),
+             "|---|---|---|---|---|---|" + ("---|" if with_loads else "")]
     for label, vals in runs.items():
         at = reached.get(label)
+        tail = f" {_loads((loads or {}).get(label))} |" if with_loads else ""
         if not vals:
             where = "– | –" if at is None else f"{at[0]} | {at[1]:.1f}"
-            lines.append(f"| {label} | {where} | – | – | – |")
+            lines.append(f"| {label} | {where} | – | – | – |{tail}")
             continue
         best = vals[0]
         for v in vals[1:]:  # the first of equals, as save_if_better keeps it
@@ -105,7 +136,7 @@ def summary_table(runs: Mapping[str, Sequence[Validation]], tests: Mapping[str, 
         episode, minute = max((last.episode, last.minute), at or (0, 0.0))
         lines.append(f"| {label} | {episode} | {minute:.1f} | {best.success:.2f} / "
                      f"{_number(best.t_weighted)} ({best.episode}, {best.minute:.1f}) | {last.success:.2f} / "
-                     f"{_number(last.t_weighted)} | {own} |")
+                     f"{_number(last.t_weighted)} | {own} |{tail}")
     return "\n".join(lines)
 
 
