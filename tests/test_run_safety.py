@@ -336,6 +336,10 @@ def test_a_second_process_on_a_held_run_folder_fails_at_once_and_touches_nothing
                              text=True, timeout=120)
         lines = [line for line in out.stderr.splitlines() if line.strip()]
         assert out.returncode == 2 and len(lines) == 1 and "is in use by another astg-train" in lines[0], out.stderr
+        dry = subprocess.run([*TRAIN, "--dry-run", f"resume={folder}"], env=ENV, capture_output=True, text=True,
+                             timeout=120)  # the dry run says so rather than "would resume"
+        assert dry.returncode == 0 and (f"run folder {folder}: in use by another astg-train (pid {holder.pid}; "
+                                        f"its checkpoint: ") in dry.stdout, dry.stdout + dry.stderr[-2000:]
         after = {p.name: p.read_bytes() for p in folder.iterdir() if p.name != ".astg-train.lock"}
         assert after == before
     finally:

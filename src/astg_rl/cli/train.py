@@ -30,7 +30,7 @@ from astg_rl.cli import EXIT_BAD_INPUT, KNOWN_ERRORS, one_line
 from astg_rl.cli.sweep import DRY_RUN, dry_run, last_report, record_failure
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.preemption import Preempted, hand_on
-from astg_rl.learning.run_folder import prepare_run, sweep_job_resume
+from astg_rl.learning.run_folder import folder_holder, prepare_run, sweep_job_resume
 from astg_rl.learning.train import train
 from astg_rl.run_files import CONFIG, LAST, SUMMARY, TRAIN_OUT
 
@@ -162,8 +162,14 @@ class FolderLog:
 
 def planned(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> str:
     """What ``astg-train`` would do with a run, in one line; checks the config and the folder as the
-    run would (ConfigError, CheckpointError) and writes nothing."""
+    run would (ConfigError, CheckpointError) and writes nothing. A folder another astg-train holds now is
+    said so: a run started now would be refused (the line says how far the folder's checkpoint is)."""
     _, _, state = prepare_run(OmegaConf.to_container(cfg, resolve=True), run_dir, overrides)
+    holder = folder_holder(run_dir)
+    if holder is not None:
+        at = checkpoint_at(state["counters"]) if state is not None else "no checkpoint yet"
+        return (f"run folder {run_dir}: in use by another astg-train (pid {holder}; its checkpoint: {at}); "
+                f"a run started now would be refused")
     if not cfg.resume:
         return f"run folder {run_dir}: would start a fresh run"
     if (run_dir / SUMMARY).exists():

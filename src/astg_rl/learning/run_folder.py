@@ -84,6 +84,26 @@ def hold_run_folder(run_dir: Path) -> Iterator[None]:
                 break
 
 
+def folder_holder(run_dir: Path) -> str | None:
+    """The pid of the ``astg-train`` that holds ``run_dir`` now (:func:`hold_run_folder`), "?" if it wrote
+    none yet, or None when no process holds it; creates and takes nothing (a dry run's question)."""
+    import fcntl
+
+    try:
+        fd = os.open(Path(run_dir) / LOCK, os.O_RDONLY)
+    except OSError:  # no lock file: nobody holds the folder
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)  # only fails while a holder has its exclusive lock
+    except OSError:
+        return os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+    else:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
+
+
 def prepare_run(raw: Mapping[str, Any], run_dir: Path,
                 overrides: list[str]) -> tuple[dict[str, Any], TrainConfig, dict | None]:
     """(resolved config mapping, typed config, last checkpoint or None) for ``run_dir``; writes nothing.
