@@ -82,6 +82,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--resume", action="store_true",
                         help="reuse the finished (method, scenario) jobs kept in <out>/jobs by an earlier, killed "
                              "evaluation with the same checkpoints, scenarios, episodes and seed")
+    parser.add_argument("--query-env", action=argparse.BooleanOptionalAction, default=None,
+                        help="the trained runs' lookahead takes the humans' next states from the simulator "
+                             "(CrowdNav's query_env) instead of constant velocity (SPEC §2); --no-query-env the "
+                             "other way round; default: as each run was trained (its rows are then named "
+                             "'<run> (query_env)' or '<run> (constant velocity)')")
     parser.add_argument("--device", default="cpu",
                         help="where trained value networks score the lookahead (cpu, cuda, ...; ORCA stays on the CPU)")
     parser.add_argument("--workers", type=int, default=None,
@@ -134,7 +139,7 @@ def _main(args: argparse.Namespace) -> int:
     scenarios = select_scenarios(args.scenarios)
     base = load_env_config(args.env, parse_overrides(args.set))
     check_device("--device", args.device)
-    methods = [trained_method(run, device=args.device) for run in args.runs]
+    methods = [trained_method(run, device=args.device, query_env=args.query_env) for run in args.runs]
     if args.no_baselines and args.baselines is not None:
         raise ConfigError("--no-baselines: drop it or --baselines, not both")
     baselines = [] if args.no_baselines else args.baselines or ["orca", "straight"]

@@ -82,6 +82,41 @@ def episode_indices(episodes: torch.Tensor | Sequence[int]) -> list[int]:
     return [int(e) for e in values.tolist()]
 
 
+def crowd_step(crowd, td: TensorDictBase, v_pref: torch.Tensor | None = None) -> torch.Tensor:
+    """The humans' next states [B, N, 5] from state ``td`` [B]: one step of ``crowd`` (a :data:`CROWDS`
+    entry; ORCA reads the robot's current state when it is visible, never the action it is about to take).
+    ``v_pref`` [B, N]: each human's preferred speed (``human.randomize_attributes``), else None."""
+    humans = td.get(("humans", "state"))
+    pos, vel = crowd.step(humans.numpy(), td.get(("humans", "goal")).numpy(), td.get(("humans", "static")).numpy(),
+                          td.get(("humans", "mask")).numpy(), td.get(("robot", "state")).numpy(),
+                          None if v_pref is None else v_pref.numpy())
+    return torch.cat([torch.from_numpy(pos), torch.from_numpy(vel), humans[..., 4:]], dim=-1)
+
+
+class SimulatedHumans:
+    """The humans' next states as the simulator steps them, for the lookahead (``algorithm.query_env``,
+    CrowdNav's ``query_env``): a crowd of its own (the env's human policy, a function of the state) that
+    takes the step :meth:`CrowdNavEnv.step` will take, so the candidates see where the humans will really
+    be rather than where constant velocity puts them (SPEC §2). The humans' step reads the robot's
+    current state only, so one step per world serves every candidate action.
+
+    ``__call__(td [B])`` -> [B, N, 5]. A pickled copy (a collector worker) builds its crowd anew.
+    """
+
+    def __init__(self, cfg: EnvConfig):
+        self.cfg = cfg
+        self._crowd, self._shape = None, None
+
+    def __call__(self, td: TensorDictBase) -> torch.Tensor:
+        shape = tuple(td.get(("humans", "state")).shape[:2])
+        if self._crowd is None or shape != self._shape:
+            self._crowd, self._shape = CROWDS[self.cfg.human.policy](shape[0], shape[1], self.cfg), shape
+        return crowd_step(self._crowd, td, td.get(V_PREF) if self.cfg.human.randomize_attributes else None)
+
+    def __getstate__(self) -> dict:
+        return {"cfg": self.cfg, "_crowd": None, "_shape": None}
+
+
 def check_placement(cfg: EnvConfig, phases: Sequence[str]) -> None:
     """Places the first PLACEMENT_CHECK_EPISODES worlds of each phase: PlacementError if one does not fit."""
     for phase in phases:
@@ -312,9 +347,7 @@ class CrowdNavEnv(EnvBase):
 
         robot_next = robot_next_state(robot, self.robot_command(action), self.cfg.time_step, self.params.kinematics)
         v_pref = tensordict.get(V_PREF) if V_PREF in self.world_state_keys else None
-        pos, vel = self._crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy(), robot.numpy(),
-                                    None if v_pref is None else v_pref.numpy())
-        humans_next = torch.cat([torch.from_numpy(pos), torch.from_numpy(vel), humans[..., 4:]], dim=-1)
+        humans_next = crowd_step(self._crowd, tensordict, v_pref)
         out = step_outcome(self.params, robot[:, 0:2], robot_next[:, 0:2], robot[:, 5:7], humans[..., 0:2],
                            humans_next[..., 0:2], humans[..., 4], mask, step)
         out_state = TensorDict(

@@ -272,11 +272,13 @@ def shift_history(history: torch.Tensor, frame: torch.Tensor) -> torch.Tensor:
     return torch.cat([history[..., 1:, :], frame.unsqueeze(-2)], dim=-2)
 
 
-def lookahead(td: TensorDictBase, actions: torch.Tensor, params: StepParams) -> TensorDict:
+def lookahead(td: TensorDictBase, actions: torch.Tensor, params: StepParams,
+              humans_next: torch.Tensor | None = None) -> TensorDict:
     """Propagates observation ``td`` [*B] under K candidate robot actions (SPEC §2).
 
     actions: rows of the action table, [K, 2] or [*B, K, 2] (velocities, or (v, rotation) for a
-    unicycle robot: ``params.kinematics``). Humans move at constant velocity (static ones stay), the
+    unicycle robot: ``params.kinematics``). Humans move at constant velocity (static ones stay), or to
+    ``humans_next`` [*B, N, 5] when given (the simulator's own next states, CrowdNav's query_env); the
     reward comes from :func:`step_outcome`, the history window shifts in the propagated frame.
     Returns a TensorDict [*B, K] with ("robot", "state"), ("humans", "state" | "history" | "mask" |
     "static"), "reward", "terminated" and ("info", "event" | "d_min" | "discomfort"); the human
@@ -289,7 +291,7 @@ def lookahead(td: TensorDictBase, actions: torch.Tensor, params: StepParams) -> 
     mask = td.get(("humans", "mask"))
     step = td.get("step_count").unsqueeze(-2)  # [*B, 1, 1]
     robot_next = robot_next_state(robot, actions.expand(*batch, k, 2), params.time_step, params.kinematics)
-    humans_next = constant_velocity_humans(humans, params.time_step)
+    humans_next = constant_velocity_humans(humans, params.time_step) if humans_next is None else humans_next
     history_next = shift_history(td.get(("humans", "history")), humans_next)
     out = step_outcome(
         params,

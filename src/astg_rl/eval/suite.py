@@ -101,9 +101,11 @@ def baseline_method(name: str, safety_space: float = 0.0) -> Method:
                   "baseline", ("baseline", name, safety_space), f"{name}, safety space {safety_space}")
 
 
-def trained_method(path: str, name: str | None = None, device: str = "cpu") -> Method:
+def trained_method(path: str, name: str | None = None, device: str = "cpu", query_env: bool | None = None) -> Method:
     """A run folder (its best.pt, else last.pt) or a checkpoint file; its value network (and the
-    lookahead's scoring) on ``device``."""
+    lookahead's scoring) on ``device``. ``query_env`` overrides how its lookahead predicts the humans
+    (None: as it was trained, ``algorithm.query_env``); a policy acting otherwise than it was trained is
+    named "<run> (query_env)" or "<run> (constant velocity)"."""
     p = Path(path)
     if p.is_dir():
         ckpt = run_checkpoint(p)
@@ -134,17 +136,22 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu") -> M
                               f"({first_line(err, 160)})") from None
     # the planner estimates the reward it was trained on; the suite's env pays (and reports) the SPEC's
     train_reward = None if alg.get("reward") is None else RewardConfig.from_dict(alg["reward"], "algorithm.reward")
+    trained_query_env = bool(alg.get("query_env", False))  # runs from before the key: constant velocity
+    acts_query_env = trained_query_env if query_env is None else bool(query_env)
     label = name or (p.name if p.is_dir() else f"{model_cfg['name']}-{p.stem}")  # a file name: no ':' or '/'
+    if name is None and acts_query_env != trained_query_env:
+        label += " (query_env)" if acts_query_env else " (constant velocity)"
 
     def make(env: CrowdNavEnv) -> LookaheadActor:
         model = make_model(model_cfg, action_count=env.cfg.action_count, kinematics=env.cfg.robot.kinematics)
         model.load_state_dict(state["model"])
         model.to(device)
         model.eval()
-        return LookaheadActor.for_algorithm(model, env, alg, reward=train_reward)
+        return LookaheadActor.for_algorithm(model, env, alg, reward=train_reward, query_env=acts_query_env)
 
-    spec = ("trained", os.path.abspath(path), label, device)  # a worker may start in another folder (Ray, SLURM)
-    return Method(label, base, "discrete", make, str(ckpt), spec, file_digest(ckpt), device, gamma=float(alg["gamma"]))
+    spec = ("trained", os.path.abspath(path), label, device, query_env)  # a worker may start in another folder (Ray, SLURM)
+    digest = file_digest(ckpt) + ("|query_env" if acts_query_env else "")  # constant velocity: the keys of old jobs
+    return Method(label, base, "discrete", make, str(ckpt), spec, digest, device, gamma=float(alg["gamma"]))
 
 
 def check_world(method: Method, base: EnvConfig) -> None:

@@ -219,6 +219,7 @@ DEFAULT_WHEN_ABSENT = frozenset({
     "algorithm.keep_demonstrations", "plugins", "collector.ray_address", "keep_last",
     "env.robot.visible", "env.human.policy", "env.placement.square_width", "env.human.randomize_attributes",
     "env.human.v_pref_range", "env.human.radius_range", "env.robot.kinematics", "env.robot.rotation_constraint",
+    "algorithm.query_env",
 })
 
 

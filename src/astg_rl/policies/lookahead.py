@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import torch
 from tensordict import TensorDictBase
@@ -20,7 +20,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 
 from astg_rl.envs.config import RewardConfig
-from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
+from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv, SimulatedHumans
 from astg_rl.envs.dynamics import StepParams, lookahead
 from astg_rl.tdutils import module_device
 
@@ -53,6 +53,9 @@ class LookaheadActor(TensorDictModuleBase):
         seed: seed of the exploration generator (its state is part of a checkpoint). A copy running in
             another process (a collector worker) reseeds it from that process's torch seed, so workers
             do not explore in lockstep.
+        next_humans: where the candidates put the humans: None, constant velocity (SPEC §2); or a
+            callable td [B] -> the humans' next states [B, N, 5], e.g. :class:`SimulatedHumans`, the
+            simulator's own step (``algorithm.query_env``, CrowdNav's query_env).
     """
 
     in_keys = list(OBSERVATION_KEYS)
@@ -60,7 +63,8 @@ class LookaheadActor(TensorDictModuleBase):
 
     def __init__(self, value_net: TensorDictModuleBase, actions: torch.Tensor, params: StepParams, discount: float,
                  planner: str = "value", top_k: int = 10, epsilon: float = 0.0, seed: int = 0,
-                 chunk_states: int = CHUNK_STATES):
+                 chunk_states: int = CHUNK_STATES,
+                 next_humans: Callable[[TensorDictBase], torch.Tensor] | None = None):
         super().__init__()
         if planner not in PLANNERS:
             raise ValueError(f"planner: must be one of {list(PLANNERS)}, got {planner!r}")
@@ -71,6 +75,7 @@ class LookaheadActor(TensorDictModuleBase):
         self.planner = planner
         self.top_k = min(top_k, actions.shape[0])
         self.chunk_states = chunk_states
+        self.next_humans = next_humans
         # a buffer, so that collectors' weight updates carry the schedule to worker copies
         self.register_buffer("_epsilon", torch.tensor(float(epsilon)))
         self.generator = torch.Generator().manual_seed(seed)
@@ -79,20 +84,24 @@ class LookaheadActor(TensorDictModuleBase):
     @classmethod
     def for_env(cls, value_net: TensorDictModuleBase, env: CrowdNavEnv, gamma: float, planner: str = "value",
                 top_k: int = 10, epsilon: float = 0.0, seed: int = 0, chunk_states: int = CHUNK_STATES,
-                reward: RewardConfig | None = None) -> "LookaheadActor":
+                reward: RewardConfig | None = None, query_env: bool = False) -> "LookaheadActor":
         """The actor for ``env``'s action table and step rules, with γ̄ = γ^{Δt·v_pref} from its config;
         ``reward`` is the reward its lookahead estimates (None: ``env``'s own), e.g. the training reward
-        of a policy evaluated in an env that pays another."""
+        of a policy evaluated in an env that pays another; ``query_env``: the candidates see the humans'
+        next states from ``env``'s own human policy (:class:`SimulatedHumans`) instead of constant velocity."""
         params = env.params if reward is None else StepParams.from_config(dataclasses.replace(env.cfg, reward=reward))
         return cls(value_net, env.actions, params, env.cfg.step_discount(gamma), planner=planner, top_k=top_k,
-                   epsilon=epsilon, seed=seed, chunk_states=chunk_states)
+                   epsilon=epsilon, seed=seed, chunk_states=chunk_states,
+                   next_humans=SimulatedHumans(env.cfg) if query_env else None)
 
     @classmethod
     def for_algorithm(cls, value_net: TensorDictModuleBase, env: CrowdNavEnv, algorithm, **kwargs) -> "LookaheadActor":
         """:meth:`for_env` with the discount, planner and top-k of an algorithm section (a config
         dataclass, or the mapping a checkpoint's config holds): one place reads them, for the trainer's
-        actor and for a checkpoint's."""
-        get = algorithm.get if isinstance(algorithm, Mapping) else lambda key: getattr(algorithm, key)
+        actor and for a checkpoint's. ``query_env`` is the algorithm's (false for a run from before the
+        key) unless ``kwargs`` sets it."""
+        get = algorithm.get if isinstance(algorithm, Mapping) else lambda key, default=None: getattr(algorithm, key)
+        kwargs.setdefault("query_env", bool(get("query_env", False)))
         return cls.for_env(value_net, env, float(get("gamma")), planner=get("planner"), top_k=int(get("top_k")),
                            **kwargs)
 
@@ -116,15 +125,16 @@ class LookaheadActor(TensorDictModuleBase):
         network's device in one transfer per step, and their scores come back in one.
         """
         device = self.value_device()
+        humans_next = None if self.next_humans is None else self.next_humans(td)
         if self.planner == "value":
-            candidates = lookahead(td, self.actions, self.params)
+            candidates = lookahead(td, self.actions, self.params, humans_next)
             reward = candidates.get("reward").squeeze(-1)
             value = self.chunked_values(to_device(candidates, device), "state_value").squeeze(-1)
             return reward + self.discount * value.to(reward.device)
         q = self.value_net(to_device(td.select(*OBSERVATION_KEYS), device)).get("action_value")
         q = q.to(self.actions.device)  # [B, A]
         top = q.topk(self.top_k, dim=-1).indices  # [B, k]
-        candidates = lookahead(td, self.actions[top], self.params)  # [B, k]
+        candidates = lookahead(td, self.actions[top], self.params, humans_next)  # [B, k]
         value = self.chunked_values(to_device(candidates, device), "action_value").max(dim=-1).values
         refined = (candidates.get("reward").squeeze(-1) + self.discount * value.to(q.device) + q.gather(-1, top)) / 2
         return torch.full_like(q, float("-inf")).scatter(-1, top, refined)

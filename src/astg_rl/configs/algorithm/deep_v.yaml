@@ -2,6 +2,7 @@
 name: deep_v                      # algorithm registry name (learning/algorithms.py): deep_v or double_dqn
 planner: value                    # value: argmax r + γ̄V(s'); q_topk: SG-DQN's top-k planning
 top_k: 10                         # actions kept by q_topk
+query_env: false                  # the lookahead's humans: false, constant velocity (SPEC §2); true, the simulator's next step (CrowdNav's query_env)
 gamma: 0.9                        # discount per second at v_pref; γ̄ = γ^(Δt·v_pref) per step
 imitation: true                   # start with imitation of the ORCA demonstrator
 il_episodes: 3000                 # ORCA demonstrations (success or collision) for imitation
