@@ -43,6 +43,30 @@ def test_the_simulated_humans_are_where_the_step_puts_them_and_the_lookahead_rew
     assert resets > 0 and cv_off > 0  # worlds were reset on the way, and constant velocity was off
 
 
+@pytest.mark.parametrize("model,planner", [("sarl", "value"), ("sgdqn", "q_topk")])
+def test_the_actor_scores_its_candidates_where_the_simulator_puts_the_humans(model, planner):
+    """With query_env the value planner's scores are r + γ̄·V of the candidates propagated to the
+    simulator's next human states (computed here by hand); both planners then score otherwise than with
+    constant velocity once the ORCA humans turn, and SG-DQN keeps the same top k (its Q does not look ahead)."""
+    env = CrowdNavEnv(batch_size=2, scenario="train_mix")
+    torch.manual_seed(0)
+    net = make_model(model, action_count=env.actions.shape[0])
+    constant = LookaheadActor.for_env(net, env, 0.9, planner=planner)
+    simulated = LookaheadActor.for_env(net, env, 0.9, planner=planner, query_env=True)
+    assert simulated.in_keys[-1] == ("humans", "goal") and ("humans", "goal") not in constant.in_keys
+    td, differed = env.reset(), 0
+    for _ in range(12):
+        a, b = constant.scores(td), simulated.scores(td)
+        assert torch.equal(torch.isfinite(a), torch.isfinite(b))
+        differed += int(not torch.equal(a, b))
+        if planner == "value":
+            candidates = lookahead(td, env.actions, env.params, SimulatedHumans(env.cfg)(td))
+            value = net(candidates.clone(False)).get("state_value").squeeze(-1)
+            assert torch.equal(b, candidates.get("reward").squeeze(-1) + simulated.discount * value)
+        td = env.step(td.set("action", b.argmax(-1))).get("next")
+    assert differed > 0
+
+
 def test_the_actor_takes_the_key_and_a_pickled_copy_builds_its_own_crowd():
     env = CrowdNavEnv(batch_size=2, scenario="train_mix")
     net = make_model("sarl")

@@ -121,6 +121,17 @@ def test_published_numbers_are_the_specs():
     assert "| SG-DQN (paper) | 0.07 | 0.07 | 0.06 | 10.96 |" in table
 
 
+def test_runs_acting_otherwise_than_trained_fold_over_seeds_under_their_own_name():
+    """astg-eval --query-env names rows "<run> (query_env)": their seeds fold into one row of their own,
+    apart from the runs as trained, and both sit above the paper's row of their method."""
+    row = {"5": {"success": 1.0, "t_weighted": 11.0}}
+    results = {name: row for name in ("sarl-s0", "sarl-s1", "sarl-s0 (query_env)", "sarl-s1 (query_env)", "rgl-s0")}
+    ours = one_row_per_method(results)
+    assert list(ours) == ["sarl (2 seeds)", "sarl (query_env) (2 seeds)", "rgl-s0"]
+    assert list(beside_paper(ours, {"SARL (paper)": row}))[:3] == ["sarl (2 seeds)", "SARL (paper)",
+                                                                  "sarl (query_env) (2 seeds)"]
+
+
 def test_each_method_sits_above_its_paper_row():
     """Seeds fold into one row where the first seed stood, and each method's "(paper)" row follows it."""
     one = {"5": {"success": 1.0}}
@@ -264,7 +275,7 @@ PAPER_RUNS = sorted(p.parent for p in (REPO / "checkpoints" / "paper").glob("*/s
 
 @pytest.mark.parametrize("results,runs", [
     ("fast", SHIPPED + sorted(p.parent for p in (REPO / "checkpoints" / "zoo").glob("*/summary.json"))),
-    ("paper", PAPER_RUNS),
+    pytest.param("paper", PAPER_RUNS, marks=pytest.mark.skipif(not PAPER_RUNS, reason="no paper run has finished")),
 ], ids=["fast", "paper"])
 def test_the_result_tables_are_those_of_the_shipped_checkpoints(results, runs):
     """results/fast (the README's tables, from launch/tables.sh) holds, for every shipped policy (the
@@ -278,6 +289,8 @@ def test_the_result_tables_are_those_of_the_shipped_checkpoints(results, runs):
     from astg_rl.eval.suite import job_key
 
     folder = REPO / "results" / results
+    script = "launch/tables.sh" if results == "fast" else "launch/paper_tables.sh"
+    assert (folder / "metrics.json").is_file(), f"results/{results} is not there: run bash {script}"
     cache, base = JobCache(folder / "jobs"), load_env_config("train_mix")
     report = json.loads((folder / "metrics.json").read_text())
     methods = [trained_method(str(run)) for run in runs] + [baseline_method(n) for n in ("orca", "straight")]

@@ -83,10 +83,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="reuse the finished (method, scenario) jobs kept in <out>/jobs by an earlier, killed "
                              "evaluation with the same checkpoints, scenarios, episodes and seed")
     parser.add_argument("--query-env", action=argparse.BooleanOptionalAction, default=None,
-                        help="the trained runs' lookahead takes the humans' next states from the simulator "
-                             "(CrowdNav's query_env) instead of constant velocity (SPEC §2); --no-query-env the "
-                             "other way round; default: as each run was trained (its rows are then named "
-                             "'<run> (query_env)' or '<run> (constant velocity)')")
+                        help="every trained run's lookahead takes the humans' next states from the simulator "
+                             "(CrowdNav's query_env); --no-query-env: at constant velocity (SPEC §2); default: as "
+                             "each run was trained. A run acting otherwise than it was trained is named "
+                             "'<run> (query_env)' or '<run> (constant velocity)'")
     parser.add_argument("--device", default="cpu",
                         help="where trained value networks score the lookahead (cpu, cuda, ...; ORCA stays on the CPU)")
     parser.add_argument("--workers", type=int, default=None,

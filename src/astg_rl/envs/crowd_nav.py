@@ -86,9 +86,9 @@ def crowd_step(crowd, td: TensorDictBase, v_pref: torch.Tensor | None = None) ->
     """The humans' next states [B, N, 5] from state ``td`` [B]: one step of ``crowd`` (a :data:`CROWDS`
     entry; ORCA reads the robot's current state when it is visible, never the action it is about to take).
     ``v_pref`` [B, N]: each human's preferred speed (``human.randomize_attributes``), else None."""
-    humans = td.get(("humans", "state"))
-    pos, vel = crowd.step(humans.numpy(), td.get(("humans", "goal")).numpy(), td.get(("humans", "static")).numpy(),
-                          td.get(("humans", "mask")).numpy(), td.get(("robot", "state")).numpy(),
+    humans, goal, static, mask, robot = (require(td, key, "the humans' step") for key in (
+        ("humans", "state"), ("humans", "goal"), ("humans", "static"), ("humans", "mask"), ("robot", "state")))
+    pos, vel = crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy(), robot.numpy(),
                           None if v_pref is None else v_pref.numpy())
     return torch.cat([torch.from_numpy(pos), torch.from_numpy(vel), humans[..., 4:]], dim=-1)
 
@@ -100,21 +100,25 @@ class SimulatedHumans:
     be rather than where constant velocity puts them (SPEC §2). The humans' step reads the robot's
     current state only, so one step per world serves every candidate action.
 
-    ``__call__(td [B])`` -> [B, N, 5]. A pickled copy (a collector worker) builds its crowd anew.
+    ``__call__(td [B])`` -> [B, N, 5], reading :attr:`in_keys` (the observation, the humans' goals, and
+    their preferred speeds with ``human.randomize_attributes``). A pickled copy (a collector worker)
+    builds its crowd anew.
     """
 
     def __init__(self, cfg: EnvConfig):
         self.cfg = cfg
         self._crowd, self._shape = None, None
+        self.in_keys = [*OBSERVATION_KEYS, ("humans", "goal"), *((V_PREF,) if cfg.human.randomize_attributes else ())]
 
     def __call__(self, td: TensorDictBase) -> torch.Tensor:
-        shape = tuple(td.get(("humans", "state")).shape[:2])
-        if self._crowd is None or shape != self._shape:
+        shape = tuple(require(td, ("humans", "state"), "the humans' step").shape[:2])
+        if self._crowd is None or shape != self._shape:  # a batch of another size: a crowd for it
             self._crowd, self._shape = CROWDS[self.cfg.human.policy](shape[0], shape[1], self.cfg), shape
-        return crowd_step(self._crowd, td, td.get(V_PREF) if self.cfg.human.randomize_attributes else None)
+        v_pref = require(td, V_PREF, "the humans' step") if self.cfg.human.randomize_attributes else None
+        return crowd_step(self._crowd, td, v_pref)
 
     def __getstate__(self) -> dict:
-        return {"cfg": self.cfg, "_crowd": None, "_shape": None}
+        return {**self.__dict__, "_crowd": None, "_shape": None}
 
 
 def check_placement(cfg: EnvConfig, phases: Sequence[str]) -> None:

@@ -83,8 +83,12 @@ def read_loads(run_dir: str | Path) -> list[tuple[float, int]] | None:
     path = Path(run_dir) / PROVENANCE
     if not path.is_file():
         return None
+    try:
+        lines = [line for line in path.read_text().splitlines() if line.strip()]
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"run {str(run_dir)!r}: provenance.log is not text ({err})") from None
     loads = []
-    for line in path.read_text().splitlines():
+    for line in lines:
         field = next((f[len("load="):] for f in line.split() if f.startswith("load=")), None)
         try:
             load, cores = field.split("/")

@@ -38,17 +38,18 @@ def _cell(value, fmt: str) -> str:
     return "–" if _missing(value) else fmt.format(value)
 
 
-SEEDED = re.compile(r"^(?P<method>.+)-s(?P<seed>\d+)$")  # run folders named <method>-s<seed>
+# run folders named <method>-s<seed>, and their rows acting otherwise than trained: "<method>-s<seed> (query_env)"
+SEEDED = re.compile(r"^(?P<method>.+?)-s(?P<seed>\d+)(?P<variant> \([^()]+\))?$")
 
 
 def seed_groups(names) -> dict[str, list[str]]:
     """{method: its run names} for every method with runs of two or more seeds among ``names``
-    (``<method>-s<seed>``)."""
+    (``<method>-s<seed>``; ``<method>-s<seed> (variant)`` folds into "<method> (variant)")."""
     groups: dict[str, list[str]] = {}
     for name in names:
         match = SEEDED.match(name)
         if match:
-            groups.setdefault(match["method"], []).append(name)
+            groups.setdefault(match["method"] + (match["variant"] or ""), []).append(name)
     return {method: runs for method, runs in groups.items() if len(runs) >= 2}
 
 

@@ -77,8 +77,6 @@ class DeepVConfig:
 
     def validate(self) -> None:
         check_one_of("algorithm.planner", self.planner, PLANNERS, "planner")
-        if not isinstance(self.query_env, bool):
-            raise ConfigError(f"algorithm.query_env: must be true or false, got {self.query_env!r}")
         check_in_unit_interval("algorithm.gamma", self.gamma, open_low=True)
         check_positive("algorithm.il_lr", self.il_lr)
         check_one_of("algorithm.il_optimizer", self.il_optimizer, IL_OPTIMIZERS, "optimizer")

@@ -86,7 +86,9 @@ def hold_run_folder(run_dir: Path) -> Iterator[None]:
 
 def folder_holder(run_dir: Path) -> str | None:
     """The pid of the ``astg-train`` that holds ``run_dir`` now (:func:`hold_run_folder`), "?" if it wrote
-    none yet, or None when no process holds it; creates and takes nothing (a dry run's question)."""
+    none yet, or None when no process holds it (a dry run's question). It creates nothing; to ask, it
+    takes a shared lock for an instant, so an ``astg-train`` starting on the folder in that instant
+    would be refused as if the folder were held."""
     import fcntl
 
     try:

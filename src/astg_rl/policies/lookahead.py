@@ -76,6 +76,8 @@ class LookaheadActor(TensorDictModuleBase):
         self.top_k = min(top_k, actions.shape[0])
         self.chunk_states = chunk_states
         self.next_humans = next_humans
+        if next_humans is not None:  # the humans' step reads more of the state than the observation
+            self.in_keys = list(getattr(next_humans, "in_keys", self.in_keys))
         # a buffer, so that collectors' weight updates carry the schedule to worker copies
         self.register_buffer("_epsilon", torch.tensor(float(epsilon)))
         self.generator = torch.Generator().manual_seed(seed)
@@ -100,7 +102,7 @@ class LookaheadActor(TensorDictModuleBase):
         dataclass, or the mapping a checkpoint's config holds): one place reads them, for the trainer's
         actor and for a checkpoint's. ``query_env`` is the algorithm's (false for a run from before the
         key) unless ``kwargs`` sets it."""
-        get = algorithm.get if isinstance(algorithm, Mapping) else lambda key, default=None: getattr(algorithm, key)
+        get = algorithm.get if isinstance(algorithm, Mapping) else lambda key, default=None: getattr(algorithm, key, default)
         kwargs.setdefault("query_env", bool(get("query_env", False)))
         return cls.for_env(value_net, env, float(get("gamma")), planner=get("planner"), top_k=int(get("top_k")),
                            **kwargs)
