@@ -33,14 +33,15 @@ def test_a_missing_file_or_an_open_block_is_one_line_and_leaves_the_readme_as_it
         sync["synced"]("<!-- from m.md -->\n<!-- end -->\n", tmp_path)
 
 
-@pytest.mark.parametrize("page,block", [("README.md", "table1.md"), ("docs/results.md", "table2.md"),
-                                        ("docs/training.md", "training.md")])
+@pytest.mark.parametrize("page,block", [("README.md", "fast/table1.md"), ("docs/results.md", "fast/table2.md"),
+                                        ("docs/training.md", "fast/training.md"), ("README.md", "paper/table1.md"),
+                                        ("docs/results.md", "paper/table2.md"), ("docs/results.md", "paper/training.md")])
 def test_the_pages_show_the_results_as_generated(page, block):
-    """Every generated block of README.md and docs/results.md equals its file under results/ (rerun
-    launch/sync_readme.py)."""
+    """Every generated block of README.md, docs/results.md and docs/training.md equals its file under
+    results/ (rerun launch/sync_readme.py); the paper-protocol tables (launch/paper_tables.sh) lead."""
     assert page in sync["PAGES"]
     text = (REPO / page).read_text()
-    assert f"<!-- from results/fast/{block} -->" in text
+    assert f"<!-- from results/{block} -->" in text
     assert sync["synced"](text, REPO) == text
 
 
