@@ -556,7 +556,9 @@ def test_eval_workers_die_with_their_parent(tmp_path):
     time.sleep(12.0)  # the workers have imported torch and are inside their jobs (an idle one exits on its own)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    deadline = time.time() + 10
+    # a worker inside its job gets SIGKILL from the kernel at once; on a loaded machine one may still be
+    # importing torch, and exits when its initializer finds the parent gone: 60 s, never forever
+    deadline = time.time() + 60
     while time.time() < deadline and any(Path(f"/proc/{pid}").exists() for pid in workers):
         time.sleep(0.2)
     alive = [pid for pid in workers if Path(f"/proc/{pid}").exists()
