@@ -82,14 +82,15 @@ def episode_indices(episodes: torch.Tensor | Sequence[int]) -> list[int]:
     return [int(e) for e in values.tolist()]
 
 
-def crowd_step(crowd, td: TensorDictBase, v_pref: torch.Tensor | None = None) -> torch.Tensor:
+def crowd_step(crowd, td: TensorDictBase, randomized: bool) -> torch.Tensor:
     """The humans' next states [B, N, 5] from state ``td`` [B]: one step of ``crowd`` (a :data:`CROWDS`
     entry; ORCA reads the robot's current state when it is visible, never the action it is about to take).
-    ``v_pref`` [B, N]: each human's preferred speed (``human.randomize_attributes``), else None."""
+    ``randomized`` (``human.randomize_attributes``): each human walks at its own preferred speed, the
+    state's :data:`V_PREF` [B, N]; else at the config's."""
     humans, goal, static, mask, robot = (require(td, key, "the humans' step") for key in (
         ("humans", "state"), ("humans", "goal"), ("humans", "static"), ("humans", "mask"), ("robot", "state")))
-    pos, vel = crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy(), robot.numpy(),
-                          None if v_pref is None else v_pref.numpy())
+    v_pref = require(td, V_PREF, "the humans' step").numpy() if randomized else None
+    pos, vel = crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy(), robot.numpy(), v_pref)
     return torch.cat([torch.from_numpy(pos), torch.from_numpy(vel), humans[..., 4:]], dim=-1)
 
 
@@ -114,8 +115,7 @@ class SimulatedHumans:
         shape = tuple(require(td, ("humans", "state"), "the humans' step").shape[:2])
         if self._crowd is None or shape != self._shape:  # a batch of another size: a crowd for it
             self._crowd, self._shape = CROWDS[self.cfg.human.policy](shape[0], shape[1], self.cfg), shape
-        v_pref = require(td, V_PREF, "the humans' step") if self.cfg.human.randomize_attributes else None
-        return crowd_step(self._crowd, td, v_pref)
+        return crowd_step(self._crowd, td, self.cfg.human.randomize_attributes)
 
     def __getstate__(self) -> dict:
         return {**self.__dict__, "_crowd": None, "_shape": None}
@@ -350,8 +350,8 @@ class CrowdNavEnv(EnvBase):
         step = step + 1
 
         robot_next = robot_next_state(robot, self.robot_command(action), self.cfg.time_step, self.params.kinematics)
-        v_pref = tensordict.get(V_PREF) if V_PREF in self.world_state_keys else None
-        humans_next = crowd_step(self._crowd, tensordict, v_pref)
+        randomized = V_PREF in self.world_state_keys
+        humans_next = crowd_step(self._crowd, tensordict, randomized)
         out = step_outcome(self.params, robot[:, 0:2], robot_next[:, 0:2], robot[:, 5:7], humans[..., 0:2],
                            humans_next[..., 0:2], humans[..., 4], mask, step)
         out_state = TensorDict(
@@ -377,6 +377,6 @@ class CrowdNavEnv(EnvBase):
             },
             batch_size=self.batch_size,
         )
-        if v_pref is not None:
-            out_state.set(V_PREF, v_pref)
+        if randomized:  # a human keeps its preferred speed for the whole episode
+            out_state.set(V_PREF, tensordict.get(V_PREF))
         return out_state

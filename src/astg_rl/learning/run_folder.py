@@ -64,7 +64,7 @@ def hold_run_folder(run_dir: Path) -> Iterator[None]:
         if os.fstat(fd).st_ino != os.stat(run_dir / LOCK).st_ino:  # its holder removed it as we opened it
             raise BlockingIOError
     except OSError:
-        holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+        holder = _written_pid(fd)
         os.close(fd)
         raise ConfigError(f"run_dir: {str(run_dir)!r} is in use by another astg-train (pid {holder}); wait for "
                           f"it to end or use another run_dir") from None
@@ -84,6 +84,11 @@ def hold_run_folder(run_dir: Path) -> Iterator[None]:
                 break
 
 
+def _written_pid(fd: int) -> str:
+    """The pid a holder wrote into the lock file open at ``fd``, or "?" while it has written none yet."""
+    return os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+
+
 def folder_holder(run_dir: Path) -> str | None:
     """The pid of the ``astg-train`` that holds ``run_dir`` now (:func:`hold_run_folder`), "?" if it wrote
     none yet, or None when no process holds it (a dry run's question). It creates nothing; to ask, it
@@ -98,7 +103,7 @@ def folder_holder(run_dir: Path) -> str | None:
     try:
         fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)  # only fails while a holder has its exclusive lock
     except OSError:
-        return os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+        return _written_pid(fd)
     else:
         fcntl.flock(fd, fcntl.LOCK_UN)
         return None
