@@ -413,9 +413,9 @@ def test_the_shipped_zoo_runs_load_and_act_in_their_own_world(folder):
 @pytest.mark.parametrize("folder", PAPER_RUNS, ids=[p.name for p in PAPER_RUNS])
 def test_the_finished_paper_runs_ship_as_the_paper_protocol(folder):
     """A paper-protocol run trained to the end (launch/paper.sh, keep_last=false) ships its best.pt bound
-    to config.yaml, the command that trained it (no experiment preset: the SPEC schedule as it is, into
-    this folder), its log, provenance (the commit and load of every piece) and summary; its resumable
-    state is dropped; and astg-eval acts with it."""
+    to config.yaml, the command that trained it (its model, in any order among the overrides, and no
+    experiment preset: the SPEC schedule as it is, into this folder), its log, provenance (the commit and
+    load of every piece) and summary; its resumable state is dropped; and astg-eval acts with it."""
     from omegaconf import OmegaConf
 
     from astg_rl.checkpoint import load_checkpoint
@@ -425,7 +425,7 @@ def test_the_finished_paper_runs_ship_as_the_paper_protocol(folder):
     assert (folder / "best.pt").stat().st_size < 5_000_000
     config = OmegaConf.to_container(OmegaConf.load(folder / "config.yaml"))
     command = (folder / "command.txt").read_text().split()
-    assert command[:2] == ["astg-train", f"model={config['model']['name']}"] and not any(
+    assert command[0] == "astg-train" and f"model={config['model']['name']}" in command and not any(
         c.startswith("experiment=") for c in command) and f"run_dir=checkpoints/paper/{folder.name}" in command
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):  # the model's SPEC schedule
         spec = OmegaConf.to_container(compose("train", overrides=[f"model={config['model']['name']}"]).algorithm)
