@@ -167,7 +167,7 @@ def planned(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> str:
     _, _, state = prepare_run(OmegaConf.to_container(cfg, resolve=True), run_dir, overrides)
     holder = folder_holder(run_dir)
     if holder is not None:
-        at = checkpoint_at(state["counters"]) if state is not None else "no checkpoint yet"
+        at = checkpoint_at(state) if state is not None else "no checkpoint yet"
         return (f"run folder {run_dir}: in use by another astg-train (pid {holder}; its checkpoint: {at}); "
                 f"a run started now would be refused")
     if not cfg.resume:
@@ -176,12 +176,16 @@ def planned(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> str:
         return f"run folder {run_dir}: finished ({SUMMARY} is there); nothing to do"
     if state is None:
         return f"run folder {run_dir}: would start again (no checkpoint yet)"
-    return f"run folder {run_dir}: would resume at {checkpoint_at(state['counters'])}"
+    return f"run folder {run_dir}: would resume at {checkpoint_at(state)}"
 
 
-def checkpoint_at(counters: dict) -> str:
-    """Where a checkpoint stands, from its counters: "RL episode N" or "imitation"."""
-    return f"RL episode {counters['episodes']}" if counters.get("il_done") else "imitation"
+def checkpoint_at(state: dict) -> str:
+    """Where a checkpoint (``load_checkpoint``'s dict) stands: "imitation" while a run that imitates has
+    not finished its imitation phase, else "RL episode N" (a run without imitation, such as SG-DQN's,
+    is in RL from its first episode)."""
+    alg, counters = state["config"]["algorithm"], state["counters"]
+    imitating = alg["imitation"] and alg["il_episodes"] > 0 and not counters["il_done"]  # AlgorithmConfig.imitates
+    return "imitation" if imitating else f"RL episode {counters['episodes']}"
 
 
 def interrupted_at(run_dir: Path) -> str:
@@ -192,12 +196,12 @@ def interrupted_at(run_dir: Path) -> str:
         return "nothing was written"
     resume = f"astg-train resume={run_dir}"
     try:
-        counters = load_checkpoint(run_dir / LAST)["counters"] if (run_dir / LAST).exists() else None
+        state = load_checkpoint(run_dir / LAST) if (run_dir / LAST).exists() else None
     except CheckpointError:
-        counters = None
-    if counters is None:
+        state = None
+    if state is None:
         return f"no checkpoint yet; {resume} starts it again"
-    return f"the last checkpoint is at {checkpoint_at(counters)}; continue exactly with {resume}"
+    return f"the last checkpoint is at {checkpoint_at(state)}; continue exactly with {resume}"
 
 
 def hydra_error_line(err: BaseException) -> str:
