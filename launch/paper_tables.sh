@@ -4,11 +4,13 @@
 # (nine scenarios x 1000 test episodes, the same worlds as launch/tables.sh's, the paper's rows
 # alongside, seeds of a method folded into mean +- std), the learning curves of every paper run that has
 # a log (finished or not: validation success, collision, timeout, t_weighted, return and loss against RL
-# episodes), and the training table (episodes, minutes, best and last validation, the run's own test);
+# episodes), the training table (episodes, minutes, best and last validation, the run's own test), and
+# the 5-human column of every finished run again with CrowdNav's query_env (its lookahead takes the humans'
+# next states from the simulator: the issue's first known difference from the reference) in <out>/query_env;
 # then, for checkpoints/paper into results/paper with 1000 episodes, the generated blocks of
 # docs/results.md are refilled (launch/sync_readme.py). Resumable as launch/tables.sh is: finished
-# (method, scenario) jobs are kept in <out>/jobs (tracked by git) and reused, so a rerun evaluates only
-# the runs that finished since.
+# (method, scenario) jobs are kept in <out>/jobs and <out>/query_env/jobs (tracked by git) and reused, so
+# a rerun evaluates only the runs that finished since.
 #   bash launch/paper_tables.sh [CHECKPOINTS_DIR] [OUT]   (defaults checkpoints/paper, results/paper;
 #                                                          EPISODES=N for a shorter check, WORKERS=N)
 set -euo pipefail
@@ -32,6 +34,8 @@ start=$(date +%s)
 set -x
 .venv/bin/astg-eval "${finished[@]}" --baselines orca straight --published --episodes "$episodes" \
   --workers "$workers" --out "$out" --resume --no-progress
+.venv/bin/astg-eval "${finished[@]}" --query-env --scenarios 5 --no-baselines --published --episodes "$episodes" \
+  --workers "$workers" --out "$out/query_env" --resume --no-progress
 .venv/bin/astg-progress "${logged[@]}" --labels "${labels[@]}" --curves "$out/learning_curves.png" >&2
 .venv/bin/astg-progress "${logged[@]}" --labels "${labels[@]}" > "$out/validations.md"
 .venv/bin/astg-progress "${logged[@]}" --labels "${labels[@]}" --summary > "$out/training.md"

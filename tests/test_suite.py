@@ -312,6 +312,30 @@ def test_the_result_tables_are_those_of_the_shipped_checkpoints(results, runs):
     assert (folder / "outcomes.md").read_text() == outcomes_table(ours, labels) + "\n"
 
 
+@pytest.mark.skipif(not PAPER_RUNS, reason="no paper run has finished")
+def test_the_query_env_column_is_that_of_the_finished_paper_runs():
+    """results/paper/query_env (launch/paper_tables.sh) holds, for every paper-protocol run trained to the
+    end, the 5-human column acted with CrowdNav's query_env: a 1000-episode job named "<run> (query_env)"
+    whose key is what astg-eval --query-env computes today from the shipped weights, and metrics.json
+    reports exactly those jobs (a run finished but not evaluated so, or a stale job, fails here)."""
+    from astg_rl.eval.job_cache import JobCache
+    from astg_rl.eval.suite import job_key
+
+    folder = REPO / "results" / "paper" / "query_env"
+    assert (folder / "metrics.json").is_file(), "results/paper/query_env is not there: run bash launch/paper_tables.sh"
+    cache, base, scenario = JobCache(folder / "jobs"), load_env_config("train_mix"), PAPER_SUITE[0]
+    report = json.loads((folder / "metrics.json").read_text())
+    methods = [trained_method(str(run), query_env=True) for run in PAPER_RUNS]
+    assert all(m.name == f"{run.name} (query_env)" for m, run in zip(methods, PAPER_RUNS))  # trained without it
+    assert report["episodes"] == 1000 and sorted(report["results"]) == sorted(m.name for m in methods)
+    for method in methods:
+        found = cache.get(method.name, scenario.label, job_key(method, base, scenario, 1000, 0, 0.9))
+        assert found is not None, f"{method.name} on {scenario.label}: no job for the shipped weights"
+        assert list(report["results"][method.name]) == [scenario.label]
+        reported = report["results"][method.name][scenario.label]
+        assert all(reported[k] == found[k] or (reported[k] is None and math.isnan(found[k])) for k in found)
+
+
 def test_the_figures_draw_seed_means_and_paper_rows(tmp_path):
     """curves.png and outcomes.png take the report's rows: (mean, std) pairs (NaN std for one seed with a
     value, pairs read back from metrics.json as lists), plain numbers, and paper rows without success."""
