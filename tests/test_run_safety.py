@@ -658,12 +658,13 @@ def test_bad_arguments_are_named_as_the_user_gave_them(tmp_path, capsys):
     ("sarl", False, "imitation"),  # stopped during SARL's imitation phase
     ("sarl", True, "RL episode 420"),
     ("sgdqn", False, "RL episode 420"),  # SG-DQN has no imitation: it is in RL from its first episode
+    ("sarl algorithm.il_episodes=0", False, "RL episode 420"),  # imitation on, but of no episode
 ])
 def test_the_stop_line_says_where_the_checkpoint_stands(model, il_done, expected):
     """The line a stopped or interrupted run prints (and --dry-run's "would resume at") names the RL
     episode of a run without imitation, not "imitation" (its counters never mark imitation done)."""
     from astg_rl.cli.train import checkpoint_at
 
-    config = OmegaConf.to_container(compose_cfg(f"model={model}"), resolve=True)
+    config = OmegaConf.to_container(compose_cfg(*f"model={model}".split()), resolve=True)
     counters = {"episodes": 0 if expected == "imitation" else 420, "updates": 0, "il_done": il_done}
     assert checkpoint_at({"config": config, "counters": counters}) == expected

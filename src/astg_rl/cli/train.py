@@ -183,9 +183,9 @@ def checkpoint_at(state: dict) -> str:
     """Where a checkpoint (``load_checkpoint``'s dict) stands: "imitation" while a run that imitates has
     not finished its imitation phase, else "RL episode N" (a run without imitation, such as SG-DQN's,
     is in RL from its first episode)."""
-    alg, counters = state["config"]["algorithm"], state["counters"]
-    imitating = alg["imitation"] and alg["il_episodes"] > 0 and not counters["il_done"]  # AlgorithmConfig.imitates
-    return "imitation" if imitating else f"RL episode {counters['episodes']}"
+    alg, counters = state.get("config", {}).get("algorithm", {}), state["counters"]
+    imitates = alg.get("imitation", True) and alg.get("il_episodes", 1) > 0  # AlgorithmConfig.imitates
+    return "imitation" if imitates and not counters.get("il_done") else f"RL episode {counters['episodes']}"
 
 
 def interrupted_at(run_dir: Path) -> str:
