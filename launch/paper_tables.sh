@@ -36,9 +36,9 @@ set -x
   --workers "$workers" --out "$out" --resume --no-progress
 .venv/bin/astg-eval "${finished[@]}" --query-env --scenarios 5 --no-baselines --published --episodes "$episodes" \
   --workers "$workers" --out "$out/query_env" --resume --no-progress
-.venv/bin/astg-progress "${logged[@]}" --labels "${labels[@]}" --curves "$out/learning_curves.png" >&2
-.venv/bin/astg-progress "${logged[@]}" --labels "${labels[@]}" > "$out/validations.md"
-.venv/bin/astg-progress "${logged[@]}" --labels "${labels[@]}" --summary > "$out/training.md"
+.venv/bin/astg-progress "${logged[@]}" --labels "${labels[@]}" --curves "$out/learning_curves.png" \
+  --write "$out/validations.md"
+.venv/bin/astg-progress "${logged[@]}" --labels "${labels[@]}" --summary --write "$out/training.md"
 if [ "$ck" = checkpoints/paper ] && [ "$out" = results/paper ] && [ "$episodes" = 1000 ]; then
   .venv/bin/python launch/sync_readme.py  # the generated blocks (<!-- from results/paper/... -->)
 fi

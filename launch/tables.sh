@@ -42,8 +42,8 @@ set -x
 .venv/bin/astg-eval "$ck/astg-s0" "$ck/astg_spatial-s0" "$ck/astg_temporal-s0" --no-baselines \
   --render "$render_episode" --render-scenario 5 --render-only --no-gif --out "$out/ablation"
 .venv/bin/astg-progress "${curves[@]}" --labels "${labels[@]}" --minutes 30 --out "$out/time_to_quality.png" \
-  > "$out/time_to_quality.md"
-.venv/bin/astg-progress "${runs[@]}" --summary > "$out/training.md"
+  --write "$out/time_to_quality.md"
+.venv/bin/astg-progress "${runs[@]}" --summary --write "$out/training.md"
 if [ "$ck" = checkpoints ] && [ "$out" = results/fast ] && [ "$episodes" = 1000 ]; then
   .venv/bin/python launch/sync_readme.py  # the generated blocks of README.md and docs/ (<!-- from results/fast/... -->)
 fi

@@ -135,3 +135,30 @@ def test_learning_curves_of_several_runs_against_episodes(tmp_path, capsys, monk
     assert out.read_bytes()[:4] == b"\x89PNG" and f"written {out}" in capsys.readouterr().out
     assert set(drawn) == {"a", "b"} and drawn["b"]["eval/val_success"] == [(100, 0.9), (200, 1.0)]
     assert drawn["b"]["eval/val_collision"] == [] and len(drawn["a"]["train/loss"]) == 3
+
+
+def test_write_puts_the_printed_table_in_a_file_whole_or_not_at_all(tmp_path, capsys, monkeypatch):
+    """--write MD: the file holds exactly what stdout would show; if the table cannot be made, an
+    existing file is left as it was (no truncated table behind a failed run of the script)."""
+    run = write_log(tmp_path / "fast")
+    assert progress_main([str(run), "--summary"]) == 0
+    printed = capsys.readouterr().out
+    table = tmp_path / "out" / "training.md"
+    assert progress_main([str(run), "--summary", "--write", str(table)]) == 0
+    assert capsys.readouterr().out == f"written {table}\n"
+    assert table.read_text() == printed
+    assert progress_main([str(run), "--write", str(table)]) == 0  # the per-validation table, rewritten
+    assert "| 200 | 11.0 | 1.00 | 11.40 |" in table.read_text() and "written" not in table.read_text()
+
+    import astg_rl.cli.progress as progress
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("disk gone")
+    table.write_text("the old table\n")
+    monkeypatch.setattr(progress.Path, "write_text", broken)
+    assert progress_main([str(run), "--summary", "--write", str(table)]) == 2
+    monkeypatch.undo()
+    err = capsys.readouterr().err
+    assert err.startswith("astg-progress: ") and str(table) in err and err.count("\n") == 1
+    assert table.read_text() == "the old table\n"
+    assert [p.name for p in table.parent.iterdir()] == ["training.md"]  # no temporary file left behind

@@ -5,11 +5,13 @@
     astg-progress checkpoints/* --summary                 # one row per run
     astg-progress checkpoints/paper/* --curves curves.png # success, collisions, timeouts, t_weighted,
                                                           # return and loss against RL episodes
+    astg-progress checkpoints/* --summary --write training.md   # the table into a file, atomically
 
 Prints, per run, every validation (RL episode, wall-clock minute, success, t_weighted.nav) and the
 first one that meets ``--success`` and ``--t-weighted`` (the paper's ASTG row for 5 humans by default);
 ``--out`` also draws validation success and t_weighted against minutes; ``--curves`` draws the
-learning curves of every run on one figure against RL episodes.
+learning curves of every run on one figure against RL episodes; ``--write`` puts the table in a file
+(written whole or not at all) instead of on stdout.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from astg_rl.eval.progress import (
     CURVES, first_reaching, plot_learning_curves, plot_time_to_quality, read_reached, read_series, read_test,
     read_loads, read_validations, summary_table,
 )
-from astg_rl.io import ensure_writable
+from astg_rl.io import atomic_write, ensure_writable
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -39,6 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "timeout, t_weighted, discounted return, and the training loss")
     parser.add_argument("--summary", action="store_true",
                         help="one row per run (best and last validation, the run's own test) instead of every validation")
+    parser.add_argument("--write", default=None, metavar="MD",
+                        help="write the table to this file (atomically) instead of stdout")
     return parser
 
 
@@ -53,23 +57,28 @@ def main(argv: list[str] | None = None) -> int:
         raise ConfigError(f"--labels: runs share the label(s) {repeated}; give each run its own with --labels")
     if args.minutes is not None and args.minutes <= 0:
         raise ConfigError(f"--minutes: must be > 0, got {args.minutes}")
-    for figure in (args.out, args.curves):
-        if figure:
-            ensure_writable(str(Path(figure).resolve().parent))  # the figure's folder (the figure may exist)
+    for path in (args.out, args.curves, args.write):
+        if path:
+            ensure_writable(str(Path(path).resolve().parent))  # the file's folder (the file may exist)
     runs = {label: read_validations(run) for label, run in zip(labels, args.runs)}
+    lines = []  # the table: printed, or written by --write
     if args.summary:
-        print(summary_table(runs, {label: read_test(run) for label, run in zip(labels, args.runs)},
-                            {label: read_reached(run) for label, run in zip(labels, args.runs)},
-                            {label: read_loads(run) for label, run in zip(labels, args.runs)}))
+        lines.append(summary_table(runs, {label: read_test(run) for label, run in zip(labels, args.runs)},
+                                   {label: read_reached(run) for label, run in zip(labels, args.runs)},
+                                   {label: read_loads(run) for label, run in zip(labels, args.runs)}))
     for label, vals in ({} if args.summary else runs).items():
         shown = [v for v in vals if args.minutes is None or v.minute <= args.minutes]
         hit = first_reaching(shown, args.success, args.t_weighted)
         reached = (f"first meets success >= {args.success} and t_weighted <= {args.t_weighted} s at episode "
                    f"{hit.episode}, minute {hit.minute:.1f}" if hit else
                    f"never meets success >= {args.success} and t_weighted <= {args.t_weighted} s")
-        print(f"\n{label}: {reached}\n\n| RL episode | minute | success | t_weighted (s) |\n|---|---|---|---|")
-        for v in shown:
-            print(f"| {v.episode} | {v.minute:.1f} | {v.success:.2f} | {v.t_weighted:.2f} |")
+        lines.append(f"\n{label}: {reached}\n\n| RL episode | minute | success | t_weighted (s) |\n|---|---|---|---|")
+        lines += [f"| {v.episode} | {v.minute:.1f} | {v.success:.2f} | {v.t_weighted:.2f} |" for v in shown]
+    if args.write:
+        atomic_write(args.write, lambda tmp: Path(tmp).write_text("\n".join(lines) + "\n"))
+        print(f"written {args.write}")
+    elif lines:
+        print("\n".join(lines))
     if args.out:
         plot_time_to_quality(runs, args.out, args.minutes, (args.success, args.t_weighted))
         print(f"\nwritten {args.out}")

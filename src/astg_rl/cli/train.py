@@ -29,6 +29,7 @@ from omegaconf.errors import OmegaConfBaseException
 from astg_rl.cli import EXIT_BAD_INPUT, KNOWN_ERRORS, one_line
 from astg_rl.cli.sweep import DRY_RUN, dry_run, last_report, record_failure
 from astg_rl.config import CONFIG_DIR
+from astg_rl.learning.algorithms import starts_with_imitation
 from astg_rl.learning.preemption import Preempted, hand_on
 from astg_rl.learning.run_folder import folder_holder, prepare_run, sweep_job_resume
 from astg_rl.learning.train import train
@@ -184,7 +185,7 @@ def checkpoint_at(state: dict) -> str:
     not finished its imitation phase, else "RL episode N" (a run without imitation, such as SG-DQN's,
     is in RL from its first episode)."""
     alg, counters = state.get("config", {}).get("algorithm", {}), state["counters"]
-    imitates = alg.get("imitation", True) and alg.get("il_episodes", 1) > 0  # AlgorithmConfig.imitates
+    imitates = starts_with_imitation(alg.get("imitation", True), alg.get("il_episodes", 1))
     return "imitation" if imitates and not counters.get("il_done") else f"RL episode {counters['episodes']}"
 
 

@@ -39,6 +39,11 @@ from astg_rl.policies.lookahead import PLANNERS
 RL_OPTIMIZERS = ("adam", "sgd")  # RL's optimizers (algorithm.rl_optimizer)
 
 
+def starts_with_imitation(imitation: bool, il_episodes: int) -> bool:
+    """Whether a run with these ``algorithm`` keys starts with an imitation phase (none of 0 episodes)."""
+    return bool(imitation) and il_episodes > 0
+
+
 @dataclass
 @defaults_from_yaml("algorithm/deep_v.yaml")
 class DeepVConfig:
@@ -124,7 +129,7 @@ class DeepVConfig:
     @property
     def imitates(self) -> bool:
         """Whether the run starts with an imitation phase."""
-        return self.imitation and self.il_episodes > 0
+        return starts_with_imitation(self.imitation, self.il_episodes)
 
     def learning_rate(self, episode: int) -> float:
         """The RL learning rate of the updates that follow RL episode ``episode`` (0-based): ``lr``, or
