@@ -3,7 +3,10 @@
 # outlives this machine continues on a fresh clone (rerun launch/paper.sh there). One state commit per
 # checkout: this checkout's earlier state commit is replaced (amended at HEAD, or dropped from the
 # history above the checkout's first commit and made again on top), so each binary lands once per
-# session. Only small files go in: config.yaml, command.txt, provenance.log, last.pt, best.pt, log.csv,
+# session. Replacing it drops a commit and gives the code commits above it new hashes: a run's
+# provenance.log that names one of them as the commit it started or resumed on is mended to name the
+# commit that now holds the same code (for the old state commit, the commit below it), so every commit
+# a run records exists in the history that is pushed. Only small files go in: config.yaml, command.txt, provenance.log, last.pt, best.pt, log.csv,
 # summary.json, train.out of each folder (a file of 5 MB or more is refused, and so is a replay buffer);
 # a file a run has since deleted (last.pt, once the run has finished) leaves the commit too.
 # Between two state commits the committed files are marked skip-worktree, so that foreground commits
@@ -64,6 +67,10 @@ previous=""
 while read -r sha line; do  # this checkout's state commit: that exact subject, touching OUT_DIR only
   if [ "$line" = "$subject" ] && only_out "$sha"; then previous=$sha; break; fi
 done < <(git log --format='%H %s' "$base"..HEAD)
+# "old new" for each commit this replaces: a run that started or resumed on the old one (provenance.log's
+# commit=) is mended to name the new one, whose tree is the same outside OUT_DIR
+renamed=()
+[ -z "$previous" ] || renamed+=("$previous $(git rev-parse "$previous^")")  # the state commit: the code below it
 if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
   # drop the old state commit without touching the work tree (the runs are writing there): rebuild the
   # commits above it with OUT_DIR as it was before it (those commits do not touch OUT_DIR)
@@ -80,11 +87,19 @@ if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
     tip=$(GIT_AUTHOR_NAME="$(git log -1 --format=%an "$commit")" GIT_AUTHOR_EMAIL="$(git log -1 --format=%ae "$commit")" \
           GIT_AUTHOR_DATE="$(git log -1 --format=%aI "$commit")" \
           git commit-tree "$tree" -p "$tip" -m "$(git log -1 --format=%B "$commit")")
+    renamed+=("$commit $tip")
   done
   git update-ref -m "commit_state: drop the previous state commit" HEAD "$tip"
   git reset --quiet  # the index follows HEAD; the work tree is left as it is
   previous=""
 fi
+for log in "$out"/*/provenance.log; do  # written by a run only when it starts or resumes
+  [ -f "$log" ] && [ "${#renamed[@]}" -gt 0 ] || continue
+  mended=$(mktemp "$log.XXXXXX")
+  cp -p "$log" "$mended"
+  for pair in "${renamed[@]}"; do sed -i "s/commit=${pair% *}/commit=${pair#* }/" "$mended"; done
+  if cmp -s "$log" "$mended"; then rm -f "$mended"; else mv -f "$mended" "$log"; echo "$log: replaced commits renamed"; fi
+done
 git ls-files -z -- "$out" | xargs -0 -r git update-index --no-skip-worktree --
 git ls-files -z -- "$out" | while IFS= read -r -d '' f; do  # a file the run deleted leaves the commit
   [ -e "$f" ] || git rm -q --cached -- "$f"

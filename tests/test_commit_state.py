@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 from pathlib import Path
+
+import pytest
 
 SCRIPT = Path(__file__).resolve().parents[1] / "launch" / "commit_state.sh"
 GIT_ENV = {"GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@x", "GIT_COMMITTER_NAME": "t",
@@ -142,3 +145,75 @@ def test_a_checkout_that_outlives_its_session_never_rewrites_the_landed_state_co
         "state: run folders of checkpoints/paper", "landed"]
     assert git(repo, "show", "HEAD~2:checkpoints/paper/sarl-s0/last.pt") == "session 1"
     assert git(repo, "show", "HEAD:checkpoints/paper/sarl-s0/last.pt") == "session 2"
+
+
+def test_a_run_started_on_a_rebuilt_commit_names_the_rebuilt_commit(tmp_path):
+    """Dropping the old state commit gives the code commits above it new hashes: a run that started
+    (or resumed) on one of them must still name a commit of the history that gets pushed, and the one
+    that holds its code. Other commits in its provenance.log are left alone."""
+    repo = landed_repo(tmp_path)
+    landed = git(repo, "rev-parse", "HEAD")
+    first = repo / "checkpoints" / "paper" / "astg-s0"
+    first.mkdir(parents=True)
+    (first / "last.pt").write_bytes(b"state 1")
+    (first / "provenance.log").write_text(f"2026-01-01T00:00:00Z start episode=0 commit={landed} load=1/2\n")
+    assert commit_state(repo).returncode == 0
+    state = git(repo, "rev-parse", "HEAD")  # a run resumed on a fresh clone at the state commit
+    with open(first / "provenance.log", "a") as log:
+        log.write(f"2026-01-01T00:30:00Z resume episode=5 commit={state} src=abc load=1/2\n")
+    (repo / "code.py").write_text("x = 1\n")
+    git(repo, "add", "code.py")
+    git(repo, "commit", "-qm", "code a second run starts on")
+    code = git(repo, "rev-parse", "HEAD")
+    second = repo / "checkpoints" / "paper" / "sarl-s0"
+    second.mkdir()
+    (second / "provenance.log").write_text(f"2026-01-01T01:00:00Z start episode=0 commit={code}+dirty src=abc load=1/2\n")
+    with open(first / "provenance.log", "a") as log:
+        log.write(f"2026-01-01T02:00:00Z resume episode=10 commit={code} src=abc load=1/2\n")
+
+    result = commit_state(repo)
+    assert result.returncode == 0, result.stdout + result.stderr
+    rebuilt = git(repo, "rev-parse", "HEAD~1")
+    assert rebuilt != code and git(repo, "log", "-1", "--format=%s", rebuilt) == "code a second run starts on"
+    assert git(repo, "show", f"{rebuilt}:code.py") == "x = 1"
+    assert (second / "provenance.log").read_text() == (
+        f"2026-01-01T01:00:00Z start episode=0 commit={rebuilt}+dirty src=abc load=1/2\n")
+    assert (first / "provenance.log").read_text().splitlines() == [
+        f"2026-01-01T00:00:00Z start episode=0 commit={landed} load=1/2",  # below the rebuild: kept
+        f"2026-01-01T00:30:00Z resume episode=5 commit={landed} src=abc load=1/2",  # the dropped state commit's code
+        f"2026-01-01T02:00:00Z resume episode=10 commit={rebuilt} src=abc load=1/2"]
+    state = git(repo, "rev-parse", "HEAD")  # the state commit is HEAD now: amended, not dropped
+    with open(second / "provenance.log", "a") as log:
+        log.write(f"2026-01-01T03:00:00Z resume episode=20 commit={state} src=abc load=1/2\n")
+    assert commit_state(repo).returncode == 0
+    assert git(repo, "rev-parse", "HEAD") != state and git(repo, "rev-parse", "HEAD~1") == rebuilt
+    assert (second / "provenance.log").read_text().splitlines()[-1] == (
+        f"2026-01-01T03:00:00Z resume episode=20 commit={rebuilt} src=abc load=1/2")
+    assert git(repo, "show", "HEAD:checkpoints/paper/sarl-s0/provenance.log") == (
+        (second / "provenance.log").read_text().strip())  # the state commit holds the mended logs
+    assert sorted(p.name for p in second.iterdir()) == ["provenance.log"]  # no temporary file left
+
+
+def test_every_commit_a_shipped_run_names_is_in_the_history():
+    """provenance.log's commit= of every shipped run folder (finished or in flight) names a commit of
+    this checkout's history, which holds the code the run started or resumed on (a replaced state commit,
+    or a code commit its rebuild renamed, would name nothing on a fresh clone)."""
+    repo = SCRIPT.parents[1]
+    inside = subprocess.run(["git", "-C", str(repo), "rev-parse", "--is-shallow-repository"], capture_output=True,
+                            text=True)
+    if inside.returncode != 0 or inside.stdout.strip() != "false":
+        pytest.skip("not a full git checkout: no history to look the commits up in")
+    tracked = subprocess.run(["git", "-C", str(repo), "ls-files", "--", "checkpoints/*provenance.log"],
+                             capture_output=True, text=True, check=True).stdout.split()
+    logs = sorted(repo / path for path in tracked)  # what ships, not a user's own runs beside it
+    assert logs, "no shipped run folder has a provenance.log"
+    named = {}
+    for log in logs:
+        for line in log.read_text().splitlines():
+            commit = re.search(r" commit=([0-9a-f]{40})", line)
+            assert commit, f"{log}: a line without a commit: {line!r}"
+            named.setdefault(commit.group(1), []).append(str(log.relative_to(repo)))
+    missing = {commit: logs for commit, logs in named.items()
+               if subprocess.run(["git", "-C", str(repo), "merge-base", "--is-ancestor", commit, "HEAD"],
+                                 capture_output=True).returncode != 0}
+    assert not missing, f"commits that are not in the history: {missing}"
