@@ -6,9 +6,10 @@
 # session. Replacing it drops a commit and gives the code commits above it new hashes: a run's
 # provenance.log that names one of them as the commit it started or resumed on is mended to name the
 # commit that now holds the same code (for the old state commit, the commit below it), so every commit
-# a run records exists in the history that is pushed. Only small files go in: config.yaml, command.txt, provenance.log, last.pt, best.pt, log.csv,
-# summary.json, train.out of each folder (a file of 5 MB or more is refused, and so is a replay buffer);
-# a file a run has since deleted (last.pt, once the run has finished) leaves the commit too.
+# a run records exists in the history that is pushed. Only small files go in: config.yaml, command.txt,
+# provenance.log, last.pt, best.pt, log.csv, summary.json, train.out of each folder (a file of 5 MB or
+# more is refused, and so is a replay buffer); a file a run has since deleted (last.pt, once the run has
+# finished) leaves the commit too.
 # Between two state commits the committed files are marked skip-worktree, so that foreground commits
 # (git add -A, git commit -a) never pick up a run's changing last.pt or log.csv; `--mark` sets just
 # that (launch/paper.sh does, on a fresh clone, before its runs write). `--mark` also starts a new stretch of
