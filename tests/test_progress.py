@@ -162,3 +162,17 @@ def test_write_puts_the_printed_table_in_a_file_whole_or_not_at_all(tmp_path, ca
     assert err.startswith("astg-progress: ") and str(table) in err and err.count("\n") == 1
     assert table.read_text() == "the old table\n"
     assert [p.name for p in table.parent.iterdir()] == ["training.md"]  # no temporary file left behind
+
+
+def test_the_seeds_of_a_method_share_a_colour_and_differ_in_line():
+    """The paper's curves hold ten runs: each method one colour (an in-progress label included), each of
+    its seeds its own line style in seed order, and two methods never one colour."""
+    from astg_rl.eval.progress import curve_styles
+
+    styles = curve_styles(["astg-s0", "astg_spatial-s0 (in progress)", "sarl-s1", "sarl-s0", "rgl-s0",
+                           "sarl-s2 (in progress)", "astg-s2"])
+    assert styles["sarl-s0"][0] == styles["sarl-s1"][0] == styles["sarl-s2 (in progress)"][0]
+    assert [styles[f"sarl-s{i}" + (" (in progress)" if i == 2 else "")][1] for i in range(3)] == ["-", "--", ":"]
+    assert styles["astg-s0"][1] == "-" and styles["astg-s2"][1] == "--" and styles["astg-s0"][0] == styles["astg-s2"][0]
+    colours = {styles[label][0] for label in ("astg-s0", "astg_spatial-s0 (in progress)", "sarl-s0", "rgl-s0")}
+    assert len(colours) == 4

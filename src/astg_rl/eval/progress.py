@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 from astg_rl.config import ConfigError
+from astg_rl.eval.tables import SEEDED, method_family
 from astg_rl.io import atomic_write
 from astg_rl.run_files import LOG, PROVENANCE, SUMMARY, VAL_PREFIX, is_better
 
@@ -203,20 +204,38 @@ def read_series(run_dir: str | Path, keys: Sequence[str]) -> dict[str, list[tupl
     return {key: sorted(values.items()) for key, values in series.items()}
 
 
+SEED_LINES = ("-", "--", ":", "-.")  # the line of a method's first, second, ... seed
+
+
+def curve_styles(labels: Sequence[str]) -> dict[str, tuple[str, str]]:
+    """{label: (colour, line style)}: one colour per method (``method_family``: "sarl-s0" and
+    "sarl-s1 (in progress)" share one), and per seed of that method a line style, in seed order."""
+    families = list(dict.fromkeys(method_family(label) for label in labels))
+    seed = {label: int(m["seed"]) if (m := SEEDED.match(label)) else 0 for label in labels}
+    styles = {}
+    for label in labels:
+        family = method_family(label)
+        seeds = sorted({seed[other] for other in labels if method_family(other) == family})
+        styles[label] = (f"C{families.index(family) % 10}", SEED_LINES[seeds.index(seed[label]) % len(SEED_LINES)])
+    return styles
+
+
 def plot_learning_curves(runs: Mapping[str, Mapping[str, Sequence[tuple[int, float]]]], path: str) -> str:
     """The :data:`CURVES` of several runs against RL episodes, one panel per series, one line per run
-    (``runs``: {label: :func:`read_series` of the run})."""
+    (``runs``: {label: :func:`read_series` of the run}): a colour per method, a line style per seed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    styles = curve_styles(list(runs))
     fig, axes = plt.subplots(2, 3, figsize=(13, 6.5))
     for ax, (key, label) in zip(axes.flat, CURVES):
         for run, series in runs.items():
             points = series.get(key, [])
+            colour, line = styles[run]
             ax.plot([e for e, _ in points], [v for _, v in points], marker="o" if key.startswith("eval/") else None,
-                    ms=3, lw=1 if key.startswith("eval/") else 0.6, label=run)
+                    ms=3, lw=1 if key.startswith("eval/") else 0.6, color=colour, ls=line, label=run)
         ax.set(xlabel="RL episodes", ylabel=label)
         if key == "train/loss":
             ax.set_yscale("log")
