@@ -30,7 +30,9 @@ common=("${experiment[@]}" progress=false keep_last=false "hydra.sweep.dir=$out"
         'hydra.sweep.subdir=${model.name}-s${seed}' hydra/launcher=two_at_a_time)
 echo "training 10 runs on the $schedule schedule into $out/<model>-s<seed>/ as two sweeps${DRY_RUN:+ (dry run)}"
 code=0
-.venv/bin/astg-train "${dry[@]}" -m model=astg,sarl,astg_spatial,astg_temporal,rgl,sgdqn seed=0 "${common[@]}" "$@" \
+# longest first (results/paper/training.md, results/fast/training.md), so that two workers finish the sweep
+# together rather than one idling for hours beside SG-DQN's run
+.venv/bin/astg-train "${dry[@]}" -m model=sgdqn,astg,astg_temporal,sarl,astg_spatial,rgl seed=0 "${common[@]}" "$@" \
   || code=$?
 .venv/bin/astg-train "${dry[@]}" -m seed=1,2 model=astg,sarl "${common[@]}" "$@" || code=$?
 exit "$code"

@@ -399,8 +399,8 @@ def test_paper_script_sweeps_the_ten_runs_on_the_spec_schedules_and_skips_resume
     assert said == dict.fromkeys(["astg_spatial-s0", "astg_temporal-s0", "sgdqn-s0", "astg-s1", "sarl-s1", "astg-s2",
                                   "sarl-s2"], "would start a fresh run")
     assert f"run_dir: '{runs}/rgl-s0' holds a run of another config (algorithm." in out.stderr
-    assert "astg-train: 1 job(s) of the sweep failed: [4]" in out.stderr
-    assert sorted(p.relative_to(runs) for p in runs.rglob("*") if p.name not in ("multirun.yaml", ".failed", "4")) \
+    assert "astg-train: 1 job(s) of the sweep failed: [5]" in out.stderr  # rgl, the last job (longest first)
+    assert sorted(p.relative_to(runs) for p in runs.rglob("*") if p.name not in ("multirun.yaml", ".failed", "5")) \
         == before
 
 
