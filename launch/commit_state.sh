@@ -94,13 +94,15 @@ if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
   git reset --quiet  # the index follows HEAD; the work tree is left as it is
   previous=""
 fi
-for log in "$out"/*/provenance.log; do  # written by a run only when it starts or resumes
-  [ -f "$log" ] && [ "${#renamed[@]}" -gt 0 ] || continue
-  mended=$(mktemp "$log.XXXXXX")
-  cp -p "$log" "$mended"
-  for pair in "${renamed[@]}"; do sed -i "s/commit=${pair% *}/commit=${pair#* }/" "$mended"; done
-  if cmp -s "$log" "$mended"; then rm -f "$mended"; else mv -f "$mended" "$log"; echo "$log: replaced commits renamed"; fi
-done
+if [ "${#renamed[@]}" -gt 0 ]; then
+  for log in "$out"/*/provenance.log; do  # written by a run only when it starts or resumes
+    [ -f "$log" ] || continue
+    mended=$(mktemp "$log.XXXXXX")
+    cp -p "$log" "$mended"
+    for pair in "${renamed[@]}"; do sed -i "s/commit=${pair% *}/commit=${pair#* }/" "$mended"; done
+    if cmp -s "$log" "$mended"; then rm -f "$mended"; else mv -f "$mended" "$log"; echo "$log: replaced commits renamed"; fi
+  done
+fi
 git ls-files -z -- "$out" | xargs -0 -r git update-index --no-skip-worktree --
 git ls-files -z -- "$out" | while IFS= read -r -d '' f; do  # a file the run deleted leaves the commit
   [ -e "$f" ] || git rm -q --cached -- "$f"
