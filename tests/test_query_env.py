@@ -12,7 +12,7 @@ from astg_rl.envs.config import load_env_config
 from astg_rl.envs.crowd_nav import CrowdNavEnv, SimulatedHumans
 from astg_rl.envs.dynamics import lookahead
 from astg_rl.models import make_model
-from astg_rl.policies import LookaheadActor
+from astg_rl.policies import LookaheadActor, PlannerConfig
 
 
 @pytest.mark.parametrize("overrides", [{}, {"robot.visible": True}, {"human.policy": "linear"},
@@ -71,8 +71,8 @@ def test_the_actor_takes_the_key_and_a_pickled_copy_builds_its_own_crowd():
     env = CrowdNavEnv(batch_size=2, scenario="train_mix")
     net = make_model("sarl")
     alg = {"gamma": 0.9, "planner": "value", "top_k": 10}  # a run from before the key: constant velocity
-    assert LookaheadActor.for_algorithm(net, env, alg).next_humans is None
-    actor = LookaheadActor.for_algorithm(net, env, {**alg, "query_env": True})
+    assert LookaheadActor.for_planner(net, env, PlannerConfig.from_algorithm(alg)).next_humans is None
+    actor = LookaheadActor.for_planner(net, env, PlannerConfig.from_algorithm({**alg, "query_env": True}))
     assert isinstance(actor.next_humans, SimulatedHumans)
     td = env.reset()
     actor(td.clone())

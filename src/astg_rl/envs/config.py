@@ -27,9 +27,10 @@ from astg_rl.config import (
     nest_dotted,
     shipped_names,
 )
-from astg_rl.envs.scenarios import SCENARIOS
+from astg_rl.envs.rewards import REWARDS
+from astg_rl.envs.registry import SCENARIOS
 
-__all__ = ["AgentConfig", "ConfigError", "EnvConfig", "HUMAN_POLICIES", "HumanConfig", "ORCAConfig", "PlacementConfig", "KINEMATICS", "REWARD_KINDS", "RewardConfig",
+__all__ = ["AgentConfig", "ConfigError", "EnvConfig", "HUMAN_POLICIES", "HumanConfig", "ORCAConfig", "PlacementConfig", "KINEMATICS", "RewardConfig",
            "RobotConfig", "env_config_names", "load_env_config"]
 
 
@@ -82,21 +83,15 @@ class ORCAConfig:
     radius_margin: float
 
 
-REWARD_KINDS = ("crowdnav", "sgd3qn")  # the reward registry (RewardConfig.kind)
 
 
 @dataclass
 @defaults_from_yaml("env/default.yaml", "reward")
 class RewardConfig:
-    """The reward the env pays, by ``kind`` (the defaults are SPEC §1.4's crowdnav reward).
-
-    * ``crowdnav`` (SPEC §1.4, CrowdNav's): ``success`` at the goal, ``collision`` on a collision,
-      ``timeout`` on a timeout, (d_min − discomfort_dist)·discomfort_scale·Δt on a discomfort step, else 0.
-    * ``sgd3qn`` (SG-D3QN's dense reward, its ``crowd_sim.py``): on every step the sum over the humans
-      closer than discomfort_dist of (gap − discomfort_dist)·discomfort_scale (no Δt), plus ``success``
-      or ``collision`` on those events (``timeout`` on a timeout). SG-D3QN: success 0.25,
-      collision −0.25, discomfort_scale 1.0, progress 0.2.
-    * either: plus ``progress`` × the distance to the goal gained in the step (0 in the SPEC).
+    """The reward the env pays: ``kind`` names an entry of :data:`astg_rl.envs.rewards.REWARDS`
+    (``crowdnav``, SPEC §1.4, the default; ``sgd3qn``, SG-D3QN's dense reward: success 0.25,
+    collision −0.25, discomfort_scale 1.0, progress 0.2 in its paper), which reads these numbers; any
+    kind adds ``progress`` × the distance to the goal gained in the step (0 in the SPEC).
     """
 
     kind: str
@@ -107,8 +102,8 @@ class RewardConfig:
     progress: float
 
     def validate(self, prefix: str = "env.reward") -> None:
-        if self.kind not in REWARD_KINDS:
-            raise ConfigError(f"{prefix}.kind: unknown reward {self.kind!r}; known: {sorted(REWARD_KINDS)}")
+        if self.kind not in REWARDS:
+            raise ConfigError(f"{prefix}.kind: unknown reward {self.kind!r}; known: {sorted(REWARDS)}")
         for key in ("success", "collision", "discomfort_scale", "timeout"):
             if not is_number(getattr(self, key)):
                 raise ConfigError(f"{prefix}.{key}: must be a number, got {getattr(self, key)!r}")

@@ -48,6 +48,7 @@ from astg_rl.envs.dynamics import (
 )
 from astg_rl.envs.orca import CROWDS
 from astg_rl.envs.scenarios import PHASES, SCENARIOS, sample_world
+from astg_rl.envs.state import HUMAN, ROBOT, row
 from astg_rl.tdutils import require
 
 STATE_KEYS = (
@@ -91,7 +92,7 @@ def crowd_step(crowd, td: TensorDictBase, randomized: bool) -> torch.Tensor:
         ("humans", "state"), ("humans", "goal"), ("humans", "static"), ("humans", "mask"), ("robot", "state")))
     v_pref = require(td, V_PREF, "the humans' step").numpy() if randomized else None
     pos, vel = crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy(), robot.numpy(), v_pref)
-    return torch.cat([torch.from_numpy(pos), torch.from_numpy(vel), humans[..., 4:]], dim=-1)
+    return torch.cat([torch.from_numpy(pos), torch.from_numpy(vel), humans[..., HUMAN.kept]], dim=-1)
 
 
 class SimulatedHumans:
@@ -126,6 +127,39 @@ def check_placement(cfg: EnvConfig, phases: Sequence[str]) -> None:
     for phase in phases:
         for episode in range(PLACEMENT_CHECK_EPISODES):
             sample_world(cfg, phase, episode)
+
+
+def state_spec(cfg: EnvConfig, batch: int) -> Composite:
+    """The spec of every state entry of ``batch`` worlds of ``cfg`` (the table above; the env's
+    observation spec), widths from :mod:`astg_rl.envs.state`."""
+    n, h, shape = sum(SCENARIOS[cfg.scenario].counts(cfg)), cfg.history, (batch,)
+    flag = lambda *s: Categorical(2, shape=(batch, *s), dtype=torch.bool)  # noqa: E731
+    spec = Composite(
+        robot=Composite(state=Unbounded((batch, ROBOT.width)), shape=shape),
+        humans=Composite(
+            state=Unbounded((batch, n, HUMAN.width)), history=Unbounded((batch, n, h, HUMAN.width)),
+            goal=Unbounded((batch, n, 2)), mask=flag(n), static=flag(n), shape=shape,
+        ),
+        info=Composite(
+            event=Categorical(4, shape=shape, dtype=torch.int64), d_min=Unbounded((batch, 1)),
+            discomfort=flag(1), human_contacts=Unbounded((batch, 1), dtype=torch.int64),
+            phase=Categorical(len(PHASES), shape=shape, dtype=torch.int64),
+            episode=Unbounded(shape, dtype=torch.int64), shape=shape,
+        ),
+        step_count=Unbounded((batch, 1), dtype=torch.int64),
+        time=Unbounded((batch, 1)),
+        shape=shape,
+    )
+    if cfg.human.randomize_attributes:
+        spec[V_PREF] = Unbounded((batch, n))
+    return spec
+
+
+def observation_bytes(cfg: EnvConfig) -> int:
+    """Bytes of one world's observation (the :data:`OBSERVATION_KEYS` entries of :func:`state_spec`):
+    what one state of a transition holds in the replay buffer."""
+    spec = state_spec(cfg, 1)
+    return sum(math.prod(spec[key].shape) * spec[key].dtype.itemsize for key in OBSERVATION_KEYS)
 
 
 class CrowdNavEnv(EnvBase):
@@ -192,26 +226,9 @@ class CrowdNavEnv(EnvBase):
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
-        b, n, h = self.num_worlds, self.n_humans, self.cfg.history
+        b = self.num_worlds
         shape = (b,)
-        flag = lambda *s: Categorical(2, shape=(b, *s), dtype=torch.bool)  # noqa: E731
-        self.observation_spec = Composite(
-            robot=Composite(state=Unbounded((b, 9)), shape=shape),
-            humans=Composite(
-                state=Unbounded((b, n, 5)), history=Unbounded((b, n, h, 5)), goal=Unbounded((b, n, 2)),
-                mask=flag(n), static=flag(n), shape=shape,
-            ),
-            info=Composite(
-                event=Categorical(4, shape=shape, dtype=torch.int64), d_min=Unbounded((b, 1)),
-                discomfort=flag(1), human_contacts=Unbounded((b, 1), dtype=torch.int64), phase=Categorical(len(PHASES), shape=shape, dtype=torch.int64),
-                episode=Unbounded(shape, dtype=torch.int64), shape=shape,
-            ),
-            step_count=Unbounded((b, 1), dtype=torch.int64),
-            time=Unbounded((b, 1)),
-            shape=shape,
-        )
-        if V_PREF in self.world_state_keys:
-            self.observation_spec["humans", "v_pref"] = Unbounded((b, n))
+        self.observation_spec = state_spec(self.cfg, b)
         if self.cfg.action_mode == "discrete":
             self.action_spec = Categorical(self.actions.shape[0], shape=shape, dtype=torch.int64)
         elif self.cfg.robot.kinematics == "unicycle":  # (v, rotation)
@@ -222,7 +239,8 @@ class CrowdNavEnv(EnvBase):
             v = self.cfg.robot.v_pref
             self.action_spec = Bounded(-v, v, shape=(b, 2))
         self.reward_spec = Unbounded((b, 1))
-        self.done_spec = Composite(done=flag(1), terminated=flag(1), truncated=flag(1), shape=shape)
+        flag = Categorical(2, shape=(b, 1), dtype=torch.bool)
+        self.done_spec = Composite(done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(), shape=shape)
 
     # ------------------------------------------------------------------ reset
     def _reset(self, tensordict: TensorDictBase | None, episodes: torch.Tensor | Sequence[int] | None = None,
@@ -257,15 +275,15 @@ class CrowdNavEnv(EnvBase):
         k, idx = len(worlds), torch.tensor(worlds, dtype=torch.long)
         gx, gy = cfg.robot_goal
         sx, sy = cfg.robot_start
-        robot_row = torch.tensor([sx, sy, 0.0, 0.0, cfg.robot.radius, gx, gy, cfg.robot.v_pref,
-                                  math.atan2(gy - sy, gx - sx)])
-        new_humans = torch.zeros(k, n, 5)
-        new_humans[..., 0:2] = torch.from_numpy(positions).float()
-        new_humans[..., 4] = cfg.human.radius
+        robot_row = torch.tensor(row(ROBOT.fields, px=sx, py=sy, vx=0.0, vy=0.0, radius=cfg.robot.radius, gx=gx, gy=gy,
+                                     v_pref=cfg.robot.v_pref, theta=math.atan2(gy - sy, gx - sx)))
+        new_humans = torch.zeros(k, n, HUMAN.width)
+        new_humans[..., HUMAN.pos] = torch.from_numpy(positions).float()
+        new_humans[..., HUMAN.radius_index] = cfg.human.radius
         randomized = V_PREF in self.world_state_keys
         if randomized:  # each dynamic human's own radius and speed (static humans: human.radius, speed 0)
             nd = self.n_dynamic
-            new_humans[:, :nd, 4] = torch.from_numpy(np.stack([w.dynamic_radius for w in layouts]))
+            new_humans[:, :nd, HUMAN.radius_index] = torch.from_numpy(np.stack([w.dynamic_radius for w in layouts]))
             new_v_pref = torch.zeros(k, n)
             new_v_pref[:, :nd] = torch.from_numpy(np.stack([w.dynamic_v_pref for w in layouts]))
         new_mask = torch.ones(k, n, dtype=torch.bool)
@@ -275,7 +293,7 @@ class CrowdNavEnv(EnvBase):
         mask[idx] = new_mask
         out.get(("humans", "goal"))[idx] = torch.from_numpy(goals).float()
         out.get(("humans", "static"))[idx] = (torch.arange(n) >= self.n_dynamic).expand(k, n)
-        out.get(("humans", "history"))[idx] = new_humans.unsqueeze(-2).expand(k, n, h, 5)
+        out.get(("humans", "history"))[idx] = new_humans.unsqueeze(-2).expand(k, n, h, HUMAN.width)
         if randomized:
             out.get(V_PREF)[idx] = new_v_pref
         out.get("step_count")[idx] = 0
@@ -287,9 +305,9 @@ class CrowdNavEnv(EnvBase):
         info.get("phase")[idx] = PHASES[self.phase]
         info.get("episode")[idx] = torch.tensor(episodes, dtype=torch.int64)
         # the body gap at the start, so that d_min is defined before the first step
-        rpos, hpos = robot_row[0:2].expand(k, 2), new_humans[..., 0:2]
-        start = step_outcome(self.params, rpos, rpos, robot_row[5:7].expand(k, 2), hpos, hpos,
-                             new_humans[..., 4], new_mask, torch.zeros(k, 1, dtype=torch.int64))
+        rpos, hpos = robot_row[ROBOT.pos].expand(k, 2), new_humans[..., HUMAN.pos]
+        start = step_outcome(self.params, rpos, rpos, robot_row[ROBOT.goal].expand(k, 2), hpos, hpos,
+                             new_humans[..., HUMAN.radius_index], new_mask, torch.zeros(k, 1, dtype=torch.int64))
         info.get("d_min")[idx] = start["d_min"]
         humans_np, static_np, mask_np = humans.numpy(), out.get(("humans", "static")).numpy(), mask.numpy()
         robot_np = robot.numpy()
@@ -352,8 +370,8 @@ class CrowdNavEnv(EnvBase):
         robot_next = robot_next_state(robot, self.robot_command(action), self.cfg.time_step, self.params.kinematics)
         randomized = V_PREF in self.world_state_keys
         humans_next = crowd_step(self._crowd, tensordict, randomized)
-        out = step_outcome(self.params, robot[:, 0:2], robot_next[:, 0:2], robot[:, 5:7], humans[..., 0:2],
-                           humans_next[..., 0:2], humans[..., 4], mask, step)
+        out = step_outcome(self.params, robot[:, ROBOT.pos], robot_next[:, ROBOT.pos], robot[:, ROBOT.goal],
+                           humans[..., HUMAN.pos], humans_next[..., HUMAN.pos], humans[..., HUMAN.radius_index], mask, step)
         out_state = TensorDict(
             {
                 ("robot", "state"): robot_next,

@@ -16,6 +16,8 @@ from tensordict import TensorDict, TensorDictBase
 
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.frames import wrap_angle
+from astg_rl.envs.rewards import REWARDS, StepEvents
+from astg_rl.envs.state import HUMAN, ROBOT
 
 # Event codes of ("info", "event").
 EVENT_NONE = 0
@@ -24,10 +26,6 @@ EVENT_COLLISION = 2
 EVENT_TIMEOUT = 3
 EVENT_NAMES = {EVENT_NONE: "none", EVENT_SUCCESS: "success", EVENT_COLLISION: "collision",
                EVENT_TIMEOUT: "timeout"}
-
-# Columns of ("robot", "state") and ("humans", "state").
-ROBOT_FIELDS = ("px", "py", "vx", "vy", "radius", "gx", "gy", "v_pref", "theta")
-HUMAN_FIELDS = ("px", "py", "vx", "vy", "radius")
 
 
 @dataclass(frozen=True)
@@ -42,7 +40,7 @@ class StepParams:
     reward_collision: float
     discomfort_scale: float
     reward_timeout: float
-    reward_kind: str = "crowdnav"  # the reward registry's kind (RewardConfig.kind)
+    reward_kind: str = "crowdnav"  # the reward registry's entry (RewardConfig.kind; astg_rl.envs.rewards)
     reward_progress: float = 0.0  # x the distance to the goal gained in the step
     kinematics: str = "holonomic"  # how an action-table row moves the robot (RobotConfig.kinematics)
 
@@ -118,7 +116,7 @@ def executed_velocity(robot_state: torch.Tensor, action: torch.Tensor,
     the robot turns first, θ' = θ + rotation (in [−π, π)), then moves at v along θ' (CrowdNav's order).
     """
     lead = torch.broadcast_shapes(robot_state.shape[:-1], action.shape[:-1])
-    theta = robot_state[..., 8:9].expand(*lead, 1)
+    theta = robot_state[..., ROBOT.theta].expand(*lead, 1)
     if kinematics == "holonomic":
         return action.expand(*lead, 2), theta
     heading = wrap_angle(theta + action[..., 1:2])
@@ -139,9 +137,9 @@ def feasible_unicycle(robot_state: torch.Tensor, velocity: torch.Tensor, v_max: 
     turn towards it by at most the constraint, then go at its projection on the new heading (0 to v_max);
     a wanted stop (0, 0) neither turns nor moves."""
     want = torch.atan2(velocity[..., 1:2], velocity[..., 0:1])
-    rotation = wrap_angle(want - robot_state[..., 8:9]).clamp(-rotation_constraint, rotation_constraint)
+    rotation = wrap_angle(want - robot_state[..., ROBOT.theta]).clamp(-rotation_constraint, rotation_constraint)
     rotation = torch.where(velocity.norm(dim=-1, keepdim=True) > 0, rotation, torch.zeros_like(rotation))  # stop: no turn
-    heading = robot_state[..., 8:9] + rotation
+    heading = robot_state[..., ROBOT.theta] + rotation
     along = velocity[..., 0:1] * torch.cos(heading) + velocity[..., 1:2] * torch.sin(heading)
     return torch.cat([along.clamp(0.0, v_max), rotation], dim=-1)
 
@@ -188,8 +186,9 @@ def step_outcome(
     Out: reward [*L, 1] float, event [*L] int64 (EVENT_*), d_min [*L, 1] (+inf without humans),
     discomfort [*L, 1] bool (the step is a discomfort step: no other event and d_min below the
     discomfort distance), terminated, truncated [*L, 1] bool.
-    Order: timeout → collision → goal → discomfort → nothing. The reward is ``params.reward_kind``'s
-    (see :class:`~astg_rl.envs.config.RewardConfig`).
+    Order: timeout → collision → goal → discomfort → nothing. The reward is the registered reward
+    ``params.reward_kind`` (:data:`astg_rl.envs.rewards.REWARDS`) plus ``params.reward_progress`` × the
+    distance to the goal gained.
     """
     p = params
     gap = closest_approach(human_pos - robot_pos.unsqueeze(-2), human_pos_next - robot_pos_next.unsqueeze(-2))
@@ -204,18 +203,9 @@ def step_outcome(
     reached = (robot_pos_next - goal).norm(dim=-1, keepdim=True) < p.robot_radius
     success = ~timeout & ~collision & reached
     discomfort = ~timeout & ~collision & ~success & (d_min < p.discomfort_dist)
-    if p.reward_kind == "sgd3qn":  # SG-D3QN: the summed discomfort of every close human on every step
-        close = torch.where(gap < p.discomfort_dist, gap - p.discomfort_dist, torch.zeros_like(gap))
-        reward = close.sum(dim=-1, keepdim=True).expand_as(d_min) * p.discomfort_scale
-        zero = torch.zeros_like(reward)
-        reward = reward + torch.where(success, p.reward_success, zero) + torch.where(collision, p.reward_collision, zero)
-        reward = reward + torch.where(timeout, p.reward_timeout, zero)
-    else:  # crowdnav (SPEC §1.4): one value per event
-        reward = torch.where(discomfort, (d_min - p.discomfort_dist) * p.discomfort_scale * p.time_step,
-                             torch.zeros_like(d_min))
-        reward = torch.where(success, torch.full_like(reward, p.reward_success), reward)
-        reward = torch.where(collision, torch.full_like(reward, p.reward_collision), reward)
-        reward = torch.where(timeout, torch.full_like(reward, p.reward_timeout), reward)
+    events = StepEvents(gap=gap, d_min=d_min, success=success, collision=collision, timeout=timeout,
+                        discomfort=discomfort)
+    reward = REWARDS[p.reward_kind](p, events)
     if p.reward_progress:  # the distance to the goal gained in the step
         gained = (robot_pos - goal).norm(dim=-1, keepdim=True) - (robot_pos_next - goal).norm(dim=-1, keepdim=True)
         reward = reward + p.reward_progress * gained
@@ -235,7 +225,7 @@ def step_outcome(
 
 def human_contacts(human_state: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """Pairs of real humans whose bodies overlap: [..., N, 5], [..., N] -> [..., 1] int64."""
-    pos, radius = human_state[..., 0:2], human_state[..., 4]
+    pos, radius = human_state[..., HUMAN.pos], human_state[..., HUMAN.radius_index]
     dist = (pos.unsqueeze(-2) - pos.unsqueeze(-3)).norm(dim=-1)
     overlap = dist < radius.unsqueeze(-1) + radius.unsqueeze(-2)
     pair = mask.unsqueeze(-1) & mask.unsqueeze(-2)
@@ -254,8 +244,8 @@ def robot_next_state(robot_state: torch.Tensor, action: torch.Tensor, time_step:
     lead = torch.broadcast_shapes(robot_state.shape[:-1], action.shape[:-1])
     robot_state = robot_state.expand(*lead, robot_state.shape[-1])
     velocity, heading = executed_velocity(robot_state, action, kinematics)
-    pos = robot_state[..., 0:2] + velocity * time_step
-    return torch.cat([pos, velocity, robot_state[..., 4:8], heading], dim=-1)
+    pos = robot_state[..., ROBOT.pos] + velocity * time_step
+    return torch.cat([pos, velocity, robot_state[..., ROBOT.kept], heading], dim=-1)
 
 
 def constant_velocity_humans(human_state: torch.Tensor, time_step: float) -> torch.Tensor:
@@ -263,8 +253,8 @@ def constant_velocity_humans(human_state: torch.Tensor, time_step: float) -> tor
 
     Static humans have velocity 0 in the state, so they stay where they are.
     """
-    pos = human_state[..., 0:2] + human_state[..., 2:4] * time_step
-    return torch.cat([pos, human_state[..., 2:]], dim=-1)
+    pos = human_state[..., HUMAN.pos] + human_state[..., HUMAN.vel] * time_step
+    return torch.cat([pos, human_state[..., HUMAN.from_vel]], dim=-1)
 
 
 def shift_history(history: torch.Tensor, frame: torch.Tensor) -> torch.Tensor:
@@ -295,12 +285,12 @@ def lookahead(td: TensorDictBase, actions: torch.Tensor, params: StepParams,
     history_next = shift_history(td.get(("humans", "history")), humans_next)
     out = step_outcome(
         params,
-        robot[..., 0:2],
-        robot_next[..., 0:2],
-        robot_next[..., 5:7],
-        humans[..., 0:2].unsqueeze(-3),
-        humans_next[..., 0:2].unsqueeze(-3),
-        humans[..., 4].unsqueeze(-2),
+        robot[..., ROBOT.pos],
+        robot_next[..., ROBOT.pos],
+        robot_next[..., ROBOT.goal],
+        humans[..., HUMAN.pos].unsqueeze(-3),
+        humans_next[..., HUMAN.pos].unsqueeze(-3),
+        humans[..., HUMAN.radius_index].unsqueeze(-2),
         mask.unsqueeze(-2),
         step + 1,
     )

@@ -11,10 +11,14 @@ import math
 
 import torch
 
+from astg_rl.envs.state import HUMAN, ROBOT
+
 
 def goal_angle(robot_state: torch.Tensor) -> torch.Tensor:
     """rot = atan2(gy − py, gx − px), the direction to the goal: [..., 9] -> [..., 1]."""
-    return torch.atan2(robot_state[..., 6:7] - robot_state[..., 1:2], robot_state[..., 5:6] - robot_state[..., 0:1])
+    # one column each, as strided views of the row: atan2's rounding depends on its inputs' layout
+    return torch.atan2(robot_state[..., ROBOT.gy] - robot_state[..., ROBOT.py],
+                       robot_state[..., ROBOT.gx] - robot_state[..., ROBOT.px])
 
 
 def goal_frame(robot_state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -32,9 +36,9 @@ def rotate(xy: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch.Tens
 def robot_centric_robot(robot_state: torch.Tensor) -> torch.Tensor:
     """s^r = [d_g, vx', vy', v_pref, r]: [..., 9] -> [..., 5]."""
     cos, sin = goal_frame(robot_state)
-    d_goal = (robot_state[..., 5:7] - robot_state[..., 0:2]).norm(dim=-1, keepdim=True)
-    vel = rotate(robot_state[..., 2:4], cos, sin)
-    return torch.cat([d_goal, vel, robot_state[..., 7:8], robot_state[..., 4:5]], dim=-1)
+    d_goal = (robot_state[..., ROBOT.goal] - robot_state[..., ROBOT.pos]).norm(dim=-1, keepdim=True)
+    vel = rotate(robot_state[..., ROBOT.vel], cos, sin)
+    return torch.cat([d_goal, vel, robot_state[..., ROBOT.v_pref], robot_state[..., ROBOT.radius]], dim=-1)
 
 
 def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
@@ -44,7 +48,7 @@ def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
 
 def robot_heading(robot_state: torch.Tensor) -> torch.Tensor:
     """θ' = θ − rot in [−π, π): the robot's heading in the goal frame (a unicycle's; CrowdNav's θ). [..., 9] -> [..., 1]."""
-    return wrap_angle(robot_state[..., 8:9] - goal_angle(robot_state))
+    return wrap_angle(robot_state[..., ROBOT.theta] - goal_angle(robot_state))
 
 
 def robot_centric_humans(robot_state: torch.Tensor, human_state: torch.Tensor) -> torch.Tensor:
@@ -56,12 +60,12 @@ def robot_centric_humans(robot_state: torch.Tensor, human_state: torch.Tensor) -
     extra = human_state.dim() - robot_state.dim()  # 1 for [N, 5], 2 for [N, H, 5]
     robot = robot_state.reshape(*robot_state.shape[:-1], *([1] * extra), robot_state.shape[-1])
     cos, sin = goal_frame(robot)
-    rel = human_state[..., 0:2] - robot[..., 0:2]
+    rel = human_state[..., HUMAN.pos] - robot[..., ROBOT.pos]
     pos = rotate(rel, cos, sin)
-    vel = rotate(human_state[..., 2:4], cos, sin)
-    radius = human_state[..., 4:5]
+    vel = rotate(human_state[..., HUMAN.vel], cos, sin)
+    radius = human_state[..., HUMAN.radius]
     dist = rel.norm(dim=-1, keepdim=True)
-    return torch.cat([pos, vel, radius, dist, radius + robot[..., 4:5].expand_as(radius)], dim=-1)
+    return torch.cat([pos, vel, radius, dist, radius + robot[..., ROBOT.radius].expand_as(radius)], dim=-1)
 
 
 def robot_centric(robot_state: torch.Tensor, human_state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -19,6 +19,7 @@ from gymnasium import spaces
 from astg_rl.config import ConfigError
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_NAMES
+from astg_rl.envs.state import HUMAN, ROBOT
 
 ENV_ID = "astg_rl/CrowdNav-v0"
 
@@ -34,7 +35,7 @@ class CrowdNavGymEnv(gymnasium.Env):
         box = lambda *shape: spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)  # noqa: E731
         flags = lambda n: spaces.Box(0, 1, shape=(n,), dtype=np.int8)  # noqa: E731  (N may be 0)
         self.observation_space = spaces.Dict({
-            "robot": box(9), "humans": box(n, 5), "history": box(n, h, 5),
+            "robot": box(ROBOT.width), "humans": box(n, HUMAN.width), "history": box(n, h, HUMAN.width),
             "mask": flags(n), "static": flags(n),
         })
         if self.env.cfg.action_mode == "discrete":

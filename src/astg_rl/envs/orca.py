@@ -18,6 +18,7 @@ import torch
 from astg_rl.config import ConfigError
 from astg_rl.envs.config import EnvConfig, ORCAConfig
 from astg_rl.envs.dynamics import preferred_velocity
+from astg_rl.envs.state import HUMAN, ROBOT
 
 
 def make_simulator(orca: ORCAConfig, time_step: float) -> "pyrvo.RVOSimulator":
@@ -61,7 +62,7 @@ class HumanCrowd:
                    v_pref: np.ndarray | None) -> np.ndarray:
         """What a simulator is built from, per human: [..., N, 4] (mask, static, radius, v_pref)."""
         speed = np.full(mask.shape, self.cfg.human.v_pref, dtype=np.float32) if v_pref is None else v_pref
-        return np.stack([mask, static, state[..., 4], speed], axis=-1).astype(np.float32)
+        return np.stack([mask, static, state[..., HUMAN.radius_index], speed], axis=-1).astype(np.float32)
 
     def build(self, b: int, state: np.ndarray, static: np.ndarray, mask: np.ndarray,
               robot: np.ndarray | None = None, v_pref: np.ndarray | None = None) -> None:
@@ -71,11 +72,11 @@ class HumanCrowd:
         sim = make_simulator(cfg.orca, cfg.time_step)
         agent_of = {}
         for slot in np.flatnonzero(mask):
-            px, py, vx, vy, r = state[slot].tolist()
+            px, py, vx, vy, r = state[slot, HUMAN.agent].tolist()
             max_speed = 0.0 if static[slot] else (cfg.human.v_pref if v_pref is None else float(v_pref[slot]))
             agent_of[int(slot)] = add_agent(sim, cfg.orca, (px, py), (vx, vy), r + cfg.orca.radius_margin, max_speed)
         if self.sees_robot:
-            px, py, vx, vy, r = robot[:5].tolist()
+            px, py, vx, vy, r = robot[ROBOT.agent].tolist()
             self.robot_agent[b] = add_agent(sim, cfg.orca, (px, py), (vx, vy), r + cfg.orca.radius_margin,
                                             cfg.robot.v_pref)
         self.sims[b] = sim
@@ -83,21 +84,21 @@ class HumanCrowd:
         self.moving[b] = [(int(slot), agent_of[int(slot)]) for slot in np.flatnonzero(mask & ~static)]
         self._flat = None
         self.built[b] = self._signature(state, static, mask, v_pref)
-        self.held[b] = state[:, :4]
+        self.held[b] = state[:, HUMAN.motion]
 
     def _write_back(self, b: int, state: np.ndarray) -> None:
         sim = self.sims[b]
         for slot, agent in self.agent_of[b].items():
-            px, py, vx, vy = state[slot, :4].tolist()
+            px, py, vx, vy = state[slot, HUMAN.motion].tolist()
             sim.set_agent_position(agent, (px, py))
             sim.set_agent_velocity(agent, (vx, vy))
-        self.held[b] = state[:, :4]
+        self.held[b] = state[:, HUMAN.motion]
 
     def step(self, state: np.ndarray, goal: np.ndarray, static: np.ndarray, mask: np.ndarray,
              robot: np.ndarray | None = None, v_pref: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """One ORCA step of every world; returns new positions and velocities [B, N, 2]."""
         rebuild = (self._signature(state, static, mask, v_pref) != self.built).any(axis=(1, 2))
-        stale = (state[..., :4] != self.held).any(axis=(1, 2))
+        stale = (state[..., HUMAN.motion] != self.held).any(axis=(1, 2))
         for b in np.flatnonzero(rebuild):
             self.build(b, state[b], static[b], mask[b], None if robot is None else robot[b],
                        None if v_pref is None else v_pref[b])
@@ -107,9 +108,9 @@ class HumanCrowd:
             pairs = [(b, slot) for b, moving in enumerate(self.moving) for slot, _ in moving]
             self._flat = (np.array([p[0] for p in pairs], dtype=np.int64), np.array([p[1] for p in pairs], dtype=np.int64))
         speed = self.cfg.human.v_pref if v_pref is None else torch.from_numpy(v_pref).unsqueeze(-1)
-        pref = preferred_velocity(torch.from_numpy(state[..., 0:2]), torch.from_numpy(goal), speed).tolist()
+        pref = preferred_velocity(torch.from_numpy(state[..., HUMAN.pos]), torch.from_numpy(goal), speed).tolist()
         new_vel = []
-        robots = robot[:, :4].tolist() if self.sees_robot else None
+        robots = robot[:, ROBOT.motion].tolist() if self.sees_robot else None
         for b, (sim, moving, pref_b) in enumerate(zip(self.sims, self.moving, pref)):
             for slot, agent in moving:
                 sim.set_agent_pref_velocity(agent, pref_b[slot])
@@ -121,15 +122,15 @@ class HumanCrowd:
                 sim.set_agent_pref_velocity(agent, (vx, vy))
             sim.do_step()
             new_vel.extend([sim.get_agent_velocity(agent).to_tuple() for _, agent in moving])
-        pos, vel = state[..., 0:2].copy(), state[..., 2:4].copy()
+        pos, vel = state[..., HUMAN.pos].copy(), state[..., HUMAN.vel].copy()
         if new_vel:
             worlds, slots = self._flat
             vel[worlds, slots] = new_vel
             # RVO2 moves an agent by position += velocity * time_step in float32; the same two
             # float32 operations here give its positions bit for bit (tested) at half the calls
             pos[worlds, slots] += vel[worlds, slots] * np.float32(self.cfg.time_step)
-        self.held[..., 0:2] = pos
-        self.held[..., 2:4] = vel
+        self.held[..., HUMAN.pos] = pos
+        self.held[..., HUMAN.vel] = vel
         return pos, vel
 
 
@@ -149,9 +150,9 @@ class LinearCrowd:
              robot: np.ndarray | None = None, v_pref: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """New positions and velocities [B, N, 2]: position += preferred velocity · Δt, in float32."""
         speed = self.cfg.human.v_pref if v_pref is None else torch.from_numpy(v_pref).unsqueeze(-1)
-        pref = preferred_velocity(torch.from_numpy(state[..., 0:2]), torch.from_numpy(goal), speed)
+        pref = preferred_velocity(torch.from_numpy(state[..., HUMAN.pos]), torch.from_numpy(goal), speed)
         vel = np.where((mask & ~static)[..., None], pref.numpy(), np.float32(0.0)).astype(np.float32)
-        return state[..., 0:2] + vel * np.float32(self.cfg.time_step), vel
+        return state[..., HUMAN.pos] + vel * np.float32(self.cfg.time_step), vel
 
 
 CROWDS = {"orca": HumanCrowd, "linear": LinearCrowd}  # env.human.policy -> the humans of B worlds
@@ -174,19 +175,20 @@ class ORCARobotPlanner:
 
     def _simulator(self, b: int, robot: list[float], humans: np.ndarray, static: np.ndarray,
                    mask: np.ndarray):
-        signature = (tuple(mask.tolist()), tuple(static.tolist()), tuple(humans[:, 4].tolist()), robot[4])
+        signature = (tuple(mask.tolist()), tuple(static.tolist()), tuple(humans[:, HUMAN.radius_index].tolist()), robot[ROBOT.radius_index])
         cached = self._sims.get(b)
         if cached is not None and cached[0] == signature:
             return cached[1], cached[2]
         cfg, margin = self.cfg, self.cfg.orca.radius_margin + self.safety_space
         sim = make_simulator(cfg.orca, cfg.time_step)
-        add_agent(sim, cfg.orca, (robot[0], robot[1]), (robot[2], robot[3]), robot[4] + margin, robot[7])
+        add_agent(sim, cfg.orca, tuple(robot[ROBOT.pos]), tuple(robot[ROBOT.vel]), robot[ROBOT.radius_index] + margin,
+                  robot[ROBOT.v_pref_index])
         agents = []
         for slot in np.flatnonzero(mask):
             max_speed = 0.0 if static[slot] else cfg.human.v_pref
             agents.append(int(slot))
-            add_agent(sim, cfg.orca, tuple(humans[slot, 0:2].tolist()), tuple(humans[slot, 2:4].tolist()),
-                      float(humans[slot, 4]) + margin, max_speed)
+            add_agent(sim, cfg.orca, tuple(humans[slot, HUMAN.pos].tolist()), tuple(humans[slot, HUMAN.vel].tolist()),
+                      float(humans[slot, HUMAN.radius_index]) + margin, max_speed)
         self._sims[b] = (signature, sim, agents)
         return sim, agents
 
@@ -196,17 +198,17 @@ class ORCARobotPlanner:
         robots = robot_state.detach().cpu().numpy()
         humans = human_state.detach().cpu().numpy()
         static_np, mask_np = static.cpu().numpy(), mask.cpu().numpy()
-        pref = preferred_velocity(robot_state[..., 0:2], robot_state[..., 5:7], robot_state[..., 7:8]).tolist()
+        pref = preferred_velocity(robot_state[..., ROBOT.pos], robot_state[..., ROBOT.goal], robot_state[..., ROBOT.v_pref]).tolist()
         out = np.zeros((robots.shape[0], 2), dtype=np.float32)
         for b in range(robots.shape[0]):
             robot = robots[b].tolist()
             sim, agents = self._simulator(b, robot, humans[b], static_np[b], mask_np[b])
-            sim.set_agent_position(0, (robot[0], robot[1]))
-            sim.set_agent_velocity(0, (robot[2], robot[3]))
+            sim.set_agent_position(0, tuple(robot[ROBOT.pos]))
+            sim.set_agent_velocity(0, tuple(robot[ROBOT.vel]))
             sim.set_agent_pref_velocity(0, pref[b])
             for agent, slot in enumerate(agents, start=1):
-                sim.set_agent_position(agent, tuple(humans[b, slot, 0:2].tolist()))
-                sim.set_agent_velocity(agent, tuple(humans[b, slot, 2:4].tolist()))
+                sim.set_agent_position(agent, tuple(humans[b, slot, HUMAN.pos].tolist()))
+                sim.set_agent_velocity(agent, tuple(humans[b, slot, HUMAN.vel].tolist()))
                 sim.set_agent_pref_velocity(agent, (0.0, 0.0))
             sim.do_step()
             out[b] = sim.get_agent_velocity(0).to_tuple()

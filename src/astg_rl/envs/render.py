@@ -23,6 +23,7 @@ from matplotlib.patches import Circle  # noqa: E402
 from tensordict import TensorDictBase  # noqa: E402
 
 from astg_rl.envs.dynamics import EVENT_NAMES  # noqa: E402
+from astg_rl.envs.state import HUMAN, ROBOT  # noqa: E402
 from astg_rl.io import atomic_write  # noqa: E402
 
 
@@ -63,7 +64,8 @@ class Episode:
 
     def heading_line(self, t: int) -> tuple[list[float], list[float]]:
         """x and y of the segment from the robot's centre to its rim along θ at step t."""
-        px, py, r, theta = (float(self.robot[t, i]) for i in (0, 1, 4, 8))
+        row = self.robot[t]
+        (px, py), r, theta = row[ROBOT.pos].tolist(), float(row[ROBOT.radius_index]), float(row[ROBOT.theta_index])
         return [px, px + r * np.cos(theta)], [py, py + r * np.sin(theta)]
 
 
@@ -82,13 +84,13 @@ def _human_colours(ep: Episode, t: int) -> list:
 
 
 def _setup_axes(ax, ep: Episode, title: str | None) -> None:
-    extent = max(5.0, float(np.abs(ep.robot[:, [0, 1, 5, 6]]).max()) + 1.0)
+    extent = max(5.0, float(np.abs(np.concatenate([ep.robot[:, ROBOT.pos], ep.robot[:, ROBOT.goal]], axis=-1)).max()) + 1.0)
     ax.set_xlim(-extent, extent)
     ax.set_ylim(-extent, extent)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.plot(ep.robot[0, 5], ep.robot[0, 6], "r*", markersize=14, label="goal")
+    ax.plot(*ep.robot[0, ROBOT.goal], "r*", markersize=14, label="goal")
     ax.set_title(f"{title + ': ' if title else ''}{ep.event}, {ep.steps * ep.time_step:.2f} s")
 
 
@@ -96,18 +98,18 @@ def _draw_trajectories(ax, ep: Episode, mark_every: float) -> None:
     every = max(1, int(round(mark_every / ep.time_step)))
     colours = _human_colours(ep, 0)
     for i in np.flatnonzero(ep.mask):
-        ax.plot(ep.humans[:, i, 0], ep.humans[:, i, 1], "-", color=colours[i], lw=1)
-    ax.plot(ep.robot[:, 0], ep.robot[:, 1], "-", color="gold", lw=2, label="robot")
+        ax.plot(*ep.humans[:, i, HUMAN.pos].T, "-", color=colours[i], lw=1)
+    ax.plot(*ep.robot[:, ROBOT.pos].T, "-", color="gold", lw=2, label="robot")
     for t in range(0, ep.steps + 1, every):
         colours = _human_colours(ep, t)
         for i in np.flatnonzero(ep.mask):
             if ep.static[i] and t > 0:
                 continue
-            ax.add_patch(Circle(ep.humans[t, i, 0:2], ep.humans[t, i, 4], fill=False, color=colours[i], lw=1))
-        ax.add_patch(Circle(ep.robot[t, 0:2], ep.robot[t, 4], fill=True, color="gold", alpha=0.6))
+            ax.add_patch(Circle(ep.humans[t, i, HUMAN.pos], ep.humans[t, i, HUMAN.radius_index], fill=False, color=colours[i], lw=1))
+        ax.add_patch(Circle(ep.robot[t, ROBOT.pos], ep.robot[t, ROBOT.radius_index], fill=True, color="gold", alpha=0.6))
         if ep.heading:
             ax.plot(*ep.heading_line(t), "-", color="black", lw=1)
-        ax.text(ep.robot[t, 0], ep.robot[t, 1], f"{t * ep.time_step:.0f}", fontsize=7, ha="center", va="center")
+        ax.text(*ep.robot[t, ROBOT.pos], f"{t * ep.time_step:.0f}", fontsize=7, ha="center", va="center")
 
 
 def render_png(rollouts: TensorDictBase | Mapping[str, TensorDictBase], path: str, time_step: float | None = None,
@@ -136,8 +138,8 @@ def render_gif(rollout: TensorDictBase, path: str, time_step: float | None = Non
     fig, ax = plt.subplots(figsize=(5, 5))
     _setup_axes(ax, ep, title)
     n = ep.humans.shape[1]
-    humans = [ax.add_patch(Circle((0, 0), ep.humans[0, i, 4], fill=True, alpha=0.7)) for i in range(n)]
-    robot = ax.add_patch(Circle((0, 0), ep.robot[0, 4], color="gold"))
+    humans = [ax.add_patch(Circle((0, 0), ep.humans[0, i, HUMAN.radius_index], fill=True, alpha=0.7)) for i in range(n)]
+    robot = ax.add_patch(Circle((0, 0), ep.robot[0, ROBOT.radius_index], color="gold"))
     (trail,) = ax.plot([], [], "-", color="gold", lw=1.5)
     (pointer,) = ax.plot([], [], "-", color="black", lw=1.5)
     clock = ax.text(0.02, 0.96, "", transform=ax.transAxes, va="top")
@@ -145,11 +147,11 @@ def render_gif(rollout: TensorDictBase, path: str, time_step: float | None = Non
     def frame(t: int):
         colours = _human_colours(ep, t)
         for i, patch in enumerate(humans):
-            patch.set_center(ep.humans[t, i, 0:2])
+            patch.set_center(ep.humans[t, i, HUMAN.pos])
             patch.set_color(colours[i])
             patch.set_visible(bool(ep.mask[i]))
-        robot.set_center(ep.robot[t, 0:2])
-        trail.set_data(ep.robot[: t + 1, 0], ep.robot[: t + 1, 1])
+        robot.set_center(ep.robot[t, ROBOT.pos])
+        trail.set_data(*ep.robot[: t + 1, ROBOT.pos].T)
         if ep.heading:
             pointer.set_data(*ep.heading_line(t))
         clock.set_text(f"t = {t * ep.time_step:.2f} s")

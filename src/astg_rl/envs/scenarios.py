@@ -7,21 +7,19 @@ included). A human that cannot be placed within ``max_tries`` draws makes the wh
 again from the episode's own stream (:func:`sample_world`); a crowd that never fits raises
 :class:`PlacementError`.
 
-Add a scenario with a subclass of :class:`Scenario` and :func:`register_scenario`.
+Add a scenario with a subclass of :class:`Scenario` and :func:`register_scenario` (the table,
+:data:`SCENARIOS`, lives in :mod:`astg_rl.envs.registry`, which the env config reads).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from astg_rl.config import ConfigError
-
-if TYPE_CHECKING:  # the env config validates scenario names against this registry, so no runtime import
-    from astg_rl.envs.config import EnvConfig
+from astg_rl.envs.config import EnvConfig
+from astg_rl.envs.registry import SCENARIOS, register_scenario
 
 
 class PlacementError(RuntimeError):
@@ -305,15 +303,6 @@ class TrainMix(Distributed):
     name = "train_mix"
     default_dynamic = 5
     default_static = 2
-
-
-SCENARIOS: dict[str, Scenario] = {}
-
-
-def register_scenario(cls: type[Scenario]) -> type[Scenario]:
-    """Class decorator (or plain call) adding a scenario to :data:`SCENARIOS` under ``cls.name``."""
-    SCENARIOS[cls.name] = cls()
-    return cls
 
 
 for _cls in (Scenario, SquareCrossing, Distributed, Row3And2, Concave5, TrainMix):

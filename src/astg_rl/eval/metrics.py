@@ -13,6 +13,7 @@ import torch
 from tensordict import TensorDictBase
 
 from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS, EVENT_TIMEOUT
+from astg_rl.envs.state import ROBOT
 
 RECORD_FIELDS = ("episode", "event", "steps", "discomfort_steps", "discounted_return", "min_separation",
                  "path_length", "personal_space_steps", "heading_change", "jerk_sum", "jerk_steps")
@@ -50,10 +51,10 @@ class EpisodeTracker:
         self.ret += reward * self.discount ** step.double()
         self.disc += nxt.get(("info", "discomfort")).squeeze(-1).long()
         self.min_sep = torch.minimum(self.min_sep, nxt.get(("info", "d_min")).squeeze(-1).double())
-        moved = nxt.get(("robot", "state"))[:, 0:2] - td.get(("robot", "state"))[:, 0:2]
+        moved = nxt.get(("robot", "state"))[:, ROBOT.pos] - td.get(("robot", "state"))[:, ROBOT.pos]
         self.path += moved.double().norm(dim=-1)
         self.personal += (nxt.get(("info", "d_min")).squeeze(-1) < self.personal_space).long()
-        v_prev, v_new = td.get(("robot", "state"))[:, 2:4].double(), nxt.get(("robot", "state"))[:, 2:4].double()
+        v_prev, v_new = td.get(("robot", "state"))[:, ROBOT.vel].double(), nxt.get(("robot", "state"))[:, ROBOT.vel].double()
         moving = v_new.norm(dim=-1) > 1e-6
         turning = moving & (self.last_dir.norm(dim=-1) > 0)  # a turn made through a stop still counts
         d = self.last_dir

@@ -8,13 +8,14 @@ every scenario under one seed, so the worlds are identical across methods.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import sys
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterator, Mapping
+from typing import Callable, Iterator
 
 import torch
 from tensordict import TensorDictBase
@@ -22,17 +23,14 @@ from tqdm import tqdm
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from astg_rl.checkpoint import CheckpointError, load_checkpoint
-from astg_rl.config import ConfigError, check_in_unit_interval, check_int_at_least, check_one_of, import_plugins
-from astg_rl.envs.config import EnvConfig, RewardConfig
+from astg_rl.config import ConfigError
+from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
-from astg_rl.io import first_line
 from astg_rl.eval.rollout import evaluate_policy
-from astg_rl.models.factory import make_model, model_config
 from astg_rl.policies.baselines import BASELINES, make_baseline
-from astg_rl.policies.lookahead import PLANNERS, LookaheadActor, to_device
-from astg_rl.run_files import BEST, LAST, run_checkpoint
+from astg_rl.policies.lookahead import LookaheadActor, to_device
+from astg_rl.policies.trained import load_policy
 
 
 @dataclass(frozen=True)
@@ -107,51 +105,20 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu", quer
     (None: as it was trained, ``algorithm.query_env``); a policy acting otherwise than it was trained is
     named "<run> (query_env)" or "<run> (constant velocity)"."""
     p = Path(path)
-    if p.is_dir():
-        ckpt = run_checkpoint(p)
-        if ckpt is None:
-            raise ConfigError(f"run {path!r}: no {BEST} or {LAST} in it")
-    else:
-        ckpt = p
-    state = load_checkpoint(ckpt)
-    if not isinstance(state.get("config"), Mapping) or not isinstance(state.get("model"), Mapping):
-        raise CheckpointError(f"checkpoint {str(ckpt)!r}: no 'config' or 'model' entry; not a trained run's checkpoint")
-    cfg = state["config"]
-    try:  # what acting needs of the config, typed and range-checked
-        base = EnvConfig.from_dict(cfg.get("env"))
-        model_cfg, alg = cfg.get("model"), cfg.get("algorithm")
-        import_plugins(tuple(cfg.get("plugins") or ()))  # the modules that registered its layers or model
-        model_config(model_cfg)
-        if not isinstance(alg, Mapping):
-            raise ConfigError("algorithm: missing section")
-        check_in_unit_interval("algorithm.gamma", alg.get("gamma"), open_low=True)
-        check_one_of("algorithm.planner", alg.get("planner"), PLANNERS, "planner")
-        check_int_at_least("algorithm.top_k", alg.get("top_k"), 1)
-    except ConfigError as err:
-        raise CheckpointError(f"checkpoint {str(ckpt)!r}: its config is not valid ({err})") from None
-    try:  # the weights must fit the network its config describes: fail now, not in a worker
-        make_model(model_cfg, action_count=base.action_count, kinematics=base.robot.kinematics).load_state_dict(state["model"])
-    except (RuntimeError, KeyError, TypeError) as err:
-        raise CheckpointError(f"checkpoint {str(ckpt)!r}: its weights do not fit its model "
-                              f"({first_line(err, 160)})") from None
-    # the planner estimates the reward it was trained on; the suite's env pays (and reports) the SPEC's
-    train_reward = None if alg.get("reward") is None else RewardConfig.from_dict(alg["reward"], "algorithm.reward")
-    trained_query_env = bool(alg.get("query_env", False))  # runs from before the key: constant velocity
+    policy = load_policy(p)
+    trained_query_env = policy.planner.query_env  # runs from before the key: constant velocity
     acts_query_env = trained_query_env if query_env is None else bool(query_env)
-    label = name or (p.name if p.is_dir() else f"{model_cfg['name']}-{p.stem}")  # a file name: no ':' or '/'
+    label = name or (p.name if p.is_dir() else f"{policy.model['name']}-{p.stem}")  # a file name: no ':' or '/'
     if name is None and acts_query_env != trained_query_env:
         label += " (query_env)" if acts_query_env else " (constant velocity)"
 
-    def make(env: CrowdNavEnv) -> LookaheadActor:
-        model = make_model(model_cfg, action_count=env.cfg.action_count, kinematics=env.cfg.robot.kinematics)
-        model.load_state_dict(state["model"])
-        model.to(device)
-        model.eval()
-        return LookaheadActor.for_algorithm(model, env, alg, reward=train_reward, query_env=acts_query_env)
+    def make(env: CrowdNavEnv) -> LookaheadActor:  # the planner estimates the reward it was trained on
+        return policy.actor(env, device=device, query_env=acts_query_env)
 
     spec = ("trained", os.path.abspath(path), label, device, query_env)  # a worker may start in another folder (Ray, SLURM)
-    digest = file_digest(ckpt) + ("|query_env" if acts_query_env else "")  # constant velocity: the keys of old jobs
-    return Method(label, base, "discrete", make, str(ckpt), spec, digest, device, gamma=float(alg["gamma"]))
+    digest = file_digest(policy.checkpoint) + ("|query_env" if acts_query_env else "")  # constant velocity: the keys of old jobs
+    return Method(label, policy.env, "discrete", make, str(policy.checkpoint), spec, digest, device,
+                  gamma=policy.planner.gamma)
 
 
 def check_world(method: Method, base: EnvConfig) -> None:
@@ -352,8 +319,10 @@ def _evaluate_job(args) -> tuple[dict[str, float], float]:
     return _evaluate_one(method_from_spec(spec), base, scenario, episodes, batch, seed, gamma)
 
 
+@functools.lru_cache(maxsize=None)
 def method_from_spec(spec: tuple) -> Method:
-    """The method a :attr:`Method.spec` describes, built anew (in a worker process)."""
+    """The method a :attr:`Method.spec` describes, built once per process (a worker loads, checks and
+    hashes each checkpoint once, whatever the number of its jobs)."""
     kind, *args = spec
     return baseline_method(*args) if kind == "baseline" else trained_method(*args)
 

@@ -34,7 +34,7 @@ from astg_rl.config import (
 from astg_rl.envs.config import RewardConfig
 from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss, TargetLoss
 from astg_rl.learning.imitation import IL_OPTIMIZERS
-from astg_rl.policies.lookahead import PLANNERS
+from astg_rl.policies.lookahead import PlannerConfig
 
 RL_OPTIMIZERS = ("adam", "sgd")  # RL's optimizers (algorithm.rl_optimizer)
 
@@ -81,16 +81,13 @@ class DeepVConfig:
     val_episodes: int
 
     def validate(self) -> None:
-        check_one_of("algorithm.planner", self.planner, PLANNERS, "planner")
-        check_in_unit_interval("algorithm.gamma", self.gamma, open_low=True)
+        self.planner_config  # gamma, planner, top_k and the training reward, as a checkpoint's are checked
         check_positive("algorithm.il_lr", self.il_lr)
         check_one_of("algorithm.il_optimizer", self.il_optimizer, IL_OPTIMIZERS, "optimizer")
         check_in_unit_interval("algorithm.il_momentum", self.il_momentum)
         check_positive("algorithm.lr", self.lr)
         check_one_of("algorithm.rl_optimizer", self.rl_optimizer, RL_OPTIMIZERS, "optimizer")
         check_in_unit_interval("algorithm.rl_momentum", self.rl_momentum)
-        if self.reward is not None:
-            RewardConfig.from_dict(self.reward, "algorithm.reward")
         if self.min_target_copies is not None:
             check_int_at_least("algorithm.min_target_copies", self.min_target_copies, 1)
         check_int_at_least("algorithm.sim_experience", self.sim_experience, 0)
@@ -114,9 +111,15 @@ class DeepVConfig:
     q_network = False  # whether the algorithm learns Q(s, a) (an "action_value" head) rather than V(s)
 
     @property
+    def planner_config(self) -> PlannerConfig:
+        """How the run's actor acts (γ, planner, top-k, query_env, the training reward), as a checkpoint of
+        it will (:func:`astg_rl.policies.trained.load_policy`)."""
+        return PlannerConfig.from_algorithm(self)
+
+    @property
     def train_reward(self) -> RewardConfig | None:
         """The reward the run trains on (None: the env's); evaluation always uses the env's."""
-        return None if self.reward is None else RewardConfig.from_dict(self.reward, "algorithm.reward")
+        return self.planner_config.reward
 
     @property
     def target_period(self) -> int:

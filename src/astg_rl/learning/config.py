@@ -8,6 +8,7 @@ every other key is checked here. An unknown key or a bad value raises ConfigErro
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from typing import Any, Mapping
 
@@ -18,6 +19,7 @@ from astg_rl.config import (
     defaults_from_yaml, import_plugins,
 )
 from astg_rl.envs.config import EnvConfig
+from astg_rl.envs.crowd_nav import observation_bytes
 from astg_rl.envs.scenarios import SCENARIOS
 from astg_rl.learning.algorithms import DeepVConfig, algorithm_config
 from astg_rl.models.factory import model_config
@@ -161,8 +163,8 @@ def check_memory(cfg: TrainConfig, available: int | None = None) -> None:
     """Refuses, naming the key, a run whose replay buffer, collection round or lookahead would need
     more than half the machine's memory (``available`` bytes; default: its physical memory) — values that
     pass every range check and then exhaust memory hours in (issue #19 item 7). The estimates are
-    lower bounds: float32 entries of one transition (s and s'), one round of env_batch × max_steps
-    steps, and the lookahead's [worlds, actions, humans] tensors."""
+    lower bounds: the entries of one transition (s and s', an observation sized by the env's spec), one
+    round of env_batch × max_steps steps, and the lookahead's [worlds, actions, humans] tensors."""
     import os
 
     if cfg.seed > MAX_SEED:
@@ -175,7 +177,7 @@ def check_memory(cfg: TrainConfig, available: int | None = None) -> None:
     worlds = max(cfg.env_batch, cfg.eval.batch)
 
     def needs(history: int) -> dict[str, tuple[float, str]]:  # key to blame -> (bytes, what)
-        observation = 4 * (9 + humans * 5 * (1 + history) + 2) + 2 * humans  # robot, humans, window, flags
+        observation = observation_bytes(dataclasses.replace(env, history=history))  # from the env's spec
         transition = 2 * observation + 16 + 4 * target  # s, s', action, reward, done, cached target
         return {
             "algorithm.buffer_size": (cfg.algorithm.buffer_size * transition,

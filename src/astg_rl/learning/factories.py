@@ -31,7 +31,8 @@ def make_value_net(cfg: TrainConfig):
 def make_actor(cfg: TrainConfig, model, env: CrowdNavEnv) -> LookaheadActor:
     """The exploring lookahead actor, seeded by the run's seed; its reward estimate is the training
     reward (``env`` is a training env)."""
-    return LookaheadActor.for_algorithm(model, env, cfg.algorithm, epsilon=cfg.algorithm.epsilon_start, seed=cfg.seed)
+    return LookaheadActor.for_planner(model, env, cfg.algorithm.planner_config, epsilon=cfg.algorithm.epsilon_start,
+                                      seed=cfg.seed)
 
 
 def make_loss(cfg: TrainConfig, model):

@@ -20,6 +20,7 @@ from astg_rl.checkpoint import NonFiniteError
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS, nearest_action
+from astg_rl.envs.state import ROBOT
 from astg_rl.learning.losses import DEMONSTRATION, VALUE_TARGET
 from astg_rl.policies.baselines import make_baseline
 from astg_rl.tdutils import module_device
@@ -70,7 +71,7 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
             stepped = env.step(policy(td))
             step = stepped.select(*OBSERVATION_KEYS, ("info", "episode"), ("next", "done"), ("next", "info", "event"),
                                   *followed).clone()
-            moved = stepped.get(("next", "robot", "state"))[..., 2:4]  # the velocity the robot moved with
+            moved = stepped.get(("next", "robot", "state"))[..., ROBOT.vel]  # the velocity the robot moved with
             step.set("action", nearest_action(td.get(("robot", "state")), moved, env.actions, env.params.kinematics))
             steps.append(step)
             finished |= stepped.get(("next", "done")).squeeze(-1)

@@ -20,6 +20,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from astg_rl.envs.dynamics import StepParams, robot_next_state, step_outcome
+from astg_rl.envs.state import HUMAN, ROBOT
 
 HUMAN_KEYS = ("state", "history", "mask", "static")  # the ("humans", ·) entries of an observation
 
@@ -54,9 +55,9 @@ class SimulatedExperience:
         nxt = batch.get("next")
         humans_next = nxt.get(("humans", "state"))
         step_next = nxt.get("step_count").unsqueeze(1)  # [N, 1, 1]
-        out = step_outcome(self.params, robot[..., 0:2], robot_next[..., 0:2], robot[..., 5:7],
-                           humans[..., 0:2].unsqueeze(1), humans_next[..., 0:2].unsqueeze(1),
-                           humans[..., 4].unsqueeze(1), batch.get(("humans", "mask")).unsqueeze(1), step_next)
+        out = step_outcome(self.params, robot[..., ROBOT.pos], robot_next[..., ROBOT.pos], robot[..., ROBOT.goal],
+                           humans[..., HUMAN.pos].unsqueeze(1), humans_next[..., HUMAN.pos].unsqueeze(1),
+                           humans[..., HUMAN.radius_index].unsqueeze(1), batch.get(("humans", "mask")).unsqueeze(1), step_next)
 
         def repeat(value: torch.Tensor) -> torch.Tensor:  # [N, ...] -> [N·k, ...], each row k times in a row
             return value.unsqueeze(1).expand(n, k, *value.shape[1:]).reshape(n * k, *value.shape[1:])

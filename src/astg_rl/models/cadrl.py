@@ -17,7 +17,8 @@ from astg_rl.config import check_sizes, defaults_from_yaml
 from astg_rl.models.blocks import STATE_VALUE
 from astg_rl.models.common import mlp
 from astg_rl.models.features import (
-    HUMAN_FEATURES, JOINT_STATE_DIM, MASK, ROBOT_FEATURES, SELF_STATE_DIM, RobotCentricFeatures, sarl_self_state,
+    HUMAN_FEATURES, JOINT_STATE_DIM, MASK, ROBOT_FEATURE, ROBOT_FEATURES, SELF_STATE_DIM, RobotCentricFeatures,
+    sarl_self_state,
 )
 
 PAIR_VALUES = ("embeddings", "pair_values")  # [..., N]  V(self, human i); +inf where masked
@@ -39,7 +40,7 @@ class PairValues(TensorDictModuleBase):
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         own = sarl_self_state(td.get(ROBOT_FEATURES))
         humans, mask = td.get(HUMAN_FEATURES), td.get(MASK)
-        r = td.get(ROBOT_FEATURES)[..., 4:5].unsqueeze(-2)  # [..., 1, 1] the robot's radius
+        r = td.get(ROBOT_FEATURES)[..., ROBOT_FEATURE.radius].unsqueeze(-2)  # [..., 1, 1] the robot's radius
         far = torch.tensor([FREE_ROAD_M, 0.0, 0.0, 0.0, 0.0, FREE_ROAD_M, 0.0], dtype=humans.dtype, device=humans.device)
         alone = far + torch.cat([torch.zeros_like(r).expand(*r.shape[:-1], 4), r, torch.zeros_like(r), 2 * r], dim=-1)
         humans = torch.cat([humans, alone], dim=-2)  # the free-road entry, used only without real humans

@@ -18,7 +18,8 @@ from astg_rl.config import ConfigError, check_int_at_least, check_positive, chec
 from astg_rl.models.blocks import CROWD, SocialAttention, ValueHead
 from astg_rl.models.common import mlp
 from astg_rl.models.features import (
-    HUMAN_FEATURES, JOINT_STATE_DIM, MASK, ROBOT_FEATURES, SELF_STATE_DIM, RobotCentricFeatures, sarl_self_state,
+    HUMAN_FEATURE, HUMAN_FEATURES, JOINT_STATE_DIM, MASK, ROBOT_FEATURES, SELF_STATE_DIM, RobotCentricFeatures,
+    sarl_self_state,
 )
 
 SELF_STATE = ("features", "self")  # [..., 6]  d_g, v_pref, θ', r, vx', vy'
@@ -44,11 +45,11 @@ class OccupancyMaps(TensorDictModuleBase):
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         humans, mask = td.get(HUMAN_FEATURES), td.get(MASK)
         n = humans.shape[-2]
-        speed = humans[..., 2:4].norm(dim=-1, keepdim=True)  # [..., N, 1]: the centre human's heading
+        speed = humans[..., HUMAN_FEATURE.vel].norm(dim=-1, keepdim=True)  # [..., N, 1]: the centre human's heading
         moving = speed > 1e-6  # a still human (±0 velocity) keeps the robot frame's axes
-        cos = torch.where(moving, humans[..., 2:3] / speed.clamp_min(1e-6), torch.ones_like(speed))
-        sin = torch.where(moving, humans[..., 3:4] / speed.clamp_min(1e-6), torch.zeros_like(speed))
-        rel = humans[..., None, :, 0:2] - humans[..., :, None, 0:2]  # [..., centre N, other N, 2]
+        cos = torch.where(moving, humans[..., HUMAN_FEATURE.vx] / speed.clamp_min(1e-6), torch.ones_like(speed))
+        sin = torch.where(moving, humans[..., HUMAN_FEATURE.vy] / speed.clamp_min(1e-6), torch.zeros_like(speed))
+        rel = humans[..., None, :, HUMAN_FEATURE.pos] - humans[..., :, None, HUMAN_FEATURE.pos]  # [..., centre N, other N, 2]
         x, y = cos * rel[..., 0] + sin * rel[..., 1], -sin * rel[..., 0] + cos * rel[..., 1]
         ix = torch.floor(x / self.cell_size + self.cells / 2)
         iy = torch.floor(y / self.cell_size + self.cells / 2)

@@ -18,7 +18,7 @@ from astg_rl.envs.config import EnvConfig
 from astg_rl.models.blocks import ROBOT_NODE, STATE_VALUE, crowd_graph_nodes
 from astg_rl.models.common import mlp
 from astg_rl.models.features import (
-    FULL_ROBOT_DIM, HUMAN_FEATURES, HUMAN_STATE_DIM, MASK, RobotCentricFeatures, full_robot_state,
+    FULL_ROBOT_DIM, HUMAN_FEATURE, HUMAN_FEATURES, HUMAN_STATE_DIM, MASK, RobotCentricFeatures, full_robot_state,
 )
 from astg_rl.models.layers import check_graph_layer, make_graph_layer
 
@@ -56,7 +56,7 @@ class SocialGraph(TensorDictModuleBase):
         self.layer2 = make_graph_layer(layer, dim, dim, **kwargs)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        humans = td.get(HUMAN_FEATURES)[..., :HUMAN_STATE_DIM]  # px', py', vx', vy', r
+        humans = td.get(HUMAN_FEATURES)[..., HUMAN_FEATURE.state]  # px', py', vx', vy', r
         x, node_mask = crowd_graph_nodes(self.robot(full_robot_state(td.get(("robot", "state")), self.heading)),
                                          self.human(humans), td.get(MASK))
         adj = robot_star_adjacency(node_mask)

@@ -18,6 +18,7 @@ from astg_rl.config import ConfigError
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.dynamics import feasible_unicycle, nearest_action
 from astg_rl.envs.orca import ORCARobotPlanner
+from astg_rl.envs.state import ROBOT
 
 
 class _VelocityPolicy(TensorDictModuleBase):
@@ -58,9 +59,9 @@ class StraightToGoal(_VelocityPolicy):
 
     def velocity(self, td: TensorDictBase) -> torch.Tensor:
         robot = td.get(("robot", "state"))
-        delta = robot[..., 5:7] - robot[..., 0:2]
+        delta = robot[..., ROBOT.goal] - robot[..., ROBOT.pos]
         dist = delta.norm(dim=-1, keepdim=True)
-        speed = torch.minimum(robot[..., 7:8], dist / self.time_step)
+        speed = torch.minimum(robot[..., ROBOT.v_pref], dist / self.time_step)
         return delta / dist.clamp_min(1e-9) * speed
 
 

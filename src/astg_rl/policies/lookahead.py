@@ -13,12 +13,15 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 
+from astg_rl.config import check_in_unit_interval, check_int_at_least, check_one_of
 from astg_rl.envs.config import RewardConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv, SimulatedHumans
 from astg_rl.envs.dynamics import StepParams, lookahead
@@ -34,6 +37,37 @@ def to_device(td: TensorDictBase, device: torch.device) -> TensorDictBase:
     value network's outputs never land in the caller's tensordict)."""
     moved = td.to(device)
     return moved.clone(False) if moved is td else moved
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """How a value network acts (SPEC §2): what a checkpoint says besides its weights and its env.
+
+    ``gamma`` the discount per second at v_pref; ``planner`` one of :data:`PLANNERS`; ``top_k`` the
+    actions SG-DQN refines; ``query_env`` whether the candidates see the simulator's next humans;
+    ``reward`` the reward the lookahead estimates (the training reward, ``algorithm.reward``; None: the
+    env's own).
+    """
+
+    gamma: float
+    planner: str = "value"
+    top_k: int = 10
+    query_env: bool = False
+    reward: RewardConfig | None = None
+
+    @classmethod
+    def from_algorithm(cls, algorithm: Any) -> "PlannerConfig":
+        """The planner of an algorithm section: a config dataclass, or the mapping a checkpoint's config
+        holds (a run from before ``query_env`` or ``reward``: false, None). ConfigError naming
+        ``algorithm.<key>`` for a bad value."""
+        get = algorithm.get if isinstance(algorithm, Mapping) else lambda key, default=None: getattr(algorithm, key, default)
+        check_in_unit_interval("algorithm.gamma", get("gamma"), open_low=True)
+        check_one_of("algorithm.planner", get("planner"), PLANNERS, "planner")
+        check_int_at_least("algorithm.top_k", get("top_k"), 1)
+        reward = get("reward", None)
+        return cls(gamma=float(get("gamma")), planner=get("planner"), top_k=int(get("top_k")),
+                   query_env=bool(get("query_env", False)),
+                   reward=None if reward is None else RewardConfig.from_dict(reward, "algorithm.reward"))
 
 
 class LookaheadActor(TensorDictModuleBase):
@@ -97,14 +131,12 @@ class LookaheadActor(TensorDictModuleBase):
                    next_humans=SimulatedHumans(env.cfg) if query_env else None)
 
     @classmethod
-    def for_algorithm(cls, value_net: TensorDictModuleBase, env: CrowdNavEnv, algorithm, **kwargs) -> "LookaheadActor":
-        """:meth:`for_env` with the discount, planner and top-k of an algorithm section (a config
-        dataclass, or the mapping a checkpoint's config holds): one place reads them, for the trainer's
-        actor and for a checkpoint's. ``query_env`` is the algorithm's (false for a run from before the
-        key) unless ``kwargs`` sets it."""
-        get = algorithm.get if isinstance(algorithm, Mapping) else lambda key, default=None: getattr(algorithm, key, default)
-        kwargs.setdefault("query_env", bool(get("query_env", False)))
-        return cls.for_env(value_net, env, float(get("gamma")), planner=get("planner"), top_k=int(get("top_k")),
+    def for_planner(cls, value_net: TensorDictModuleBase, env: CrowdNavEnv, planner: "PlannerConfig",
+                    query_env: bool | None = None, **kwargs) -> "LookaheadActor":
+        """:meth:`for_env` with everything a :class:`PlannerConfig` says (the one place it is read, for
+        the trainer's actor and a checkpoint's); ``query_env`` None: the planner's."""
+        return cls.for_env(value_net, env, planner.gamma, planner=planner.planner, top_k=planner.top_k,
+                           reward=planner.reward, query_env=planner.query_env if query_env is None else query_env,
                            **kwargs)
 
     @property

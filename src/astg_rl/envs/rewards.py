@@ -1,0 +1,87 @@
+"""The reward registry: a reward is a function of what one step did (SPEC §1.4).
+
+``env.reward.kind`` names an entry of :data:`REWARDS`. A reward reads the step's events
+(:class:`StepEvents`) and the numbers of :class:`RewardParams` (the env's
+:class:`~astg_rl.envs.dynamics.StepParams`), and returns the reward [*L, 1]; the simulator's step and
+the lookahead both call it through :func:`~astg_rl.envs.dynamics.step_outcome`, so they never
+disagree. ``env.reward.progress`` is added to whichever reward is chosen. A new reward is one
+decorated function::
+
+    @register_reward("my_reward")
+    def my_reward(p: RewardParams, ev: StepEvents) -> torch.Tensor:
+        return torch.where(ev.success, p.reward_success, 0.0 * ev.d_min)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import torch
+
+__all__ = ["REWARDS", "RewardParams", "StepEvents", "crowdnav_reward", "register_reward", "sgd3qn_reward"]
+
+
+class RewardParams(Protocol):
+    """The numbers a reward may read (every :class:`~astg_rl.envs.dynamics.StepParams` has them)."""
+
+    time_step: float
+    discomfort_dist: float
+    reward_success: float
+    reward_collision: float
+    reward_timeout: float
+    discomfort_scale: float
+
+
+@dataclass(frozen=True)
+class StepEvents:
+    """What one step did, over any leading dims ``*L``: ``gap`` [*L, N] the body gap to each human
+    over the step (+inf where there is none), ``d_min`` [*L, 1] the smallest; ``success``,
+    ``collision``, ``timeout``, ``discomfort`` [*L, 1] bool, exclusive (timeout first, then collision,
+    goal, discomfort)."""
+
+    gap: torch.Tensor
+    d_min: torch.Tensor
+    success: torch.Tensor
+    collision: torch.Tensor
+    timeout: torch.Tensor
+    discomfort: torch.Tensor
+
+
+Reward = Callable[[RewardParams, StepEvents], torch.Tensor]
+REWARDS: dict[str, Reward] = {}
+
+
+def register_reward(name: str) -> Callable[[Reward], Reward]:
+    """Registers a reward under ``name`` (``env.reward.kind: name``); a name is taken once."""
+
+    def add(reward: Reward) -> Reward:
+        if name in REWARDS:
+            raise ValueError(f"reward {name!r} is already registered")
+        REWARDS[name] = reward
+        return reward
+
+    return add
+
+
+@register_reward("crowdnav")
+def crowdnav_reward(p: RewardParams, ev: StepEvents) -> torch.Tensor:
+    """SPEC §1.4 (CrowdNav's): ``success`` at the goal, ``collision`` on a collision, ``timeout`` on a
+    timeout, (d_min − discomfort_dist)·discomfort_scale·Δt on a discomfort step, else 0."""
+    reward = torch.where(ev.discomfort, (ev.d_min - p.discomfort_dist) * p.discomfort_scale * p.time_step,
+                         torch.zeros_like(ev.d_min))
+    reward = torch.where(ev.success, torch.full_like(reward, p.reward_success), reward)
+    reward = torch.where(ev.collision, torch.full_like(reward, p.reward_collision), reward)
+    return torch.where(ev.timeout, torch.full_like(reward, p.reward_timeout), reward)
+
+
+@register_reward("sgd3qn")
+def sgd3qn_reward(p: RewardParams, ev: StepEvents) -> torch.Tensor:
+    """SG-D3QN's dense reward (its ``crowd_sim.py``): on every step the sum over the humans closer than
+    discomfort_dist of (gap − discomfort_dist)·discomfort_scale (no Δt), plus ``success`` or
+    ``collision`` on those events (``timeout`` on a timeout)."""
+    close = torch.where(ev.gap < p.discomfort_dist, ev.gap - p.discomfort_dist, torch.zeros_like(ev.gap))
+    reward = close.sum(dim=-1, keepdim=True).expand_as(ev.d_min) * p.discomfort_scale
+    zero = torch.zeros_like(reward)
+    reward = reward + torch.where(ev.success, p.reward_success, zero) + torch.where(ev.collision, p.reward_collision, zero)
+    return reward + torch.where(ev.timeout, p.reward_timeout, zero)
