@@ -121,3 +121,14 @@ def test_a_dataclass_takes_its_defaults_from_its_yaml_and_refuses_a_gap(tmp_path
         @defaults_from_yaml("more.yaml")
         class More:
             size: int
+
+
+def test_each_key_added_later_holds_the_default_of_today():
+    """KEYS_ADDED (one table, read by resume, sweeps and the suite's job keys) says which value runs had
+    before each key existed; that is today's default of the key, or an old config would change meaning."""
+    from astg_rl.learning.config import leaves, train_config, typed_mapping
+    from astg_rl.run_files import KEYS_ADDED
+
+    data = {"env": {}, "model": {"name": "astg"}, "algorithm": {"name": "deep_v"}}
+    today = leaves(plain(typed_mapping(data, train_config(data))))
+    assert {key: today[key] for key in KEYS_ADDED} == KEYS_ADDED

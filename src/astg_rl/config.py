@@ -2,8 +2,9 @@
 
 A config section is a dataclass that declares its fields' types; the shipped ones take every default
 (and its one-line comment) from their YAML under ``configs/`` with :func:`defaults_from_yaml`, so a
-value has one home. A section is built from a (nested) mapping with :func:`build_dataclass`, which
-rejects unknown keys and values of the wrong type, naming ``section.key``. Range checks live in each dataclass's ``validate`` and use
+value has one home. A section is built from a (nested) mapping or DictConfig with :func:`typed`:
+OmegaConf's structured merge and ``to_object`` type it, unknown keys and values of the wrong type are
+refused in one line naming ``section.key``. Range checks live in each dataclass's ``validate`` and use
 the small ``check_*`` helpers below, so every message has the same shape::
 
     env.robot.radius: must be a positive number, got -0.3
@@ -18,6 +19,7 @@ import importlib
 import importlib.util
 import math
 import os
+import re
 import sys
 import types
 import typing
@@ -146,82 +148,105 @@ def _type_name(tp: Any) -> str:
         return f"a list of {len(args)} values"
     if typing.get_origin(tp) is dict:
         return "a mapping"
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        return " or ".join(_type_name(option) for option in typing.get_args(tp))
     return getattr(tp, "__name__", str(tp).replace("typing.", ""))
 
 
-def _coerce(key: str, value: Any, tp: Any) -> Any:
-    """``value`` checked against the annotation ``tp`` (int, float, bool, str, dict, tuple[...],
-    ``X | None``); ints become floats where a float is asked for, lists become tuples where a tuple is."""
-    origin = typing.get_origin(tp)
-    if origin in (typing.Union, types.UnionType):
-        options = typing.get_args(tp)
-        if value is None and type(None) in options:
-            return None
-        for option in options:
-            if option is type(None):
-                continue
-            try:
-                return _coerce(key, value, option)
-            except ConfigError:
-                pass
-        raise ConfigError(f"{key}: must be {' or '.join(_type_name(o) for o in options)}, got {value!r}")
-    if origin is tuple:
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key}: must be {_type_name(tp)}, got {value!r}")
-        args = typing.get_args(tp)
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(key, v, args[0]) for v in value)
-        if len(args) != len(value):
-            raise ConfigError(f"{key}: must be {_type_name(tp)}, got {value!r}")
-        return tuple(_coerce(key, v, a) for v, a in zip(value, args))
-    if tp is Any:
-        return value
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{key}: must be true or false, got {value!r}")
-        return value
-    if tp is int:
-        if not is_int(value):
-            raise ConfigError(f"{key}: must be an integer, got {value!r}")
-        return value
-    if tp is float:
-        if not is_number(value):
-            raise ConfigError(f"{key}: must be a number, got {value!r}")
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{key}: must be a string, got {value!r}")
-        return value
-    if tp is dict or origin is dict:
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"{key}: must be a mapping, got {value!r}")
-        return dict(value)
-    return value
+def _annotation(cls: type, path: list[str]) -> Any:
+    """The annotation of the field at ``path`` (names, list indices left out) below dataclass ``cls``."""
+    tp: Any = cls
+    for name in path:
+        tp = _dataclass_of(tp)
+        if tp is None:
+            return Any
+        tp = typing.get_type_hints(tp).get(name, Any)
+    return tp
 
 
-def build_dataclass(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
-    """Instantiates dataclass ``cls`` from ``data``, recursing into nested dataclass fields.
+def _dataclass_of(tp: Any) -> type | None:
+    """The dataclass an annotation names (``X`` or ``X | None``), or None."""
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        tp = next((t for t in typing.get_args(tp) if t is not type(None)), None)
+    return tp if isinstance(tp, type) and dataclasses.is_dataclass(tp) else None
 
-    An unknown key, or a value that does not match the field's annotation, raises
-    :class:`ConfigError` naming ``prefix.key``. Lists become tuples where the field is a tuple, ints
-    become floats where it is a float. Range checks are the dataclass's own ``validate``.
-    """
+
+def _check_structure(cls: type, data: Any, prefix: str) -> None:
+    """Every key of ``data`` is a field of ``cls``, and a nested section is a mapping: ConfigError naming
+    ``prefix.key`` (with the known keys) otherwise. The values' types are OmegaConf's to check."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"{prefix or 'config'}: expected a mapping, got {type(data).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    hints = typing.get_type_hints(cls)
+    fields = {f.name for f in dataclasses.fields(cls)}
     dotted = (lambda name: f"{prefix}.{name}") if prefix else (lambda name: str(name))
     unknown = [k for k in data if k not in fields]
     if unknown:
         raise ConfigError(f"{dotted(unknown[0])}: unknown key; known keys: {sorted(fields)}")
-    kwargs = {}
+    hints = typing.get_type_hints(cls)
     for name, value in data.items():
-        tp = hints[name]
-        if dataclasses.is_dataclass(tp):
-            kwargs[name] = value if isinstance(value, tp) else build_dataclass(tp, value, dotted(name))
-        else:
-            kwargs[name] = _coerce(dotted(name), value, tp)
-    return cls(**kwargs)
+        nested = _dataclass_of(hints[name])
+        if nested is not None and not (value is None and nested is not hints[name]) and not isinstance(value, nested):
+            _check_structure(nested, value, dotted(name))
+        elif not _scalar_fits(value, hints[name]):  # OmegaConf would read "yes" as true, "3" as 3
+            raise ConfigError(f"{dotted(name)}: must be {_type_name(hints[name])}, got {value!r}")
+
+
+SCALARS = {bool: (bool,), int: (int,), float: (int, float), str: (str,)}
+
+
+def _scalar_fits(value: Any, tp: Any) -> bool:
+    """Whether ``value`` has the Python type a scalar annotation (``X`` or ``X | None``) asks for; other
+    annotations are OmegaConf's to check. A bool is no number here."""
+    options = typing.get_args(tp) if typing.get_origin(tp) in (typing.Union, types.UnionType) else (tp,)
+    if value is None and type(None) in options:
+        return True
+    scalars = [o for o in options if o in SCALARS]
+    if not scalars or len(scalars) < len([o for o in options if o is not type(None)]):
+        return True
+    return any(isinstance(value, SCALARS[o]) and not (isinstance(value, bool) and o is not bool) for o in scalars)
+
+
+def _declared(value: Any, tp: Any) -> Any:
+    """``value`` in the form its annotation declares: a list becomes a tuple where a tuple is declared
+    (element-wise, recursively), an int a float where a float is; nested dataclasses field by field."""
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        if value is None:
+            return None
+        options = [t for t in typing.get_args(tp) if t is not type(None)]
+        tp, origin = options[0], typing.get_origin(options[0])
+    if origin is tuple and isinstance(value, (list, tuple)):
+        args = typing.get_args(tp)
+        each = [args[0]] * len(value) if len(args) == 2 and args[1] is Ellipsis else list(args)
+        return tuple(_declared(v, a) for v, a in zip(value, each)) if len(each) == len(value) else tuple(value)
+    if tp is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        hints = typing.get_type_hints(type(value))
+        for f in dataclasses.fields(value):
+            object.__setattr__(value, f.name, _declared(getattr(value, f.name), hints[f.name]))
+    return value
+
+
+def typed(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
+    """``data`` (a mapping or a DictConfig) as dataclass ``cls``, its defaults under the keys ``data``
+    lacks: the keys checked here (:func:`_check_structure`), each value's type by OmegaConf's structured
+    merge, the instance made by ``OmegaConf.to_object`` (so the dataclass's own range checks, run when it
+    is made, see typed values) and its tuples made tuples again. ConfigError in one line naming
+    ``prefix.key``: ``env.robot.radius: must be a number, got 'abc'``."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    _check_structure(cls, data, prefix)
+    try:
+        made = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), data))
+    except OmegaConfBaseException as err:
+        path = [part for part in re.split(r"\.|\[\d+\]", err.full_key or "") if part]
+        value: Any = data
+        for part in path:  # the whole value the user gave (a list, not its bad element)
+            value = value.get(part) if isinstance(value, Mapping) else value
+        where = ".".join([*([prefix] if prefix else []), *path]) or prefix or "config"
+        raise ConfigError(f"{where}: must be {_type_name(_annotation(cls, path))}, got {value!r}") from None
+    return _declared(made, cls)
 
 
 def defaults_from_yaml(config_file: str, *section: str, merge_defaults: bool = True, ignore: tuple[str, ...] = ()):
@@ -259,7 +284,7 @@ def defaults_from_yaml(config_file: str, *section: str, merge_defaults: bool = T
         annotations = {n: inherited[n].type for n in unset if n not in own}
         cls.__annotations__ = {**annotations, **own}  # inherited fields keep their place, with new defaults
         for name in unset:
-            value = _coerce(f"{where}.{name}", data[name], hints[name])
+            value = _declared(data[name], hints[name])
             if isinstance(value, (dict, list)):
                 setattr(cls, name, dataclasses.field(default_factory=lambda v=value: _copy(v)))
             else:
@@ -276,31 +301,6 @@ def _copy(value: Any) -> Any:
 
 
 # -------------------------------------------------------------------- mappings and YAML
-def deep_update(target: dict[str, Any], source: Mapping[str, Any]) -> dict[str, Any]:
-    """Merges ``source`` into ``target`` in place, recursing into nested mappings; returns target."""
-    for key, value in source.items():
-        if isinstance(value, Mapping) and isinstance(target.get(key), dict):
-            deep_update(target[key], value)
-        else:
-            target[key] = value
-    return target
-
-
-def nest_dotted(overrides: Mapping[str, Any], prefix: str) -> dict[str, Any]:
-    """{"robot.radius": 0.4, "n_dynamic": 10} -> {"robot": {"radius": 0.4}, "n_dynamic": 10}."""
-    nested: dict[str, Any] = {}
-    for dotted, value in overrides.items():
-        node = nested
-        *parents, leaf = dotted.split(".")
-        for part in parents:
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise ConfigError(f"{prefix}.{dotted}: {part!r} is both a key and a group of keys")
-            node = child
-        node[leaf] = value
-    return nested
-
-
 def read_yaml(path: Path, what: str = "config", _including: tuple[Path, ...] = ()) -> dict[str, Any]:
     """Reads one YAML mapping, merging the files of its ``defaults`` list (same folder) under it;
     ConfigError naming the file when it is not readable YAML, not a mapping, or includes itself."""
@@ -325,8 +325,30 @@ def read_yaml(path: Path, what: str = "config", _including: tuple[Path, ...] = (
     for base in defaults:
         if base == "_self_":
             continue
-        deep_update(merged, read_yaml(path.parent / f"{base}.yaml", what, (*_including, path.resolve())))
-    return deep_update(merged, data)
+        merged = merge(merged, read_yaml(path.parent / f"{base}.yaml", what, (*_including, path.resolve())))
+    return merge(merged, data)
+
+
+def merge(*mappings: Mapping[str, Any]) -> dict[str, Any]:
+    """The mappings merged left to right, nested sections key by key (OmegaConf's merge), as a plain dict."""
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(OmegaConf.merge(*(OmegaConf.create(dict(m)) for m in mappings)))
+
+
+def with_dotted(data: Mapping[str, Any], overrides: Mapping[str, Any], prefix: str) -> dict[str, Any]:
+    """``data`` with dotted-key overrides set ({"robot.radius": 0.4, "n_dynamic": 10}, OmegaConf's
+    ``update``); ConfigError naming ``prefix.key`` where a key runs through a value."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    node = OmegaConf.create(dict(data))
+    for key, value in overrides.items():
+        try:
+            OmegaConf.update(node, key, value, merge=True)
+        except (OmegaConfBaseException, ValueError, AttributeError, TypeError) as err:
+            raise ConfigError(f"{prefix}.{key}: cannot be set here ({first_line(err)})") from None
+    return OmegaConf.to_container(node)
 
 
 def shipped_names(group: str) -> list[str]:
@@ -340,8 +362,24 @@ def load_group_yaml(group: str, name_or_path: str) -> dict[str, Any]:
     if path.suffix not in (".yaml", ".yml"):
         if name_or_path not in shipped_names(group):
             raise ConfigError(f"{group}: unknown {group} config {name_or_path!r}; known: {shipped_names(group)}")
-        path = CONFIG_DIR / group / f"{name_or_path}.yaml"
+        return compose_group(group, name_or_path)
     return read_yaml(path, f"{group} config")
+
+
+def compose_group(group: str, name: str) -> dict[str, Any]:
+    """The shipped ``configs/<group>/<name>.yaml`` composed by Hydra (its defaults list merged), as a
+    plain mapping: what ``<group>=<name>`` gives ``astg-train``."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    def composed() -> dict[str, Any]:
+        return OmegaConf.to_container(compose(config_name=f"{group}/{name}")[group], resolve=True)
+
+    if GlobalHydra.instance().is_initialized():  # inside a Hydra app or a test's compose: its search path
+        return composed()
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        return composed()
 
 
 def import_plugins(modules: tuple[str, ...]) -> None:

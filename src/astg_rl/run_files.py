@@ -24,6 +24,21 @@ VAL_PREFIX = "eval/val_"  # log keys of a validation's metrics (eval/val_success
 TEST_PREFIX = "eval/test_"  # log keys of the final test's metrics
 
 
+# Keys added after runs, checkpoints and evaluation jobs were written, with the value every one of them
+# had before the key existed (today's default): an old config.yaml without one resumes as it was trained
+# (learning.config.defaulted_keys), a sweep matches it (learning.run_folder.sweep_job_resume), and an
+# evaluation job's key leaves the env ones out at that value (eval.suite.env_key), so stored jobs stay valid.
+KEYS_ADDED: dict[str, object] = {
+    "env.reward.kind": "crowdnav", "env.reward.progress": 0.0, "env.robot.visible": False,
+    "env.human.policy": "orca", "env.placement.square_width": 10.0, "env.human.randomize_attributes": False,
+    "env.human.v_pref_range": [0.5, 1.5], "env.human.radius_range": [0.3, 0.5], "env.robot.kinematics": "holonomic",
+    "env.robot.rotation_constraint": 1.0471975511965976,
+    "algorithm.reward": None, "algorithm.rl_optimizer": "adam", "algorithm.rl_momentum": 0.9,
+    "algorithm.min_target_copies": None, "algorithm.sim_experience": 0, "algorithm.keep_demonstrations": False,
+    "algorithm.query_env": False, "plugins": [], "collector.ray_address": None, "keep_last": True,
+}
+
+
 def is_better(metrics: Mapping[str, float], best: Mapping[str, float] | None) -> bool:
     """Whether a validation beats the best so far (SPEC §2: success first, then the discounted
     return; the first of equals is kept)."""

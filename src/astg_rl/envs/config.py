@@ -8,7 +8,6 @@ mechanics (typed building, YAML with ``defaults:``, dotted overrides) live in :m
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -16,16 +15,16 @@ from typing import Any, Mapping
 
 from astg_rl.config import (
     ConfigError,
-    build_dataclass,
-    defaults_from_yaml,
     check_int_at_least,
     check_non_negative,
     check_positive,
-    deep_update,
+    defaults_from_yaml,
     is_number,
     load_group_yaml,
-    nest_dotted,
+    merge,
     shipped_names,
+    typed,
+    with_dotted,
 )
 from astg_rl.envs.rewards import REWARDS
 from astg_rl.envs.registry import SCENARIOS
@@ -112,7 +111,7 @@ class RewardConfig:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], prefix: str) -> "RewardConfig":
         """A validated reward from a mapping (keys not given take the crowdnav defaults)."""
-        reward = build_dataclass(cls, data, prefix=prefix)
+        reward = typed(cls, data, prefix=prefix)
         reward.validate(prefix)
         return reward
 
@@ -186,14 +185,14 @@ class EnvConfig:
         return tuple(self.robot.goal) if self.robot.goal is not None else (0.0, self.circle_radius)
 
     # ---------------------------------------------------------------- building
+    def __post_init__(self) -> None:  # every EnvConfig is checked once, when it is made
+        self.validate()
+
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None = None, **overrides: Any) -> "EnvConfig":
-        """Builds a validated config from a nested mapping (e.g. parsed YAML) plus overrides."""
-        merged = copy.deepcopy(dict(data or {}))
-        deep_update(merged, overrides)  # robot={"radius": 0.4} keeps the other robot keys
-        cfg = build_dataclass(cls, merged, prefix="env")
-        cfg.validate()
-        return cfg
+        """A checked config from a nested mapping or DictConfig (e.g. parsed YAML) plus overrides, which
+        merge key by key (robot={"radius": 0.4} keeps the other robot keys)."""
+        return typed(cls, merge(data or {}, overrides) if overrides else data or {}, prefix="env")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -279,6 +278,4 @@ def load_env_config(name_or_path: str = "default", overrides: Mapping[str, Any] 
 
     ``overrides`` maps dotted keys to values, e.g. ``{"n_dynamic": 10, "robot.radius": 0.4}``.
     """
-    data = load_group_yaml("env", name_or_path)
-    deep_update(data, nest_dotted(overrides or {}, "env"))
-    return EnvConfig.from_dict(data)
+    return EnvConfig.from_dict(with_dotted(load_group_yaml("env", name_or_path), overrides or {}, "env"))

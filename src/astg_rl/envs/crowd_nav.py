@@ -26,6 +26,7 @@ worlds reset: each reset world takes the next index of the current phase's count
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Mapping, Sequence
 
@@ -67,9 +68,11 @@ PLACEMENT_CHECK_EPISODES = 20  # episodes per phase sampled at construction
 
 
 def make_env_config(cfg: EnvConfig | Mapping[str, Any] | None = None, **overrides: Any) -> EnvConfig:
-    """An :class:`EnvConfig` from a config, a mapping or nothing, with keyword overrides."""
+    """An :class:`EnvConfig` from a config, a mapping or nothing, with keyword overrides. A config
+    without overrides is taken as it is (it was checked when it was made), as a copy of its own, since
+    the env's ``set_seed`` sets its seed."""
     if isinstance(cfg, EnvConfig):
-        cfg = cfg.to_dict()
+        return dataclasses.replace(cfg) if not overrides else EnvConfig.from_dict(cfg.to_dict(), **overrides)
     return EnvConfig.from_dict(cfg, **overrides)
 
 

@@ -27,6 +27,7 @@ from astg_rl.config import ConfigError
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
+from astg_rl.run_files import KEYS_ADDED
 from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.policies.baselines import BASELINES, make_baseline
 from astg_rl.policies.lookahead import LookaheadActor, to_device
@@ -279,11 +280,6 @@ def job_key(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: 
             "episodes": episodes, "gamma": gamma, "env": env_key(scenario_config(method, base, scenario, seed))}
 
 
-# env keys added after jobs were stored, with the value every earlier job ran with: left out of a key
-# while they hold it, so those jobs stay valid (the worlds and the metrics are the same)
-ENV_KEYS_ADDED = {("reward", "kind"): "crowdnav", ("reward", "progress"): 0.0, ("robot", "visible"): False,
-                  ("human", "policy"): "orca", ("human", "randomize_attributes"): False,
-                  ("placement", "square_width"): 10.0, ("robot", "kinematics"): "holonomic"}
 # keys that change nothing while another key is off: (section, key) -> (the switch in that section, its
 # value when off)
 ENV_KEYS_INERT = {("human", "v_pref_range"): ("randomize_attributes", False),
@@ -292,14 +288,17 @@ ENV_KEYS_INERT = {("human", "v_pref_range"): ("randomize_attributes", False),
 
 
 def env_key(cfg: EnvConfig) -> dict:
-    """An env config as a job's key: its fields, less :data:`ENV_KEYS_ADDED` at their old value and
-    :data:`ENV_KEYS_INERT` while their switch is off (so jobs stored before those keys stay valid)."""
+    """An env config as a job's key: its fields, less :data:`ENV_KEYS_INERT` while their switch is off and
+    the env keys of :data:`astg_rl.run_files.KEYS_ADDED` at their old value (so jobs stored before those
+    keys stay valid: the worlds and the metrics are the same)."""
     data = dataclasses.asdict(cfg)
     for (section, key), (switch, off) in ENV_KEYS_INERT.items():
         if data[section][switch] == off:
             del data[section][key]
-    for (section, key), old in ENV_KEYS_ADDED.items():
-        if data[section][key] == old:
+    for dotted, old in KEYS_ADDED.items():
+        scope, _, rest = dotted.partition(".")
+        section, _, key = rest.partition(".")
+        if scope == "env" and key and (section, key) not in ENV_KEYS_INERT and data[section][key] == old:
             del data[section][key]
     return data
 

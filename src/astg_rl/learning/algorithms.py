@@ -23,13 +23,13 @@ from torchrl.objectives import LossModule
 
 from astg_rl.config import (
     ConfigError,
-    build_dataclass,
     check_in_unit_interval,
     check_int_at_least,
     check_non_negative,
     check_one_of,
     check_positive,
     defaults_from_yaml,
+    typed,
 )
 from astg_rl.envs.config import RewardConfig
 from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss, TargetLoss
@@ -193,7 +193,7 @@ def algorithm_config(data: Mapping[str, Any]) -> Any:
     name = data.get("name")
     if name not in ALGORITHMS:
         raise ConfigError(f"algorithm.name: unknown algorithm {name!r}; known: {sorted(ALGORITHMS)}")
-    cfg = build_dataclass(ALGORITHMS[name].config, data, prefix="algorithm")
+    cfg = typed(ALGORITHMS[name].config, data, prefix="algorithm")
     cfg.validate()
     return cfg
 

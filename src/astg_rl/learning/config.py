@@ -15,14 +15,15 @@ from typing import Any, Mapping
 from omegaconf import OmegaConf
 
 from astg_rl.config import (
-    ConfigError, build_dataclass, check_device, check_installed, check_int_at_least, check_one_of, check_ray_address,
-    defaults_from_yaml, import_plugins,
+    ConfigError, check_device, check_installed, check_int_at_least, check_one_of, check_ray_address,
+    defaults_from_yaml, import_plugins, typed,
 )
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import observation_bytes
 from astg_rl.envs.scenarios import SCENARIOS
 from astg_rl.learning.algorithms import DeepVConfig, algorithm_config
 from astg_rl.models.factory import model_config
+from astg_rl.run_files import KEYS_ADDED
 
 def _run_dir_resolver(resume: Any, default: str) -> str:
     """``run_dir: ${astg_run_dir:${resume},runs/...}`` in train.yaml: the resumed folder, else a new one."""
@@ -124,7 +125,7 @@ class TrainConfig:
         self.logger.validate()
 
 
-SECTIONS = ("env", "model", "algorithm")  # built by their own registries, not by build_dataclass
+SECTIONS = ("env", "model", "algorithm")  # typed by their own registries, after the plugins are imported
 
 
 def train_config(data: Mapping[str, Any]) -> TrainConfig:
@@ -136,7 +137,7 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
     if missing:
         raise ConfigError(f"{missing[0]}: missing section")
     sections = {key: data.pop(key) for key in SECTIONS}
-    cfg = build_dataclass(TrainConfig, data, prefix="")
+    cfg = typed(TrainConfig, data, prefix="")
     cfg.validate()
     import_plugins(cfg.plugins)  # before the sections are checked: a plugin may register their names
     if not isinstance(sections["env"], Mapping):
@@ -213,18 +214,6 @@ def leaves(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return found
 
 
-# Keys added after runs were written whose default is what every earlier run did: a config.yaml
-# without them resumes as it was trained (the reward and the trainer choices of issue #17).
-DEFAULT_WHEN_ABSENT = frozenset({
-    "env.reward.kind", "env.reward.progress", "algorithm.reward", "algorithm.rl_optimizer",
-    "algorithm.rl_momentum", "algorithm.min_target_copies", "algorithm.sim_experience",
-    "algorithm.keep_demonstrations", "plugins", "collector.ray_address", "keep_last",
-    "env.robot.visible", "env.human.policy", "env.placement.square_width", "env.human.randomize_attributes",
-    "env.human.v_pref_range", "env.human.radius_range", "env.robot.kinematics", "env.robot.rotation_constraint",
-    "algorithm.query_env",
-})
-
-
 def typed_mapping(data: Mapping[str, Any], cfg: TrainConfig) -> dict[str, Any]:
     """``cfg`` (the :func:`train_config` of ``data``) as a nested mapping, every key set: what a run of
     ``data`` runs with, today's defaults filling the keys ``data`` lacks."""
@@ -239,6 +228,6 @@ def defaulted_keys(data: Mapping[str, Any], cfg: TrainConfig) -> list[str]:
     """The keys ``cfg`` (the validated :func:`train_config` of ``data``) holds that ``data`` does not set,
     so that they took today's defaults: [] for a config written by this version, e.g.
     ["algorithm.il_optimizer"] for one written before that key existed. Keys whose default is the
-    behaviour from before they existed (:data:`DEFAULT_WHEN_ABSENT`) are not counted."""
+    behaviour from before they existed (:data:`astg_rl.run_files.KEYS_ADDED`) are not counted."""
     typed = typed_mapping(data, cfg)
-    return sorted(_key_paths(typed) - _key_paths(data) - {"env.seed"} - DEFAULT_WHEN_ABSENT)  # env.seed: the run's
+    return sorted(_key_paths(typed) - _key_paths(data) - {"env.seed"} - set(KEYS_ADDED))  # env.seed: the run's

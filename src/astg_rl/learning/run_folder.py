@@ -30,10 +30,12 @@ from astg_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError
 from astg_rl.io import WriteError, atomic_write, ensure_writable, first_line
 from astg_rl.learning.config import (
-    DEFAULT_WHEN_ABSENT, TrainConfig, defaulted_keys, leaves, train_config, typed_mapping,
+    TrainConfig, defaulted_keys, leaves, train_config,
 )
 
-from astg_rl.run_files import BEST, COMMAND, CONFIG, LAST, LOCK, PROVENANCE, RUN_FILES, SUMMARY, is_better
+from astg_rl.run_files import (
+    BEST, COMMAND, CONFIG, KEYS_ADDED, LAST, LOCK, PROVENANCE, RUN_FILES, SUMMARY, is_better,
+)
 
 
 @contextmanager
@@ -217,19 +219,16 @@ def sweep_job_resume(raw: Mapping[str, Any], run_dir: Path) -> str | None:
     yet), or the folder to resume when it holds the job's own run (its config.yaml equals the job's
     config but for :data:`NOT_THE_RUN`): a requeued SLURM job, or a sweep run again into its folder,
     continues it (a finished one has nothing to do). A folder of another config is refused (ConfigError).
-    A key newer than the folder's run (:data:`DEFAULT_WHEN_ABSENT`) counts at the value the run has
+    A key newer than the folder's run (:data:`astg_rl.run_files.KEYS_ADDED`) counts at the value the run had
     without it, its default."""
     if not (run_dir / CONFIG).exists():
         return None
     saved = read_config(run_dir)
     theirs, ours = leaves(saved), leaves(raw)
-    runs_with = leaves(typed_mapping(saved, train_config(saved)))  # absent keys at the value the run takes
+    train_config(saved)  # the folder's config must be one a run can take
 
-    def theirs_at(key: str) -> Any:
-        if key in theirs or key not in DEFAULT_WHEN_ABSENT:
-            return theirs.get(key)
-        value = runs_with.get(key)
-        return list(value) if isinstance(value, tuple) else value
+    def theirs_at(key: str) -> Any:  # a key newer than the run: the value the run had
+        return theirs[key] if key in theirs or key not in KEYS_ADDED else KEYS_ADDED[key]
 
     differ = sorted(key for key in set(theirs) | set(ours) if key.split(".")[0] not in NOT_THE_RUN
                     and theirs_at(key) != (list(ours[key]) if isinstance(ours.get(key), tuple) else ours.get(key)))

@@ -18,7 +18,7 @@ from typing import Any, Callable, Mapping
 
 from tensordict.nn import TensorDictModuleBase
 
-from astg_rl.config import ConfigError, build_dataclass, load_group_yaml
+from astg_rl.config import ConfigError, load_group_yaml, typed
 from astg_rl.models.astg import ASTGConfig, make_astg
 from astg_rl.models.cadrl import CADRLConfig, make_cadrl
 from astg_rl.models.lstm_rl import LSTMRLConfig, make_lstm_rl
@@ -59,7 +59,7 @@ def model_config(name: str | Mapping[str, Any], **overrides: Any) -> tuple[str, 
     if model_name not in MODELS:
         raise ConfigError(f"model.name: unknown model {model_name!r}; known: {sorted(MODELS)}")
     entry = MODELS[model_name]
-    cfg = build_dataclass(entry.config, {**entry.defaults, **data}, prefix="model")
+    cfg = typed(entry.config, {**entry.defaults, **data}, prefix="model")
     cfg.validate()
     return model_name, cfg
 

@@ -1,4 +1,4 @@
 # ASTG-spatial ablation: the spatial branch only.
-defaults: [astg]                  # everything else as in model/astg.yaml
+defaults: [astg, _self_]          # everything else as in model/astg.yaml
 name: astg_spatial                # model registry name
 branches: [spatial]               # no temporal branch
