@@ -18,6 +18,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from astg_rl.checkpoint import CheckpointError
+from astg_rl.learning.buffer_access import set_write_position
 
 
 class RoundLog:
@@ -99,10 +100,8 @@ def rebuild_buffer(log: RoundLog, buffer, make_collector, replay_keys, start_fra
         return
     policy = ReplayActions()
     collector = make_collector(policy)
-    writer = buffer._writer  # the round-robin position is part of what sampling sees
-    first_frame = start_frame + log.first_round * log.frames_per_round
-    writer._cursor = first_frame % log.capacity
-    writer._write_count = first_frame
+    # the round-robin position is part of what sampling sees
+    set_write_position(buffer, start_frame + log.first_round * log.frames_per_round, log.capacity)
     try:
         iterator = iter(collector)
         for counters, actions in zip(log.counters, log.actions):

@@ -29,6 +29,7 @@ from omegaconf.errors import OmegaConfBaseException
 from astg_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError
 from astg_rl.io import WriteError, atomic_write, ensure_writable, first_line
+from astg_rl.learning.run_state import check_resume_state
 from astg_rl.learning.config import (
     TrainConfig, defaulted_keys, leaves, train_config,
 )
@@ -152,35 +153,6 @@ def prepare_run(raw: Mapping[str, Any], run_dir: Path,
                           f"use resume={run_dir} to continue it, or another run_dir")
     ensure_writable(str(run_dir))
     return resolved, cfg, None
-
-
-# what a resume reads of last.pt: key -> the types its value may have (None: may be null)
-RESUME_STATE = {"model": (dict,), "loss": (dict,), "optim": (dict,), "target_copy": (dict,), "round_log": (dict,),
-                "buffer": (dict, None), "counters": (dict,), "best": (dict, None), "rng": (dict,),
-                "actor_rng": (torch.Tensor,), "env_counters": (dict, None), "logger": (dict,)}
-COUNTERS = {"episodes": (int,), "updates": (int,), "il_done": (bool,), "collect_s": (int, float),
-            "update_s": (int, float)}
-
-
-def check_resume_state(state: Mapping[str, Any], path: Path) -> None:
-    """Raises CheckpointError naming the first entry of a last.pt that a resume cannot use (missing, or
-    of the wrong type), before anything in the folder is written."""
-    def check(where: str, value: Any, types: tuple) -> None:
-        if not (value is None and None in types) and not isinstance(value, tuple(t for t in types if t)):
-            names = " or ".join("null" if t is None else t.__name__ for t in types)
-            raise CheckpointError(f"checkpoint {str(path)!r}: {where} must be {names}, got {type(value).__name__}")
-
-    for key, types in RESUME_STATE.items():
-        if key not in state:
-            raise CheckpointError(f"checkpoint {str(path)!r}: no {key!r} entry; it cannot be resumed")
-        check(key, state[key], types)
-    for key, types in COUNTERS.items():
-        if key not in state["counters"]:
-            raise CheckpointError(f"checkpoint {str(path)!r}: no counters[{key!r}]; it cannot be resumed")
-        value = state["counters"][key]
-        check(f"counters[{key!r}]", value, types)
-        if types == (int,) and (isinstance(value, bool) or value < 0):
-            raise CheckpointError(f"checkpoint {str(path)!r}: counters[{key!r}] must be >= 0, got {value!r}")
 
 
 def read_config(run_dir: Path) -> dict[str, Any]:
@@ -315,15 +287,6 @@ def record_provenance(run_dir: Path, what: str, episodes: int) -> None:
     before = path.read_text() if path.exists() else ""
     line = provenance_line(what, episodes)
     atomic_write(str(path), lambda p: Path(p).write_text(before + line + "\n"))
-
-
-def restore(component, state: Mapping[str, Any], key: str, path: Path) -> None:
-    """``component.load_state_dict(state[key])``, or CheckpointError if the checkpoint does not fit it."""
-    try:
-        component.load_state_dict(state[key])
-    except (KeyError, RuntimeError, ValueError, TypeError) as err:
-        raise CheckpointError(f"checkpoint {str(path)!r}: its {key!r} does not fit this run "
-                              f"({type(err).__name__}: {first_line(err)})") from None
 
 
 def save_if_better(run_dir: Path, resolved: Mapping[str, Any], weights, metrics: dict[str, float],

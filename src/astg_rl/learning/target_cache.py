@@ -14,6 +14,7 @@ import torch
 from tensordict import TensorDictBase
 
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS
+from astg_rl.learning.buffer_access import stored_rows
 from astg_rl.learning.losses import TARGET_OUTPUT, TargetLoss
 
 CHUNK = 1024  # rows per target forward (fixed: every row is evaluated in a batch of this size)
@@ -49,9 +50,7 @@ class TargetCache:
         n = len(buffer)
         if n == 0:
             return
-        # the TensorDict [capacity] the buffer samples from. Not the public storage.set(): in TorchRL 0.14
-        # setting a new key through it marks the whole capacity as filled (len(buffer) jumps to capacity)
-        rows = buffer.storage._storage
+        rows = stored_rows(buffer)  # the TensorDict [capacity] the buffer samples from
         values = self.outputs(rows[:n])
         if TARGET_OUTPUT not in rows.keys(True):
             rows.set(TARGET_OUTPUT, torch.zeros(rows.shape[0], *values.shape[1:], dtype=values.dtype))
