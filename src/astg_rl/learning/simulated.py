@@ -2,8 +2,9 @@
 
 For every sampled transition (s, a, r, s'), the ``k`` actions with the highest online Q(s, ·) are
 each applied to the robot of s for one step while the humans move to where they really went (the
-stored s'), and the reward and termination of that step come from the training reward
-(:func:`~astg_rl.envs.dynamics.step_outcome`, the simulator's own code). SG-D3QN trains on these
+stored s'), and the reward and termination of that step come from the training reward: the
+env's one-step :func:`~astg_rl.envs.dynamics.lookahead` (the simulator's own step rules) with the
+humans' next states given. SG-D3QN trains on these
 transitions with a second optimizer step per batch (``utils/trainer.py``, ``generate_simulated_batch``
 and ``tree_searchrl.py``, ``generate_simulated_trajectory``), so that the top-k Q values its planner
 relies on are corrected, not only the taken action's.
@@ -19,8 +20,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict, TensorDictBase
 
-from astg_rl.envs.dynamics import StepParams, robot_next_state, step_outcome
-from astg_rl.envs.state import HUMAN, ROBOT
+from astg_rl.envs.dynamics import StepParams, lookahead
 
 HUMAN_KEYS = ("state", "history", "mask", "static")  # the ("humans", ·) entries of an observation
 
@@ -49,25 +49,20 @@ class SimulatedExperience:
         batch, q_values = batch.to(self.actions.device), q_values.to(self.actions.device).float()  # as the lookahead: on the CPU
         n, k = batch.shape[0], self.top_k
         top = q_values.topk(k, dim=-1).indices  # [N, k]
-        robot = batch.get(("robot", "state")).unsqueeze(1)  # [N, 1, 9]
-        robot_next = robot_next_state(robot, self.actions[top], self.params.time_step, self.params.kinematics)  # [N, k, 9]
-        humans = batch.get(("humans", "state"))
         nxt = batch.get("next")
-        humans_next = nxt.get(("humans", "state"))
-        step_next = nxt.get("step_count").unsqueeze(1)  # [N, 1, 1]
-        out = step_outcome(self.params, robot[..., ROBOT.pos], robot_next[..., ROBOT.pos], robot[..., ROBOT.goal],
-                           humans[..., HUMAN.pos].unsqueeze(1), humans_next[..., HUMAN.pos].unsqueeze(1),
-                           humans[..., HUMAN.radius_index].unsqueeze(1), batch.get(("humans", "mask")).unsqueeze(1), step_next)
+        # the robot of s moved by each of its top-k actions, the humans to where they went (the stored s')
+        candidates = lookahead(batch, self.actions[top], self.params, humans_next=nxt.get(("humans", "state")))
+        robot_next = candidates.get(("robot", "state"))  # [N, k, 9]
 
         def repeat(value: torch.Tensor) -> torch.Tensor:  # [N, ...] -> [N·k, ...], each row k times in a row
             return value.unsqueeze(1).expand(n, k, *value.shape[1:]).reshape(n * k, *value.shape[1:])
 
-        data = {("robot", "state"): repeat(robot.squeeze(1)), "step_count": repeat(batch.get("step_count")),
+        data = {("robot", "state"): repeat(batch.get(("robot", "state"))), "step_count": repeat(batch.get("step_count")),
                 "action": top.reshape(n * k).to(batch.get("action").dtype),
                 ("next", "robot", "state"): robot_next.reshape(n * k, -1),
                 ("next", "step_count"): repeat(nxt.get("step_count")),
-                ("next", "reward"): out["reward"].reshape(n * k, 1),
-                ("next", "terminated"): out["terminated"].reshape(n * k, 1)}
+                ("next", "reward"): candidates.get("reward").reshape(n * k, 1),
+                ("next", "terminated"): candidates.get("terminated").reshape(n * k, 1)}
         for key in HUMAN_KEYS:
             data[("humans", key)] = repeat(batch.get(("humans", key)))
             data[("next", "humans", key)] = repeat(nxt.get(("humans", key)))
