@@ -124,19 +124,20 @@ def test_a_user_registered_algorithm_trains_end_to_end(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("model", ["astg", "astg_spatial", "astg_temporal", "sarl", "rgl", "sgdqn"])
 def test_the_fast_schedule_scales_each_methods_own_schedule(model):
-    """experiment=fast lays algorithm/fast_scaling.yaml over the method's own SPEC schedule: the
-    shared keys scale the same way, the method's own keys (algorithm, planner, target period) stay."""
+    """experiment=fast scales the method's own SPEC schedule (issue #11's factors): the shared keys scale
+    the same way, the method's own keys (algorithm, planner, target period) stay, a command-line key wins."""
     own = algorithm_config(read_yaml(CONFIG_DIR / "algorithm" / f"{model}.yaml"))
-    scaling = read_yaml(CONFIG_DIR / "algorithm" / "fast_scaling.yaml")
     from omegaconf import OmegaConf
 
-    fast = algorithm_config(OmegaConf.to_container(compose_cfg("experiment=fast", f"model={model}").algorithm))
+    fast = algorithm_config(OmegaConf.to_container(compose_cfg("experiment=fast", f"model={model}").algorithm,
+                                                   resolve=True))
     assert (fast.name, fast.planner, fast.imitation, fast.target_update_episodes, fast.lr, fast.batch_size) == \
         (own.name, own.planner, own.imitation, own.target_update_episodes, own.lr, own.batch_size)
-    for key in ("il_epochs", "rl_episodes", "epsilon_decay_episodes", "val_every_episodes"):
-        assert getattr(fast, key) == scaling[key], key
-    assert fast.updates_per_episode == own.updates_per_episode // 5
-    assert fast.il_episodes == round(own.il_episodes / 3)
+    assert (fast.il_epochs, fast.rl_episodes, fast.epsilon_decay_episodes, fast.val_every_episodes) == (20, 1300, 500, 100)
+    assert fast.updates_per_episode == own.updates_per_episode // 5 and fast.min_target_copies == 20
+    assert fast.il_episodes == round(own.il_episodes / 3) == (667 if model == "rgl" else 1000)
+    mine = compose_cfg("experiment=fast", f"model={model}", "algorithm.il_episodes=7").algorithm
+    assert OmegaConf.to_container(mine, resolve=True)["il_episodes"] == 7
 
 
 @pytest.mark.parametrize("optimizer", ["sgd", "adam"])

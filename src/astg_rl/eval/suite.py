@@ -23,7 +23,7 @@ from tqdm import tqdm
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from astg_rl.config import ConfigError
+from astg_rl.config import CONFIG_DIR, ConfigError, read_yaml, typed
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
@@ -43,17 +43,23 @@ class SuiteScenario:
     group: str  # "dynamic", "static" (Table I) or "complex" (Table II)
 
 
-PAPER_SUITE = (
-    SuiteScenario("5", "circle_crossing", 5, None, "dynamic"),
-    SuiteScenario("10", "circle_crossing", 10, None, "dynamic"),
-    SuiteScenario("15", "circle_crossing", 15, None, "dynamic"),
-    SuiteScenario("5+2", "distributed", 5, 2, "static"),
-    SuiteScenario("5+4", "distributed", 5, 4, "static"),
-    SuiteScenario("5+8", "distributed", 5, 8, "static"),
-    SuiteScenario("DS", "distributed", 5, 5, "complex"),
-    SuiteScenario("RO", "row3and2", 5, None, "complex"),
-    SuiteScenario("CO", "concave5", 5, None, "complex"),
-)
+def load_suite(name: str = "paper") -> tuple[SuiteScenario, ...]:
+    """The suite ``name`` of ``configs/suite.yaml``, its columns typed and checked; ConfigError naming
+    the entry that is not a column."""
+    suites = read_yaml(CONFIG_DIR / "suite.yaml", "suite")
+    if name not in suites:
+        raise ConfigError(f"suite: unknown suite {name!r}; known: {sorted(suites)}")
+    entries = suites[name]
+    if not isinstance(entries, list):
+        raise ConfigError(f"suite.{name}: must be a list of columns, got {entries!r}")
+    columns = tuple(typed(SuiteScenario, entry, f"suite.{name}[{i}]") for i, entry in enumerate(entries))
+    labels = [c.label for c in columns]
+    if len(set(labels)) != len(labels):
+        raise ConfigError(f"suite.{name}: a label is used twice in {labels}")
+    return columns
+
+
+PAPER_SUITE = load_suite("paper")
 SCENARIO_LABELS = [s.label for s in PAPER_SUITE]
 
 

@@ -15,7 +15,7 @@ from typing import Any, Mapping
 from omegaconf import OmegaConf
 
 from astg_rl.config import (
-    ConfigError, check_device, check_installed, check_int_at_least, check_one_of, check_ray_address,
+    ConfigError, check_device, is_int, check_installed, check_int_at_least, check_one_of, check_ray_address,
     defaults_from_yaml, import_plugins, typed,
 )
 from astg_rl.envs.config import EnvConfig
@@ -32,6 +32,26 @@ def _run_dir_resolver(resume: Any, default: str) -> str:
 
 if not OmegaConf.has_resolver("astg_run_dir"):
     OmegaConf.register_new_resolver("astg_run_dir", _run_dir_resolver)
+
+
+def _scaled_resolver(model: str, key: str, factor: str) -> int:
+    """``${astg_scaled:MODEL,KEY,FACTOR}`` (experiment/fast.yaml): KEY of the method's own schedule,
+    ``configs/algorithm/<MODEL>.yaml``, times the fraction FACTOR ("1/3"), rounded to an integer."""
+    from fractions import Fraction
+
+    from astg_rl.config import CONFIG_DIR, read_yaml
+
+    path = CONFIG_DIR / "algorithm" / f"{model}.yaml"
+    if not path.is_file():
+        raise ConfigError(f"experiment=fast: model {model!r} has no schedule configs/algorithm/{model}.yaml to scale")
+    own = read_yaml(path, "algorithm config").get(key)
+    if not is_int(own):
+        raise ConfigError(f"experiment=fast: algorithm.{key} of {model} is not an integer to scale, got {own!r}")
+    return round(Fraction(own) * Fraction(str(factor)))
+
+
+if not OmegaConf.has_resolver("astg_scaled"):
+    OmegaConf.register_new_resolver("astg_scaled", _scaled_resolver)
 
 COLLECTOR_BACKENDS = ("sync", "multisync", "multiasync", "ray")
 LOGGER_BACKENDS = ("csv", "wandb")
