@@ -132,37 +132,55 @@ def check_placement(cfg: EnvConfig, phases: Sequence[str]) -> None:
             sample_world(cfg, phase, episode)
 
 
-def state_spec(cfg: EnvConfig, batch: int) -> Composite:
-    """The spec of every state entry of ``batch`` worlds of ``cfg`` (the table above; the env's
-    observation spec), widths from :mod:`astg_rl.envs.state`."""
-    n, h, shape = sum(SCENARIOS[cfg.scenario].counts(cfg)), cfg.history, (batch,)
-    flag = lambda *s: Categorical(2, shape=(batch, *s), dtype=torch.bool)  # noqa: E731
-    spec = Composite(
-        robot=Composite(state=Unbounded((batch, ROBOT.width)), shape=shape),
-        humans=Composite(
-            state=Unbounded((batch, n, HUMAN.width)), history=Unbounded((batch, n, h, HUMAN.width)),
-            goal=Unbounded((batch, n, 2)), mask=flag(n), static=flag(n), shape=shape,
-        ),
-        info=Composite(
-            event=Categorical(4, shape=shape, dtype=torch.int64), d_min=Unbounded((batch, 1)),
-            discomfort=flag(1), human_contacts=Unbounded((batch, 1), dtype=torch.int64),
-            phase=Categorical(len(PHASES), shape=shape, dtype=torch.int64),
-            episode=Unbounded(shape, dtype=torch.int64), shape=shape,
-        ),
-        step_count=Unbounded((batch, 1), dtype=torch.int64),
-        time=Unbounded((batch, 1)),
-        shape=shape,
-    )
+CATEGORIES = {("info", "event"): 4, ("info", "phase"): len(PHASES)}  # categorical int entries: their counts
+
+
+def state_shapes(cfg: EnvConfig, batch: int) -> dict[tuple[str, ...] | str, tuple[tuple[int, ...], torch.dtype]]:
+    """(shape, dtype) of every state entry of ``batch`` worlds of ``cfg`` (the table above), widths from
+    :mod:`astg_rl.envs.state`: the one layout the env's spec is built from and the memory check reads
+    (without allocating anything, whatever the sizes)."""
+    n, h, f32, i64, flag = sum(SCENARIOS[cfg.scenario].counts(cfg)), cfg.history, torch.float32, torch.int64, torch.bool
+    shapes = {
+        ("robot", "state"): ((batch, ROBOT.width), f32),
+        ("humans", "state"): ((batch, n, HUMAN.width), f32),
+        ("humans", "history"): ((batch, n, h, HUMAN.width), f32),
+        ("humans", "goal"): ((batch, n, 2), f32),
+        ("humans", "mask"): ((batch, n), flag),
+        ("humans", "static"): ((batch, n), flag),
+        ("info", "event"): ((batch,), i64),
+        ("info", "d_min"): ((batch, 1), f32),
+        ("info", "discomfort"): ((batch, 1), flag),
+        ("info", "human_contacts"): ((batch, 1), i64),
+        ("info", "phase"): ((batch,), i64),
+        ("info", "episode"): ((batch,), i64),
+        "step_count": ((batch, 1), i64),
+        "time": ((batch, 1), f32),
+    }
     if cfg.human.randomize_attributes:
-        spec[V_PREF] = Unbounded((batch, n))
+        shapes[V_PREF] = ((batch, n), f32)
+    return shapes
+
+
+def state_spec(cfg: EnvConfig, batch: int) -> Composite:
+    """The spec of every state entry of ``batch`` worlds of ``cfg`` (the env's observation spec), from
+    :func:`state_shapes`: flags and events categorical, the rest unbounded."""
+    shape = (batch,)
+    spec = Composite(robot=Composite(shape=shape), humans=Composite(shape=shape), info=Composite(shape=shape), shape=shape)
+    for key, (size, dtype) in state_shapes(cfg, batch).items():
+        if dtype == torch.bool:
+            spec[key] = Categorical(2, shape=size, dtype=torch.bool)
+        elif key in CATEGORIES:
+            spec[key] = Categorical(CATEGORIES[key], shape=size, dtype=dtype)
+        else:
+            spec[key] = Unbounded(size, dtype=dtype)
     return spec
 
 
 def observation_bytes(cfg: EnvConfig) -> int:
-    """Bytes of one world's observation (the :data:`OBSERVATION_KEYS` entries of :func:`state_spec`):
+    """Bytes of one world's observation (the :data:`OBSERVATION_KEYS` entries of :func:`state_shapes`):
     what one state of a transition holds in the replay buffer."""
-    spec = state_spec(cfg, 1)
-    return sum(math.prod(spec[key].shape) * spec[key].dtype.itemsize for key in OBSERVATION_KEYS)
+    shapes = state_shapes(cfg, 1)
+    return sum(math.prod(shapes[key][0]) * shapes[key][1].itemsize for key in OBSERVATION_KEYS)
 
 
 class CrowdNavEnv(EnvBase):
