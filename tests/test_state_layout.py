@@ -103,7 +103,7 @@ def test_load_policy_acts_as_the_suite_method_and_each_process_loads_a_checkpoin
     """A shipped checkpoint: load_policy's actor picks the suite's actions; a worker rebuilding the
     method from its spec loads the file once, however many jobs it runs."""
     import astg_rl.policies.trained as trained
-    from astg_rl.eval.suite import method_from_spec, trained_method
+    from astg_rl.eval.suite import _trained_from_spec, method_from_spec, trained_method
     from astg_rl.policies import load_policy
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -120,8 +120,8 @@ def test_load_policy_acts_as_the_suite_method_and_each_process_loads_a_checkpoin
     loads = []
     real = trained.load_checkpoint
     monkeypatch.setattr(trained, "load_checkpoint", lambda path, **kw: loads.append(path) or real(path, **kw))
-    method_from_spec.cache_clear()
+    _trained_from_spec.cache_clear()
     spec = trained_method("checkpoints/sarl-s0").spec
     first, again = method_from_spec(spec), method_from_spec(spec)
     assert first is again and len(loads) == 2  # trained_method above, then the spec once
-    method_from_spec.cache_clear()
+    _trained_from_spec.cache_clear()

@@ -172,8 +172,8 @@ def _dataclass_of(tp: Any) -> type | None:
 
 
 def _check_structure(cls: type, data: Any, prefix: str) -> None:
-    """Every key of ``data`` is a field of ``cls``, and a nested section is a mapping: ConfigError naming
-    ``prefix.key`` (with the known keys) otherwise. The values' types are OmegaConf's to check."""
+    """Every key of ``data`` is a field of ``cls``, a nested section is a mapping, and every value has
+    the type its field declares (:func:`check_value`): ConfigError naming ``prefix.key`` otherwise."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"{prefix or 'config'}: expected a mapping, got {type(data).__name__}")
     fields = {f.name for f in dataclasses.fields(cls)}
@@ -186,26 +186,59 @@ def _check_structure(cls: type, data: Any, prefix: str) -> None:
         nested = _dataclass_of(hints[name])
         if nested is not None and not (value is None and nested is not hints[name]) and not isinstance(value, nested):
             _check_structure(nested, value, dotted(name))
-        elif not _scalar_fits(value, hints[name]):  # OmegaConf would read "yes" as true, "3" as 3
-            raise ConfigError(f"{dotted(name)}: must be {_type_name(hints[name])}, got {value!r}")
+        elif nested is None:
+            check_value(dotted(name), value, hints[name])
 
 
-SCALARS = {bool: (bool,), int: (int,), float: (int, float), str: (str,)}
+def check_value(key: str, value: Any, tp: Any) -> None:
+    """ConfigError unless ``value`` has the type of annotation ``tp`` (int, float, bool, str, dict,
+    tuple[...], ``X | None``) exactly as the config contract reads it: a bool is no number, a number is
+    finite, a string is no number or bool, a list stands for a tuple. OmegaConf, which then types the
+    value, would read "yes" as true, "3" as 3 and accept NaN."""
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        options = typing.get_args(tp)
+        if value is None and type(None) in options:
+            return
+        for option in (o for o in options if o is not type(None)):
+            try:
+                return check_value(key, value, option)
+            except ConfigError:
+                pass
+        raise ConfigError(f"{key}: must be {' or '.join(_type_name(o) for o in options)}, got {value!r}")
+    if origin is tuple:
+        args = typing.get_args(tp)
+        variadic = len(args) == 2 and args[1] is Ellipsis
+        if not isinstance(value, (list, tuple)) or (not variadic and len(args) != len(value)):
+            raise ConfigError(f"{key}: must be {_type_name(tp)}, got {value!r}")
+        for element, each in zip(value, [args[0]] * len(value) if variadic else args):
+            check_value(key, element, each)
+        return
+    problem = {bool: (lambda v: not isinstance(v, bool), "true or false"),
+               int: (lambda v: not is_int(v), "an integer"),
+               float: (lambda v: not is_number(v), "a number"),
+               str: (lambda v: not isinstance(v, str), "a string")}.get(tp)
+    if problem is not None and problem[0](value):
+        raise ConfigError(f"{key}: must be {problem[1]}, got {value!r}")
+    if (tp is dict or origin is dict) and not isinstance(value, Mapping):
+        raise ConfigError(f"{key}: must be a mapping, got {value!r}")
 
 
-def _scalar_fits(value: Any, tp: Any) -> bool:
-    """Whether ``value`` has the Python type a scalar annotation (``X`` or ``X | None``) asks for; other
-    annotations are OmegaConf's to check. A bool is no number here."""
-    options = typing.get_args(tp) if typing.get_origin(tp) in (typing.Union, types.UnionType) else (tp,)
-    if value is None and type(None) in options:
-        return True
-    scalars = [o for o in options if o in SCALARS]
-    if not scalars or len(scalars) < len([o for o in options if o is not type(None)]):
-        return True
-    return any(isinstance(value, SCALARS[o]) and not (isinstance(value, bool) and o is not bool) for o in scalars)
+def _plain(value: Any) -> Any:
+    """``value`` as OmegaConf takes it literally: float subclasses (numpy's) as floats, a string's
+    ``${`` escaped (a config's values are resolved already: nothing in them is interpolated again)."""
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, float) and type(value) is not float:
+        return float(value)
+    if isinstance(value, str) and "${" in value:
+        return value.replace("${", "\\${")
+    return value
 
 
-def _declared(value: Any, tp: Any) -> Any:
+def as_declared(value: Any, tp: Any) -> Any:
     """``value`` in the form its annotation declares: a list becomes a tuple where a tuple is declared
     (element-wise, recursively), an int a float where a float is; nested dataclasses field by field."""
     origin = typing.get_origin(tp)
@@ -217,13 +250,13 @@ def _declared(value: Any, tp: Any) -> Any:
     if origin is tuple and isinstance(value, (list, tuple)):
         args = typing.get_args(tp)
         each = [args[0]] * len(value) if len(args) == 2 and args[1] is Ellipsis else list(args)
-        return tuple(_declared(v, a) for v, a in zip(value, each)) if len(each) == len(value) else tuple(value)
+        return tuple(as_declared(v, a) for v, a in zip(value, each)) if len(each) == len(value) else tuple(value)
     if tp is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         hints = typing.get_type_hints(type(value))
         for f in dataclasses.fields(value):
-            object.__setattr__(value, f.name, _declared(getattr(value, f.name), hints[f.name]))
+            object.__setattr__(value, f.name, as_declared(getattr(value, f.name), hints[f.name]))
     return value
 
 
@@ -238,7 +271,7 @@ def typed(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
 
     _check_structure(cls, data, prefix)
     try:
-        made = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), data))
+        made = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), _plain(data)))
     except OmegaConfBaseException as err:
         path = [part for part in re.split(r"\.|\[\d+\]", err.full_key or "") if part]
         value: Any = data
@@ -246,7 +279,7 @@ def typed(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
             value = value.get(part) if isinstance(value, Mapping) else value
         where = ".".join([*([prefix] if prefix else []), *path]) or prefix or "config"
         raise ConfigError(f"{where}: must be {_type_name(_annotation(cls, path))}, got {value!r}") from None
-    return _declared(made, cls)
+    return as_declared(made, cls)
 
 
 def defaults_from_yaml(config_file: str, *section: str, merge_defaults: bool = True, ignore: tuple[str, ...] = ()):
@@ -284,7 +317,8 @@ def defaults_from_yaml(config_file: str, *section: str, merge_defaults: bool = T
         annotations = {n: inherited[n].type for n in unset if n not in own}
         cls.__annotations__ = {**annotations, **own}  # inherited fields keep their place, with new defaults
         for name in unset:
-            value = _declared(data[name], hints[name])
+            check_value(f"{where}.{name}", data[name], hints[name])  # a mistyped shipped default fails at import
+            value = as_declared(data[name], hints[name])
             if isinstance(value, (dict, list)):
                 setattr(cls, name, dataclasses.field(default_factory=lambda v=value: _copy(v)))
             else:
@@ -330,10 +364,14 @@ def read_yaml(path: Path, what: str = "config", _including: tuple[Path, ...] = (
 
 
 def merge(*mappings: Mapping[str, Any]) -> dict[str, Any]:
-    """The mappings merged left to right, nested sections key by key (OmegaConf's merge), as a plain dict."""
-    from omegaconf import OmegaConf
-
-    return OmegaConf.to_container(OmegaConf.merge(*(OmegaConf.create(dict(m)) for m in mappings)))
+    """The mappings merged left to right into a new dict, nested sections key by key (the later value
+    wins; a mapping merges into a mapping)."""
+    merged: dict[str, Any] = {}
+    for mapping in mappings:
+        for key, value in mapping.items():
+            mine = merged.get(key)
+            merged[key] = merge(mine, value) if isinstance(mine, Mapping) and isinstance(value, Mapping) else value
+    return merged
 
 
 def with_dotted(data: Mapping[str, Any], overrides: Mapping[str, Any], prefix: str) -> dict[str, Any]:
@@ -342,10 +380,15 @@ def with_dotted(data: Mapping[str, Any], overrides: Mapping[str, Any], prefix: s
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    node = OmegaConf.create(dict(data))
+    node = OmegaConf.create(_plain(dict(data)))
     for key, value in overrides.items():
+        parts = key.split(".")
+        for depth in range(1, len(parts)):
+            above = OmegaConf.select(node, ".".join(parts[:depth]), default=None)
+            if above is not None and not OmegaConf.is_dict(above):
+                raise ConfigError(f"{prefix}.{key}: {parts[depth - 1]!r} is both a key and a group of keys")
         try:
-            OmegaConf.update(node, key, value, merge=True)
+            OmegaConf.update(node, key, _plain(value), merge=True)
         except (OmegaConfBaseException, ValueError, AttributeError, TypeError) as err:
             raise ConfigError(f"{prefix}.{key}: cannot be set here ({first_line(err)})") from None
     return OmegaConf.to_container(node)

@@ -21,6 +21,7 @@ from astg_rl.config import (
     defaults_from_yaml,
     is_number,
     load_group_yaml,
+    as_declared,
     merge,
     shipped_names,
     typed,
@@ -186,6 +187,7 @@ class EnvConfig:
 
     # ---------------------------------------------------------------- building
     def __post_init__(self) -> None:  # every EnvConfig is checked once, when it is made
+        as_declared(self, EnvConfig)  # a hand-built one too: lists as tuples, ints as floats where declared
         self.validate()
 
     @classmethod

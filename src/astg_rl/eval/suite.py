@@ -31,7 +31,7 @@ from astg_rl.run_files import KEYS_ADDED
 from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.policies.baselines import BASELINES, make_baseline
 from astg_rl.policies.lookahead import LookaheadActor, to_device
-from astg_rl.policies.trained import load_policy
+from astg_rl.policies.trained import checkpoint_file, load_policy
 
 
 @dataclass(frozen=True)
@@ -324,12 +324,22 @@ def _evaluate_job(args) -> tuple[dict[str, float], float]:
     return _evaluate_one(method_from_spec(spec), base, scenario, episodes, batch, seed, gamma)
 
 
-@functools.lru_cache(maxsize=None)
 def method_from_spec(spec: tuple) -> Method:
-    """The method a :attr:`Method.spec` describes, built once per process (a worker loads, checks and
-    hashes each checkpoint once, whatever the number of its jobs)."""
+    """The method a :attr:`Method.spec` describes, built once per process and checkpoint file (a worker
+    loads, checks and hashes each checkpoint once, whatever the number of its jobs; a file replaced
+    since, as a long-lived Ray worker may see, is loaded again)."""
     kind, *args = spec
-    return baseline_method(*args) if kind == "baseline" else trained_method(*args)
+    if kind == "baseline":
+        return baseline_method(*args)
+    ckpt = checkpoint_file(args[0])
+    stat = ckpt.stat() if ckpt.exists() else None
+    return _trained_from_spec(spec, None if stat is None else (str(ckpt), stat.st_mtime_ns, stat.st_size))
+
+
+@functools.lru_cache(maxsize=None)
+def _trained_from_spec(spec: tuple, file: tuple | None) -> Method:
+    """:func:`trained_method` of a spec, cached on the spec and its checkpoint file's (path, mtime, size)."""
+    return trained_method(*spec[1:])
 
 
 class AttentionRecorder(TensorDictModuleBase):

@@ -34,7 +34,7 @@ from astg_rl.config import (
 from astg_rl.envs.config import RewardConfig
 from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss, TargetLoss
 from astg_rl.learning.imitation import IL_OPTIMIZERS
-from astg_rl.policies.lookahead import PlannerConfig
+from astg_rl.policies.lookahead import PLANNERS, PlannerConfig
 
 RL_OPTIMIZERS = ("adam", "sgd")  # RL's optimizers (algorithm.rl_optimizer)
 
@@ -81,13 +81,16 @@ class DeepVConfig:
     val_episodes: int
 
     def validate(self) -> None:
-        self.planner_config  # gamma, planner, top_k and the training reward, as a checkpoint's are checked
+        check_one_of("algorithm.planner", self.planner, PLANNERS, "planner")
+        check_in_unit_interval("algorithm.gamma", self.gamma, open_low=True)
         check_positive("algorithm.il_lr", self.il_lr)
         check_one_of("algorithm.il_optimizer", self.il_optimizer, IL_OPTIMIZERS, "optimizer")
         check_in_unit_interval("algorithm.il_momentum", self.il_momentum)
         check_positive("algorithm.lr", self.lr)
         check_one_of("algorithm.rl_optimizer", self.rl_optimizer, RL_OPTIMIZERS, "optimizer")
         check_in_unit_interval("algorithm.rl_momentum", self.rl_momentum)
+        if self.reward is not None:
+            RewardConfig.from_dict(self.reward, "algorithm.reward")
         if self.min_target_copies is not None:
             check_int_at_least("algorithm.min_target_copies", self.min_target_copies, 1)
         check_int_at_least("algorithm.sim_experience", self.sim_experience, 0)

@@ -26,7 +26,7 @@ import yaml
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from astg_rl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from astg_rl.checkpoint import load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError
 from astg_rl.io import WriteError, atomic_write, ensure_writable, first_line
 from astg_rl.learning.run_state import check_resume_state

@@ -126,7 +126,7 @@ def bind_state(run: Run) -> None:
     state.bind("rng", rng.state_dict, rng.load_state_dict)
     state.bind("actor_rng", run.actor.generator.get_state, run.actor.generator.set_state)
     state.bind("env_counters", lambda: run.collector.env.episode_counters if run.sync else None,
-               run.collector.env.load_episode_counters)
+               lambda counters: run.collector.env.load_episode_counters(counters))  # a sync collector's env only
     state.bind("logger", lambda: run.log.state())
 
 

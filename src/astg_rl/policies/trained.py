@@ -4,9 +4,8 @@
     actor = policy.actor(env)                         # a LookaheadActor for a CrowdNavEnv
     td = actor(env.reset())                           # td["action"]: the chosen action index [B]
 
-Evaluation (:mod:`astg_rl.eval.suite`, once per checkpoint and worker process), renders and the
-benchmarks build their actors from it; the trainer builds its own from the same
-:class:`~astg_rl.policies.lookahead.PlannerConfig`.
+Evaluation and renders (:mod:`astg_rl.eval.suite`, once per checkpoint and worker process) build their
+actors from it; the trainer builds its own from the same :class:`~astg_rl.policies.lookahead.PlannerConfig`.
 """
 
 from __future__ import annotations
@@ -79,9 +78,9 @@ def load_policy(path: str | Path) -> TrainedPolicy:
         raise CheckpointError(f"checkpoint {str(ckpt)!r}: no 'config' or 'model' entry; not a trained run's checkpoint")
     cfg = state["config"]
     try:  # what acting needs of the config, typed and range-checked
+        import_plugins(tuple(cfg.get("plugins") or ()))  # first: they may register its reward, scenario, layers, model
         env = EnvConfig.from_dict(cfg.get("env"))
         model, alg = cfg.get("model"), cfg.get("algorithm")
-        import_plugins(tuple(cfg.get("plugins") or ()))  # the modules that registered its layers or model
         model_config(model)
         if not isinstance(alg, Mapping):
             raise ConfigError("algorithm: missing section")
