@@ -1,0 +1,58 @@
+"""config.typed: OmegaConf types the sections, with the contract's strictness and one-line messages
+(a bool is no number, a number is finite, "yes" is no bool, a list stands for a tuple)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from astg_rl.config import ConfigError
+from astg_rl.envs.config import EnvConfig, load_env_config
+from astg_rl.learning.config import train_config
+from astg_rl.models.factory import model_config
+
+
+@pytest.mark.parametrize("data,message", [
+    ({"robot": {"start": {"a": 1}}}, "env.robot.start: must be a list of 2 numbers or null, got {'a': 1}"),
+    ({"robot": {"start": [1, 2, 3]}}, "env.robot.start: must be a list of 2 numbers or null, got [1, 2, 3]"),
+    ({"robot": {"start": [1, "a"]}}, "env.robot.start: must be a list of 2 numbers or null, got [1, 'a']"),
+    ({"time_step": float("nan")}, "env.time_step: must be a number, got nan"),
+    ({"time_step": True}, "env.time_step: must be a number, got True"),
+    ({"time_step": "0.25"}, "env.time_step: must be a number, got '0.25'"),
+    ({"n_dynamic": 2.5}, "env.n_dynamic: must be an integer or null, got 2.5"),
+    ({"robot": {"visible": "yes"}}, "env.robot.visible: must be true or false, got 'yes'"),
+    ({"robot": 3}, "env.robot: expected a mapping, got int"),
+    ({"robot": {"radious": 1}}, "env.robot.radious: unknown key; known keys: "),
+    ({"seed": None}, "env.seed: must be an integer, got None"),
+])
+def test_a_bad_env_value_is_one_line_naming_its_key(data, message):
+    with pytest.raises(ConfigError) as err:
+        EnvConfig.from_dict(data)
+    assert str(err.value).startswith(message) and "\n" not in str(err.value)
+
+
+def test_values_are_typed_as_declared():
+    cfg = EnvConfig.from_dict({"time_limit": 20, "robot": {"start": [0, -3]}, "time_step": np.float64(0.5)})
+    assert cfg.time_limit == 20.0 and isinstance(cfg.time_limit, float) and cfg.time_step == 0.5
+    assert cfg.robot.start == (0.0, -3.0) and cfg.human.v_pref_range == (0.5, 1.5)  # tuples, as declared
+    assert EnvConfig(time_limit=20).time_limit == 20.0 and isinstance(EnvConfig(time_limit=20).time_limit, float)
+    with pytest.raises(ConfigError, match=r"^env.n_dynamic: must be an integer or null, got np.int64\(5\)$"):
+        EnvConfig.from_dict({"n_dynamic": np.int64(5)})
+
+
+def test_a_resolved_string_is_taken_as_it_is_and_dotted_overrides_nest():
+    data = {"env": {}, "model": {"name": "astg"}, "algorithm": {"name": "deep_v"}, "logger": {"project": "p${x}"}}
+    assert train_config(data).logger.project == "p${x}"
+    assert load_env_config("train_mix", {"robot.radius": 0.4, "n_dynamic": 7}).robot.radius == 0.4
+    with pytest.raises(ConfigError, match=r"^env.robot.radius: 'robot' is both a key and a group of keys$"):
+        load_env_config("default", {"robot": 1, "robot.radius": 0.3})
+
+
+@pytest.mark.parametrize("data,message", [
+    ({"name": "astg", "value_mlp": [1.5]}, "model.value_mlp: must be an integer, got 1.5"),
+    ({"name": "astg", "layer_kwargs": [1]}, "model.layer_kwargs: must be a mapping, got [1]"),
+    ({"name": "astg", "branches": {"a": 1}}, "model.branches: must be a list of strings, got {'a': 1}"),
+])
+def test_a_bad_model_value_is_one_line(data, message):
+    with pytest.raises(ConfigError, match=f"^{__import__('re').escape(message)}$"):
+        model_config(data)
