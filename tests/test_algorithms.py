@@ -29,6 +29,7 @@ def test_shipped_algorithm_yamls_are_valid_and_match_the_spec_schedules():
     assert deep_v.epsilon(0) == 0.5 and deep_v.epsilon(2000) == pytest.approx(0.3) and deep_v.epsilon(9000) == pytest.approx(0.1)
 
 
+@pytest.mark.slow
 def test_the_learning_rate_decays_linearly_over_the_rl_episodes(tmp_path):
     """lr_end: the updates after episode e use lr + (lr_end - lr)·e/rl_episodes; null keeps lr."""
     cfg = algorithm_config({"name": "deep_v", "lr": 1e-3, "lr_end": 1e-4, "rl_episodes": 1000})
@@ -106,6 +107,7 @@ class HuberVLoss(DeepVLoss):
         return TensorDict({"loss_value": torch.nn.functional.huber_loss(value, target, delta=self.delta)}, [])
 
 
+@pytest.mark.slow
 def test_a_user_registered_algorithm_trains_end_to_end(tmp_path, monkeypatch):
     monkeypatch.setitem(ALGORITHMS, "huber_v", ALGORITHMS["deep_v"])  # restored after the test
     register_algorithm("huber_v", HuberVConfig, HuberVLoss)
@@ -122,6 +124,7 @@ def test_a_user_registered_algorithm_trains_end_to_end(tmp_path, monkeypatch):
     assert not (tmp_path / "typo").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["astg", "astg_spatial", "astg_temporal", "sarl", "rgl", "sgdqn"])
 def test_the_fast_schedule_scales_each_methods_own_schedule(model):
     """experiment=fast scales the method's own SPEC schedule (issue #11's factors): the shared keys scale

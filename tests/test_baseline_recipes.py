@@ -146,6 +146,7 @@ def test_simulated_experience_against_a_hand_computed_batch():
     assert sim.get(("next", "reward")).squeeze(-1).tolist() == pytest.approx([up_reward, left_reward], abs=1e-5)
 
 
+@pytest.mark.slow
 def test_sgdqn_smoke_run_makes_the_second_update(tmp_path):
     run_dir = tmp_path / "run"
     summary = train(compose_cfg("experiment=smoke", "model=sgdqn", "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
@@ -168,6 +169,7 @@ def test_the_fast_schedule_gives_every_method_at_least_20_target_copies():
     assert train_config(compose_cfg("model=rgl")).algorithm.target_period == 1000  # the SPEC schedules keep theirs
 
 
+@pytest.mark.slow
 def test_sgd_rl_optimizer_is_used(tmp_path):
     run_dir = tmp_path / "run"
     train(compose_cfg("experiment=smoke", "model=sarl", "algorithm.rl_optimizer=sgd", "algorithm.rl_momentum=0.5",
@@ -201,6 +203,7 @@ def _resume_args():
     return [*ARGS, "algorithm.keep_demonstrations=true"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("buffer_size", [2000, 500], ids=["demonstrations-left", "overwritten"])
 def test_the_rebuilt_buffer_with_demonstrations_equals_the_stored_one(buffer_size, tmp_path):
     """With the demonstrations first in the buffer, replaying the compact state gives the stored buffer
@@ -251,6 +254,7 @@ def _rows(storage, n):
     return {key: _rows(value, n) for key, value in storage.items()}
 
 
+@pytest.mark.slow
 def test_a_run_keeping_demonstrations_resumes_exactly(tmp_path, monkeypatch):
     from tests.test_resume import Crash, _between_rl_checkpoints, assert_same_tensors, log_rows, resume_cfg
 

@@ -42,6 +42,7 @@ def test_gym_continuous_mode():
     assert obs["robot"][1] == pytest.approx(-3.75)
 
 
+@pytest.mark.slow
 def test_render_png_and_gif(tmp_path):
     env = CrowdNavEnv(batch_size=1, scenario="row3and2", action_mode="continuous")
     orca = env.rollout(100, make_baseline("orca", env.cfg))
@@ -56,6 +57,7 @@ def test_render_png_and_gif(tmp_path):
     assert (tmp_path / "orca.gif").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_eval_cli_prints_the_tables_and_writes_the_files(tmp_path, capsys):
     out = tmp_path / "eval"
     assert eval_main(["--episodes", "4", "--batch", "2", "--scenarios", "5", "5+2", "RO", "--out", str(out),
@@ -79,6 +81,7 @@ def test_eval_cli_bad_input_is_one_line(capsys):
     assert "no such file" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_render_only_writes_png_and_gifs_of_the_baselines(tmp_path, capsys):
     """A baseline-only render needs no evaluation: no tables, just the PNG and one GIF per method."""
     assert eval_main(["--render", "2", "--render-scenario", "CO", "--render-only", "--out", str(tmp_path)]) == 0

@@ -288,6 +288,7 @@ def _reference_astg_values(model, td):
                             td.get(("humans", "history")), td.get(("humans", "mask")))
 
 
+@pytest.mark.slow
 def test_the_fast_lookahead_picks_the_reference_greedy_action():
     """The lookahead's value (split first layers, unrolled GRU) against the plain formulation, on
     1280 states x 81 candidates: the same greedy action on >= 99.9% of states."""

@@ -93,6 +93,7 @@ def test_a_query_env_that_is_not_a_boolean_is_one_line(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.slow
 def test_a_run_trains_with_query_env_and_the_suite_can_evaluate_it_either_way(tmp_path):
     """algorithm.query_env=true trains (the trainer's and validation's actor predict with the simulator)
     and is saved in the run's config; astg-eval acts as the run was trained unless --query-env /

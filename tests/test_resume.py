@@ -128,6 +128,7 @@ def _during_final_test(monkeypatch):
     crash_when(monkeypatch, "evaluate_policy", lambda cfg, make_policy, episodes, phase, *rest: phase == "test")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("inject", [_after_imitation, _between_rl_checkpoints, _during_validation, _during_final_test],
                          ids=["after-imitation", "between-rl-checkpoints", "during-validation", "during-final-test"])
 def test_resume_after_a_crash_ends_exactly_like_the_uninterrupted_run(inject, uninterrupted, tmp_path, monkeypatch):
@@ -149,6 +150,7 @@ def test_resume_after_a_crash_ends_exactly_like_the_uninterrupted_run(inject, un
     assert summary(uninterrupted) == summary(run_dir)
 
 
+@pytest.mark.slow
 def test_the_rebuilt_buffer_equals_the_stored_one(tmp_path):
     """last.pt with checkpoint_buffer=true holds both the buffer and the replay log: replaying the log
     into an empty buffer gives the same rows, length and write position (the buffer has wrapped)."""
@@ -177,6 +179,7 @@ def test_the_rebuilt_buffer_equals_the_stored_one(tmp_path):
     assert_same_tensors(rebuilt["_storage"]["_storage"], stored["_storage"]["_storage"], "rows")
 
 
+@pytest.mark.slow
 def test_the_compact_state_is_small(tmp_path):
     run_dir = tmp_path / "compact"
     train(compose_cfg("eval.episodes=0", f"run_dir={run_dir}"), run_dir)
@@ -257,6 +260,7 @@ def test_the_signal_goes_on_to_its_previous_handler_once_the_state_is_saved(tmp_
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_every_committed_run_folder_resumes_on_todays_keys_and_a_sweep_job_continues_it():
     """A key added since a run was written (e.g. collector.ray_address) must not stop its resume: every
     shipped and in-flight folder (checkpoints/, checkpoints/paper/) reads with no key left to today's

@@ -43,6 +43,7 @@ def finished_run(tmp_path_factory):
 
 
 # ------------------------------------------------------------------ keys
+@pytest.mark.slow
 @pytest.mark.parametrize("override,message", [
     ("+algorithm.il_episode=20", "algorithm.il_episode: unknown key"),
     ("+eval.episode=3", "eval.episode: unknown key"),
@@ -68,6 +69,7 @@ def test_every_key_is_checked_before_anything_is_written(override, message, tmp_
     assert not run_dir.exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("override,message", [
     ("model.spatial_layr=gat", "astg-train: model.spatial_layr: Key 'spatial_layr' is not in struct"),
     ("model=astgg", "astg-train: model=astgg: no such config; available: astg,"),
@@ -82,6 +84,7 @@ def test_hydra_errors_are_one_line(override, message, tmp_path):
 
 
 # ------------------------------------------------------------------ run folders
+@pytest.mark.slow
 def test_a_fresh_run_refuses_a_folder_with_run_files_even_without_last_pt(finished_run, tmp_path):
     folder = tmp_path / "old"
     folder.mkdir()
@@ -155,6 +158,7 @@ def test_a_config_that_fails_after_validation_writes_no_config_yaml(tmp_path):
     assert not run_dir.exists()
 
 
+@pytest.mark.slow
 def test_a_garbage_config_yaml_is_one_line_on_resume(tmp_path):
     folder = tmp_path / "garbage"
     folder.mkdir()
@@ -168,6 +172,7 @@ def test_a_garbage_config_yaml_is_one_line_on_resume(tmp_path):
 
 
 # ------------------------------------------------------------------ file system
+@pytest.mark.slow
 def test_an_unwritable_run_folder_is_one_line(tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
@@ -246,6 +251,7 @@ def test_the_checkpoints_a_run_writes_load_with_weights_only(finished_run):
         assert state["format"] == FORMAT and "model" in state
 
 
+@pytest.mark.slow
 def test_a_failed_job_of_a_sweep_ends_no_other_job(tmp_path):
     out = subprocess.run([*TRAIN, "-m", "experiment=smoke", "model=rgl", "threads=0,1", "eval.episodes=0",
                           "algorithm.rl_episodes=4", f"hydra.sweep.dir={tmp_path}"], env=ENV, capture_output=True,
@@ -255,6 +261,7 @@ def test_a_failed_job_of_a_sweep_ends_no_other_job(tmp_path):
     assert (tmp_path / "1-rgl-s0" / "summary.json").exists() and not (tmp_path / "0-rgl-s0").exists()
 
 
+@pytest.mark.slow
 def test_a_users_own_empty_folder_survives_a_bad_config(tmp_path):
     mine = tmp_path / "mine"
     mine.mkdir()
@@ -293,6 +300,7 @@ def test_a_log_older_than_the_checkpoint_is_refused(finished_run, tmp_path):
     assert snapshot(folder) == before
 
 
+@pytest.mark.slow
 def test_a_wandb_that_cannot_start_is_one_line_and_leaves_the_log(finished_run, tmp_path, monkeypatch):
     import wandb
 
@@ -317,6 +325,7 @@ with hold_run_folder(Path(sys.argv[1])):
 """
 
 
+@pytest.mark.slow
 def test_a_second_process_on_a_held_run_folder_fails_at_once_and_touches_nothing(tmp_path):
     """Issue #19: two astg-train on one folder. The holder's OS lock makes the second fail in one line
     (fresh or resumed), leaving the folder as it was; kill -9 of the holder leaves no stale lock."""
@@ -350,6 +359,7 @@ def test_a_second_process_on_a_held_run_folder_fails_at_once_and_touches_nothing
     assert {p.name for p in folder.iterdir()} - {".astg-train.lock"} == set(before)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args,message", [
     (["experiment=quikstart"], "astg-train: experiment=quikstart: no such config; available: fast, quickstart, smoke"),
     (["experiment=smoke", "run_dir="], "astg-train: run_dir: must name a folder, got ''"),
@@ -378,6 +388,7 @@ def test_an_empty_checkpoint_file_is_one_line(tmp_path):
     assert "\n" not in str(err.value)
 
 
+@pytest.mark.slow
 def test_ctrl_c_is_one_line_saying_how_to_resume(tmp_path):
     """Issue #19 item 9: Ctrl-C printed a 63-line traceback; now one line with the checkpoint's episode.
     In CI the run went on for 300 s after the signal without a word: CI ran under `nohup ... &`, whose
@@ -427,6 +438,7 @@ def test_holding_a_folder_removes_the_half_written_files_of_a_killed_writer(tmp_
     assert [p.name for p in tmp_path.iterdir()] == ["log.csv"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args,message", [
     (["algorithm.lr=1e12", "algorithm.il_lr=1e12"], "astg-train: training diverged: the imitation loss is "),
     (["algorithm.lr=1e12"], "astg-train: training diverged: the RL loss is nan at update 2 (RL episode 0); "),
@@ -443,6 +455,7 @@ def test_a_diverging_run_stops_in_one_line_and_keeps_its_last_good_checkpoint(ar
         load_checkpoint(run_dir / "last.pt")
 
 
+@pytest.mark.slow
 def test_a_checkpoint_with_non_finite_weights_is_refused(tmp_path, capsys):
     from astg_rl.checkpoint import NonFiniteError
 
@@ -468,6 +481,7 @@ def _finished_smoke_run(tmp_path):
     return folder
 
 
+@pytest.mark.slow
 def test_a_resume_refuses_environment_resolvers_and_yaml_aliases(tmp_path):
     """Issue #19 items 11 and 13: ${oc.env:NAME} in a config.yaml was resolved on resume (and the secret
     stored in last.pt); nested YAML aliases (an alias bomb) hung a resume at > 1 GB. Both are one line,
@@ -491,6 +505,7 @@ def test_a_resume_refuses_environment_resolvers_and_yaml_aliases(tmp_path):
         {k: v for k, v in before.items() if k != "config.yaml"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("edit,message", [
     (lambda s: s.pop("logger"), "no 'logger' entry; it cannot be resumed"),
     (lambda s: s["counters"].update(episodes="12"), "counters['episodes'] must be int, got str"),
@@ -513,6 +528,7 @@ def test_a_last_pt_that_cannot_be_resumed_is_refused_before_anything_is_written(
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("edit,message", [
     (lambda s: s.pop("config"), "no 'config' or 'model' entry; not a trained run's checkpoint"),
     (lambda s: s["config"]["algorithm"].update(gamma="abc"), "its config is not valid (algorithm.gamma: must lie in (0, 1]"),
@@ -566,6 +582,7 @@ def test_eval_workers_die_with_their_parent(tmp_path):
     assert alive == []
 
 
+@pytest.mark.slow
 def test_one_flipped_byte_in_a_checkpoint_is_refused(tmp_path):
     """Issue #19 item 4: checkpoints carry a digest of their content, checked on load. A byte flipped in
     a weight is refused; a flip anywhere else is refused too, or lands in the zip container's padding
@@ -611,6 +628,7 @@ def test_values_that_would_exhaust_memory_are_refused_up_front(override, message
     assert not run_dir.exists()
 
 
+@pytest.mark.slow
 def test_the_shipped_schedules_fit_a_small_machine():
     """The memory check refuses nothing a shipped schedule needs, on a machine of 4 GiB."""
     from astg_rl.learning.config import check_memory

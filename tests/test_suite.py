@@ -26,6 +26,7 @@ def trained_run(tmp_path_factory):
     return run_dir
 
 
+@pytest.mark.slow
 def test_two_methods_see_the_same_test_world(trained_run):
     base = load_env_config("train_mix")
     a = record_episode(trained_method(str(trained_run)), base, PAPER_SUITE[6], 5, seed=0)
@@ -36,6 +37,7 @@ def test_two_methods_see_the_same_test_world(trained_run):
     assert ("attention", "social") not in b.keys(True)
 
 
+@pytest.mark.slow
 def test_results_are_reproducible_bit_for_bit(trained_run):
     methods, base = [trained_method(str(trained_run))], load_env_config("train_mix")
     first = evaluate(methods, base, [PAPER_SUITE[0]], episodes=6, batch=3, seed=0)
@@ -43,6 +45,7 @@ def test_results_are_reproducible_bit_for_bit(trained_run):
     assert first == again
 
 
+@pytest.mark.slow
 def test_worker_processes_give_the_single_process_results(trained_run):
     methods = [trained_method(str(trained_run)), baseline_method("orca"), baseline_method("straight", 0.1)]
     base, scenarios = load_env_config("train_mix"), [PAPER_SUITE[0], PAPER_SUITE[7]]
@@ -91,6 +94,7 @@ def test_a_run_from_other_world_physics_is_refused(trained_run):
         evaluate([trained_method(str(trained_run))], base, [PAPER_SUITE[0]], episodes=2, batch=2, seed=0)
 
 
+@pytest.mark.slow
 def test_the_cli_evaluates_a_trained_run_on_every_scenario(trained_run, tmp_path, capsys):
     out = tmp_path / "eval"
     assert eval_main([str(trained_run), "--episodes", "2", "--batch", "2", "--out", str(out), "--no-progress",
@@ -144,6 +148,7 @@ def test_each_method_sits_above_its_paper_row():
                            "sgdqn-s0", "SG-DQN (paper)", "orca", "RGL (paper)"]
 
 
+@pytest.mark.slow
 def test_runs_of_several_seeds_get_one_mean_and_std_row(trained_run, tmp_path, capsys):
     """Run folders <method>-s<seed> are summarized as "<method> (n seeds)", mean ± sample std over
     seeds, in the paper-layout tables; every seed's own numbers stay in metrics.json."""
@@ -173,6 +178,7 @@ def test_runs_of_several_seeds_get_one_mean_and_std_row(trained_run, tmp_path, c
     assert f"| astgx (2 seeds) | {cell} |" in (out / "outcomes.md").read_text()
 
 
+@pytest.mark.slow
 def test_a_killed_evaluation_resumes_from_its_finished_jobs(tmp_path, monkeypatch, capsys):
     """Each finished (method, scenario) job is kept in <out>/jobs; --resume reuses a job only when its
     key (weights, env, episodes, seed) is the same, and the report equals an uninterrupted one."""
@@ -227,6 +233,7 @@ def test_the_cost_table_sums_known_job_times_and_marks_unknown_ones(tmp_path):
     assert table.splitlines()[2:] == ["| astg+x | 2.0 |", "| orca | – |", "| all | 2.0 (+ 2 jobs of unknown time) |"]
 
 
+@pytest.mark.slow
 def test_a_failing_job_among_workers_keeps_the_others(trained_run, tmp_path):
     """With worker processes, a job that fails is raised only after the other jobs have finished and
     been kept, so --resume loses nothing but the failed job."""
@@ -250,6 +257,7 @@ def test_a_failing_job_among_workers_keeps_the_others(trained_run, tmp_path):
 SHIPPED = sorted(p.parent for p in (Path(__file__).resolve().parents[1] / "checkpoints").glob("*/summary.json"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("folder", SHIPPED, ids=[p.name for p in SHIPPED])
 def test_shipped_checkpoints_load_and_act_as_shipped(folder):
     """Every finished folder of checkpoints/ is what ships: best.pt bound to its config.yaml, the
@@ -273,6 +281,7 @@ REPO = Path(__file__).resolve().parents[1]
 PAPER_RUNS = sorted(p.parent for p in (REPO / "checkpoints" / "paper").glob("*/summary.json"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("results,runs", [
     ("fast", SHIPPED + sorted(p.parent for p in (REPO / "checkpoints" / "zoo").glob("*/summary.json"))),
     pytest.param("paper", PAPER_RUNS, marks=pytest.mark.skipif(not PAPER_RUNS, reason="no paper run has finished")),
@@ -410,6 +419,7 @@ ZOO = sorted(p.parent for folder in ("zoo", "visible")
              for p in (Path(__file__).resolve().parents[1] / "checkpoints" / folder).glob("*/summary.json"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("folder", ZOO, ids=[f"{p.parent.name}/{p.name}" for p in ZOO])
 def test_the_shipped_zoo_runs_load_and_act_in_their_own_world(folder):
     """launch/zoo.sh's finished folders (CrowdNav's other models; the visible-robot setting) ship as the
@@ -434,6 +444,7 @@ def test_the_shipped_zoo_runs_load_and_act_in_their_own_world(folder):
         metrics[folder.name]["5"]["timeout"] == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("folder", PAPER_RUNS, ids=[p.name for p in PAPER_RUNS])
 def test_the_finished_paper_runs_ship_as_the_paper_protocol(folder):
     """A paper-protocol run trained to the end (launch/paper.sh, keep_last=false) ships its best.pt bound

@@ -33,6 +33,7 @@ def logged_keys(run_dir: Path) -> set[str]:
         return {row["key"] for row in csv.DictReader(f)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["astg", "sarl", "rgl", "sgdqn"])
 def test_tiny_run_per_model(model, tmp_path):
     run_dir = tmp_path / model
@@ -48,6 +49,7 @@ def test_tiny_run_per_model(model, tmp_path):
     assert 0.0 <= summary["test"]["success"] <= 1.0
 
 
+@pytest.mark.slow
 def test_entry_point_writes_a_self_describing_run_folder(tmp_path):
     run_dir = tmp_path / "run"
     out = subprocess.run([*TRAIN, "experiment=smoke", "model=sarl", f"run_dir={run_dir}"], env=ENV,
@@ -114,6 +116,7 @@ def test_multisync_collector_with_two_workers(tmp_path):
     assert summary["episodes"] == 8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("override,message", [
     ("+model.spatial_layr=gat", "model.spatial_layr: unknown key"),
     ("env.robot.radius=-1", "env.robot.radius: must be a positive number"),
@@ -132,12 +135,14 @@ def test_bad_config_fails_in_one_line_and_writes_nothing(override, message, tmp_
     assert not run_dir.exists()
 
 
+@pytest.mark.slow
 def test_unknown_hydra_key_names_it(tmp_path):
     out = subprocess.run([*TRAIN, "experiment=smoke", f"run_dir={tmp_path / 'x'}", "model.spatial_layr=gat"],
                          env=ENV, capture_output=True, text=True, timeout=120)
     assert out.returncode != 0 and "spatial_layr" in out.stderr
 
 
+@pytest.mark.slow
 def test_corrupt_and_mismatched_checkpoints_are_refused(tmp_path):
     run_dir = tmp_path / "run"
     train(compose_cfg("model=rgl", "algorithm.rl_episodes=4", f"run_dir={run_dir}"), run_dir)
@@ -255,6 +260,7 @@ def ray_run_stops_and_resumes(tmp_path, monkeypatch, train_module):
     assert episodes == sorted(set(episodes)) and episodes[-1] == 12 and stopped["counters"]["episodes"] in episodes
 
 
+@pytest.mark.slow
 def test_multirun_sweep_writes_one_folder_per_combination(tmp_path):
     out = subprocess.run([*TRAIN, "-m", "experiment=smoke", "model=rgl", "seed=0,1", "eval.episodes=0",
                           "algorithm.rl_episodes=4", f"hydra.sweep.dir={tmp_path}"], env=ENV, capture_output=True,
@@ -266,6 +272,7 @@ def test_multirun_sweep_writes_one_folder_per_combination(tmp_path):
     assert seeds == [0, 1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("overrides,line", [
     (["hydra/launcher=slurmm"], "astg-train: hydra/launcher=slurmm: no such config; available: basic, joblib, ray, "
                                 "ray_aws, slurm, submitit_local, submitit_slurm, two_at_a_time"),
@@ -340,6 +347,7 @@ def test_a_sweep_reports_its_failed_job_on_every_launcher_and_runs_the_others(la
     assert (tmp_path / "0-rgl-s0" / "summary.json").exists() and not (tmp_path / "1-rgl-s0").exists()
 
 
+@pytest.mark.slow
 def test_bf16_autocast_changes_the_forward_passes_and_keeps_fp32_weights(tmp_path):
     """bf16=true runs the value network's forward passes in bfloat16 (the losses differ from fp32's
     with the same seed) while the weights and the optimizer stay in float32."""
@@ -356,6 +364,7 @@ def test_bf16_autocast_changes_the_forward_passes_and_keeps_fp32_weights(tmp_pat
     assert runs["true"] != runs["false"]
 
 
+@pytest.mark.slow
 def test_wandb_offline_logs_what_the_csv_logs(tmp_path, monkeypatch):
     """logger=wandb in offline mode (no network) writes the run's wandb folder with the same keys as
     log.csv and the config; read back from its transaction log."""
@@ -373,6 +382,7 @@ def test_wandb_offline_logs_what_the_csv_logs(tmp_path, monkeypatch):
     assert b"train_mix" in data and b"rgl" in data  # the resolved config
 
 
+@pytest.mark.slow
 def test_paper_script_sweeps_the_ten_runs_on_the_spec_schedules_and_skips_resumes_or_refuses(tmp_path):
     """launch/paper.sh: the ten runs (six methods at seed 0, then seeds 1 and 2 of ASTG and SARL) on each
     method's SPEC schedule as it is, as sweeps whose jobs say what they do (DRY_RUN=1, on the launcher an
@@ -404,6 +414,7 @@ def test_paper_script_sweeps_the_ten_runs_on_the_spec_schedules_and_skips_resume
         == before
 
 
+@pytest.mark.slow
 def test_fast_script_is_the_shipped_set():
     """launch/fast.sh's sweeps are exactly the ten shipped folders of checkpoints/ (DRY_RUN=1: each job
     says what it would do). The runs of today's fast schedule are finished and have nothing to do; the
@@ -446,6 +457,7 @@ def test_the_logs_wall_time_continues_across_a_resume(tmp_path):
     assert len(walls) == 2 and walls[1] >= 0.3 and walls[1] >= walls[0]
 
 
+@pytest.mark.slow
 def test_a_run_records_the_code_it_started_and_resumed_on(tmp_path):
     """provenance.log: one line per start and resume, with the episode, the git commit and the load."""
     run_dir = tmp_path / "run"
@@ -561,6 +573,7 @@ def test_a_defect_in_one_sweep_job_leaves_its_traceback_in_its_folder_and_the_ot
     assert (sweep / "0-astg-s0" / "summary.json").exists()
 
 
+@pytest.mark.slow
 def test_a_sweep_reports_only_its_own_failures_and_a_dry_run_leaves_the_sweep_folder_as_it_was(tmp_path):
     """Job 0 of a first sweep fails (bad input); a second sweep into the same folder, whose job 0 is
     fine, exits 0: an earlier sweep's failure records are not this one's. A dry run into that folder keeps

@@ -191,6 +191,7 @@ def test_bad_kinematics_are_one_line(robot, message):
         CrowdNavEnv(batch_size=1, robot=robot)
 
 
+@pytest.mark.slow
 def test_renders_draw_the_heading(tmp_path):
     from astg_rl.envs.render import Episode, render_gif, render_png
 
