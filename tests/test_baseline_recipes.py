@@ -12,7 +12,7 @@ from astg_rl.checkpoint import load_checkpoint
 from astg_rl.config import CONFIG_DIR, ConfigError, read_yaml
 from astg_rl.envs.config import EnvConfig, RewardConfig
 from astg_rl.envs.crowd_nav import CrowdNavEnv
-from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_NONE, EVENT_SUCCESS, StepParams
+from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_NONE, EVENT_SUCCESS
 from astg_rl.eval.suite import trained_method
 from astg_rl.learning import algorithm_config
 from astg_rl.learning.config import defaulted_keys, train_config
@@ -115,7 +115,7 @@ def test_sgdqn_trains_on_its_reward_and_is_validated_on_the_spec_reward():
     assert train_env_config(cfg).reward.kind == "sgd3qn"
     assert eval_env_config(cfg).reward == RewardConfig()
     actor = make_actor(cfg, torch.nn.Identity(), CrowdNavEnv(train_env_config(cfg), batch_size=1))
-    assert (actor.params.reward_kind, actor.params.reward_progress) == ("sgd3qn", 0.2)
+    assert (actor.cfg.reward.kind, actor.cfg.reward.progress) == ("sgd3qn", 0.2)
     default = train_config(compose_cfg("model=astg"))
     assert default.algorithm.train_reward is None and train_env_config(default) is default.env
 
@@ -133,7 +133,7 @@ def test_simulated_experience_against_a_hand_computed_batch():
     batch = env.step(stepped)  # the action taken: right; s' holds where the humans really went
     q = torch.zeros(1, env.actions.shape[0])
     q[0, up], q[0, left] = 2.0, 1.0
-    sim = SimulatedExperience(env.actions, env.params, top_k=2)(batch, q)
+    sim = SimulatedExperience(env.actions, env.cfg, top_k=2)(batch, q)
     assert sim.shape == (2,) and sim.get("action").tolist() == [up, left]
     assert torch.allclose(sim.get(("next", "robot", "state"))[:, 0:2], torch.tensor([[0.0, -3.75], [-0.25, -4.0]]))
     assert torch.equal(sim.get(("next", "humans", "state")), batch.get(("next", "humans", "state")).expand(2, 1, 5))
@@ -158,7 +158,7 @@ def test_sgdqn_smoke_run_makes_the_second_update(tmp_path):
     assert isinstance(learner.simulated, SimulatedExperience) and learner.simulated.top_k == 5
     method = trained_method(str(run_dir))  # the suite's actor estimates SG-D3QN's reward, in an env paying the SPEC's
     actor = method.make(CrowdNavEnv(EnvConfig.from_dict({"scenario": "train_mix"}), batch_size=1))
-    assert actor.params.reward_kind == "sgd3qn" and method.env_cfg.reward == RewardConfig()
+    assert actor.cfg.reward.kind == "sgd3qn" and method.env_cfg.reward == RewardConfig()
 
 
 # ---------------------------------------------------------------- schedules
@@ -194,7 +194,7 @@ def test_configs_written_before_the_recipe_keys_resume_as_they_were_trained():
 def test_shipped_sgdqn_yaml_follows_sg_d3qn():
     sgdqn = algorithm_config(read_yaml(CONFIG_DIR / "algorithm" / "sgdqn.yaml"))
     assert sgdqn.reward == SGD3QN and sgdqn.sim_experience == 5 and not sgdqn.imitates
-    assert StepParams.from_config(EnvConfig(reward=sgdqn.train_reward)).reward_kind == "sgd3qn"
+    assert EnvConfig(reward=sgdqn.train_reward).reward.kind == "sgd3qn"
 
 
 # ---------------------------------------------------------------- demonstrations kept in the buffer

@@ -60,7 +60,7 @@ def test_the_lookahead_moves_a_whole_step_at_once(model, planner, transfers, wor
     env = CrowdNavEnv(EnvConfig(n_dynamic=3, seed=0), batch_size=worlds)
     td = env.reset()
     torch.manual_seed(0)
-    actor = LookaheadActor(make_model(model), env.actions, env.params, GAMMA_BAR, planner=planner)
+    actor = LookaheadActor(make_model(model), env.actions, env.cfg, GAMMA_BAR, planner=planner)
     moved = []
     real = lookahead_module.to_device
 

@@ -7,7 +7,7 @@ import torch
 
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import CrowdNavEnv
-from astg_rl.envs.dynamics import StepParams, closest_approach, lookahead, step_outcome
+from astg_rl.envs.dynamics import closest_approach, lookahead, step_outcome
 from astg_rl.envs.frames import robot_centric
 
 
@@ -17,7 +17,7 @@ def test_closest_approach_of_a_segment():
 
 
 def test_outcome_over_leading_dims():
-    params = StepParams.from_config(EnvConfig())
+    params = EnvConfig()
     lead = (3, 7)
     out = step_outcome(params, torch.zeros(*lead, 2), torch.zeros(*lead, 2), torch.ones(*lead, 2) * 5,
                        torch.ones(*lead, 4, 2) * 3, torch.ones(*lead, 4, 2) * 3, torch.full((*lead, 4), 0.3),
@@ -27,7 +27,7 @@ def test_outcome_over_leading_dims():
 
 
 def test_masked_humans_do_not_count():
-    params = StepParams.from_config(EnvConfig())
+    params = EnvConfig()
     on_robot = torch.zeros(1, 2, 2)
     out = step_outcome(params, torch.zeros(1, 2), torch.zeros(1, 2), torch.ones(1, 2) * 5, on_robot, on_robot,
                        torch.full((1, 2), 0.3), torch.zeros(1, 2, dtype=torch.bool), torch.ones(1, 1, dtype=torch.long))
@@ -42,7 +42,7 @@ def test_lookahead_agrees_with_the_simulator_when_humans_stand_still(scenario, n
     td = env.reset(episodes=[0] * 81)
     for _ in range(3):  # walk towards the formation first
         td = env.step(td.set("action", torch.full((81,), 25))).get("next")
-    predicted = lookahead(td[:1], env.actions, env.params)  # [1, 81]
+    predicted = lookahead(td[:1], env.actions, env.cfg)  # [1, 81]
     stepped = env.step(td.clone().set("action", torch.arange(81))).get("next")
     assert predicted.batch_size == (1, 81)
     assert torch.equal(predicted.get("reward")[0], stepped.get("reward"))
@@ -56,7 +56,7 @@ def test_lookahead_moves_humans_at_constant_velocity():
     td = env.reset()
     for _ in range(4):
         td = env.step(td.set("action", torch.zeros(2, dtype=torch.long))).get("next")
-    out = lookahead(td, env.actions, env.params)
+    out = lookahead(td, env.actions, env.cfg)
     assert out.batch_size == (2, 81)
     humans = td.get(("humans", "state"))
     expected = humans[..., 0:2] + humans[..., 2:4] * 0.25
@@ -72,7 +72,7 @@ def test_lookahead_collision_goal_and_nothing_rewards():
     td = env.reset()
     td.get(("robot", "state"))[0, 0:2] = torch.tensor([0.0, 3.8])  # 0.2 m from the goal
     td.get(("humans", "state"))[0, 0] = torch.tensor([0.75, 3.8, 0.0, 0.0, 0.3])  # body gap 0.15 m
-    reward = lookahead(td, env.actions, env.params)[0].get("reward").squeeze(-1)
+    reward = lookahead(td, env.actions, env.cfg)[0].get("reward").squeeze(-1)
     up, right, left = 1 + 4 * 5 + 4, 1 + 0 * 5 + 4, 1 + 8 * 5 + 4  # full speed along +y, +x, -x
     assert reward[0].item() == pytest.approx(1.0)  # staying: the goal check comes before discomfort
     assert reward[up].item() == pytest.approx(1.0)

@@ -36,13 +36,13 @@ def test_lookahead_actor_picks_the_brute_force_argmax(world):
     env, td = world
     torch.manual_seed(0)
     model = make_model("sarl")
-    actor = LookaheadActor(model, env.actions, env.params, GAMMA_BAR)
+    actor = LookaheadActor(model, env.actions, env.cfg, GAMMA_BAR)
     chosen = actor(td.clone()).get("action")
     brute = torch.empty(5, 81)
     with torch.no_grad():
         for b in range(5):
             for a in range(81):
-                one = lookahead(td[b:b + 1], env.actions[a:a + 1], env.params)  # [1, 1]
+                one = lookahead(td[b:b + 1], env.actions[a:a + 1], env.cfg)  # [1, 1]
                 brute[b, a] = one.get("reward").squeeze() + GAMMA_BAR * model(one).get("state_value").squeeze()
     assert torch.equal(chosen, brute.argmax(-1))
     assert torch.allclose(actor(td.clone()).get(("lookahead", "scores")), brute, atol=1e-5)
@@ -55,7 +55,7 @@ def test_a_world_gets_its_scores_whatever_other_worlds_are_scored_with_it(world,
     env, td = world
     big = td[torch.arange(12) % 5]
     torch.manual_seed(0)
-    actor = LookaheadActor(make_model(model), env.actions, env.params, GAMMA_BAR, planner=planner)
+    actor = LookaheadActor(make_model(model), env.actions, env.cfg, GAMMA_BAR, planner=planner)
     full = actor.scores(big)
     keep = torch.tensor([1, 2, 3, 7, 8, 11])
     part = actor.scores(big[keep])
@@ -68,7 +68,7 @@ def test_a_world_gets_its_scores_whatever_other_worlds_are_scored_with_it(world,
 def test_exploration_is_epsilon_greedy_and_off_when_deterministic(world):
     env, td = world
     big = td[torch.arange(400) % 5]  # 400 copies of the five worlds
-    actor = LookaheadActor(make_model("rgl"), env.actions, env.params, GAMMA_BAR, epsilon=0.5, seed=3)
+    actor = LookaheadActor(make_model("rgl"), env.actions, env.cfg, GAMMA_BAR, epsilon=0.5, seed=3)
     greedy = actor.scores(big).argmax(-1)
     with set_exploration_type(ExplorationType.RANDOM):
         explored = actor(big.clone()).get("action")
@@ -82,7 +82,7 @@ def test_sgdqn_planner_keeps_the_top_k_by_q(world):
     env, td = world
     torch.manual_seed(0)
     model = make_model("sgdqn")
-    actor = LookaheadActor(model, env.actions, env.params, GAMMA_BAR, planner="q_topk", top_k=10)
+    actor = LookaheadActor(model, env.actions, env.cfg, GAMMA_BAR, planner="q_topk", top_k=10)
     out = actor(td.clone())
     scores, action = out.get(("lookahead", "scores")), out.get("action")
     q = model(td.clone()).get("action_value")
@@ -91,7 +91,7 @@ def test_sgdqn_planner_keeps_the_top_k_by_q(world):
     assert all(action[b] in top[b] for b in range(5))
     # the refined score of a kept action is (r̂ + γ̄V(ŝ') + Q) / 2 with V(ŝ') = max_a Q(ŝ', a)
     b, a = 0, int(top[0, 0])
-    one = lookahead(td[b:b + 1], env.actions[a:a + 1], env.params)
+    one = lookahead(td[b:b + 1], env.actions[a:a + 1], env.cfg)
     with torch.no_grad():
         v_next = model(one).get("action_value").max()
         expected = (one.get("reward").squeeze() + GAMMA_BAR * v_next + q[b, a]) / 2
@@ -230,10 +230,10 @@ def test_demonstrations_have_monte_carlo_values_and_do_not_depend_on_the_batch()
 
 def test_epsilon_is_a_buffer_so_worker_copies_receive_it(world):
     env, _ = world
-    actor = LookaheadActor(make_model("rgl"), env.actions, env.params, GAMMA_BAR, epsilon=0.5)
+    actor = LookaheadActor(make_model("rgl"), env.actions, env.cfg, GAMMA_BAR, epsilon=0.5)
     actor.epsilon = 0.25
     assert actor.state_dict()["_epsilon"].item() == pytest.approx(0.25)
-    twin = LookaheadActor(make_model("rgl"), env.actions, env.params, GAMMA_BAR, epsilon=0.5)
+    twin = LookaheadActor(make_model("rgl"), env.actions, env.cfg, GAMMA_BAR, epsilon=0.5)
     twin.load_state_dict(actor.state_dict())
     assert twin.epsilon == pytest.approx(0.25)
 

@@ -39,7 +39,7 @@ def test_output_shapes_at_any_leading_dims(name, states):
     model = make_model(name)
     assert value(model, td[0]).shape == (1,)
     assert value(model, td).shape == (4, 1)
-    candidates = lookahead(td, env.actions, env.params)
+    candidates = lookahead(td, env.actions, env.cfg)
     assert value(model, candidates).shape == (4, 81, 1)
     if name == "sgdqn":
         assert model(td.clone()).get("action_value").shape == (4, 81)
@@ -141,7 +141,7 @@ def test_every_registry_layer_runs_inside_astg(layer, states):
     env, td = states
     torch.manual_seed(0)
     model = make_model("astg", spatial_layer=layer, temporal_layer=layer)
-    assert value(model, lookahead(td, env.actions, env.params)).shape == (4, 81, 1)
+    assert value(model, lookahead(td, env.actions, env.cfg)).shape == (4, 81, 1)
     perm = torch.tensor([6, 5, 4, 3, 2, 1, 0])
     assert torch.allclose(value(model, td), value(model, _permute(td, perm)), atol=1e-5)
     out = model(td.clone())
@@ -182,7 +182,7 @@ def test_attention_rows_are_distributions(states):
 def test_sgdqn_dueling_mean_is_per_state(states):
     env, td = states
     torch.manual_seed(0)
-    out = make_model("sgdqn")(lookahead(td, env.actions, env.params))
+    out = make_model("sgdqn")(lookahead(td, env.actions, env.cfg))
     q, v = out.get("action_value"), out.get("state_value")
     assert q.shape == (4, 81, 81)
     assert torch.allclose(q.mean(-1, keepdim=True), v, atol=1e-5)  # every state on its own
@@ -239,7 +239,7 @@ def test_the_readme_composition_example_runs(states):
         SocialAttention([SPATIAL, TEMPORAL], embedding_dim=96),
         ValueHead([ROBOT_FEATURES, CROWD], in_dim=ROBOT_DIM + 96),
     )
-    assert astg(lookahead(td, env.actions, env.params))["state_value"].shape == (4, 81, 1)
+    assert astg(lookahead(td, env.actions, env.cfg))["state_value"].shape == (4, 81, 1)
     assert sum(p.numel() for p in astg.parameters()) > 0
 
 
@@ -274,7 +274,7 @@ def test_astg_values_agree_with_and_without_grad(states):
     env, td = states
     torch.manual_seed(0)
     model = make_model("astg")
-    candidates = lookahead(td, env.actions, env.params)
+    candidates = lookahead(td, env.actions, env.cfg)
     with_grad = model(candidates.clone()).get("state_value")
     with torch.no_grad():
         without = model(candidates.clone()).get("state_value")
@@ -299,7 +299,7 @@ def test_the_fast_lookahead_picks_the_reference_greedy_action():
     gen = torch.Generator().manual_seed(0)
     with torch.no_grad():
         for _ in range(20):
-            candidates = lookahead(td, env.actions, env.params)
+            candidates = lookahead(td, env.actions, env.cfg)
             fast = model(candidates.clone(False)).get("state_value").squeeze(-1)
             slow = _reference_astg_values(model, candidates).squeeze(-1)
             assert torch.allclose(fast, slow, atol=1e-5)

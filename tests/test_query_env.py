@@ -28,8 +28,8 @@ def test_the_simulated_humans_are_where_the_step_puts_them_and_the_lookahead_rew
     for _ in range(110):  # past the 100-step time limit: every world resets at least once
         humans_next = predict(td)
         action = torch.randint(0, env.actions.shape[0], (6,), generator=rng)
-        candidates = lookahead(td, env.actions, env.params, humans_next)
-        constant = lookahead(td, env.actions, env.params)
+        candidates = lookahead(td, env.actions, env.cfg, humans_next)
+        constant = lookahead(td, env.actions, env.cfg)
         td, after = env.step_and_maybe_reset(td.set("action", action))
         stepped = td.get("next")
         assert torch.equal(humans_next, stepped.get(("humans", "state")))
@@ -60,7 +60,7 @@ def test_the_actor_scores_its_candidates_where_the_simulator_puts_the_humans(mod
         assert torch.equal(torch.isfinite(a), torch.isfinite(b))
         differed += int(not torch.equal(a, b))
         if planner == "value":
-            candidates = lookahead(td, env.actions, env.params, SimulatedHumans(env.cfg)(td))
+            candidates = lookahead(td, env.actions, env.cfg, SimulatedHumans(env.cfg)(td))
             value = net(candidates.clone(False)).get("state_value").squeeze(-1)
             assert torch.equal(b, candidates.get("reward").squeeze(-1) + simulated.discount * value)
         td = env.step(td.set("action", b.argmax(-1))).get("next")

@@ -11,7 +11,7 @@ import torch
 from astg_rl.config import ConfigError
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv, observation_bytes
-from astg_rl.envs.dynamics import StepParams, step_outcome
+from astg_rl.envs.dynamics import step_outcome
 from astg_rl.envs.rewards import REWARDS, register_reward
 from astg_rl.envs.state import HUMAN, HUMAN_FIELDS, ROBOT, ROBOT_FIELDS, row
 from astg_rl.models.features import HUMAN_FEATURE, ROBOT_FEATURE, RobotCentricFeatures
@@ -68,7 +68,7 @@ def test_the_feature_columns_are_those_of_spec_1_6():
 
 def _outcome(kind: str, d_min_gap: float):
     """One step with a single human whose body gap to the (still) robot is ``d_min_gap``."""
-    params = StepParams.from_config(EnvConfig.from_dict({"reward": {"kind": kind}}))
+    params = EnvConfig.from_dict({"reward": {"kind": kind}})
     human = torch.tensor([[[0.6 + d_min_gap, 0.0]]])
     return step_outcome(params, torch.zeros(1, 2), torch.zeros(1, 2), torch.tensor([[0.0, 4.0]]), human, human,
                         torch.full((1, 1), 0.3), torch.ones(1, 1, dtype=torch.bool), torch.ones(1, 1, dtype=torch.long))

@@ -78,7 +78,7 @@ def test_the_lookahead_agrees_with_the_simulator_for_a_unicycle(scenario, n, m):
     td = env.reset(episodes=[0] * 81)
     for _ in range(3):
         td = env.step(td.set("action", torch.full((81,), 1 + 10 * 5 + 2))).get("next")  # a turn, so θ has moved
-    predicted = lookahead(td[:1], env.actions, env.params)
+    predicted = lookahead(td[:1], env.actions, env.cfg)
     stepped = env.step(td.clone().set("action", torch.arange(81))).get("next")
     assert torch.equal(predicted.get(("robot", "state"))[0], stepped.get(("robot", "state")))
     assert torch.equal(predicted.get("reward")[0], stepped.get("reward"))
@@ -154,7 +154,7 @@ def test_every_model_reads_a_unicycle_heading_and_a_holonomic_one_ignores_it(nam
     env, td = _states("unicycle")
     torch.manual_seed(0)
     model = make_model(name, action_count=81, kinematics="unicycle")
-    candidates = lookahead(td, env.actions, env.params)
+    candidates = lookahead(td, env.actions, env.cfg)
     assert model(candidates.clone()).get("state_value").shape == (4, 81, 1)
     turned = td.clone()
     turned.get(("robot", "state"))[:, 8] += 0.7

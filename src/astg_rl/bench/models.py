@@ -62,8 +62,8 @@ def bench_lookahead(name: str, n: int, repeats: int) -> tuple[float, float]:
     model = make_model(name)
     actor = LookaheadActor.for_env(model, env, 0.9)
     key = "action_value" if name == "sgdqn" else "state_value"
-    propagate_ms = _timed(lambda: lookahead(td, env.actions, env.params), repeats)
-    candidates = lookahead(td, env.actions, env.params)
+    propagate_ms = _timed(lambda: lookahead(td, env.actions, env.cfg), repeats)
+    candidates = lookahead(td, env.actions, env.cfg)
     with torch.no_grad():
         forward_ms = _timed(lambda: actor.chunked_values(candidates, key), repeats)
     return forward_ms, propagate_ms
@@ -119,7 +119,7 @@ def bench_against_plain(n: int, repeats: int) -> dict[str, float]:
     target on the batch, as the project did before its targets were cached)."""
     env, td, nxt = _states(n, 64)
     model = make_model("astg")
-    candidates = lookahead(td, env.actions, env.params)
+    candidates = lookahead(td, env.actions, env.cfg)
     raw = [candidates.get(k) for k in PLAIN_INPUTS]
     actor = LookaheadActor.for_env(model, env, 0.9)
     with torch.no_grad():

@@ -8,7 +8,6 @@ from astg_rl.envs.dynamics import (
     EVENT_NONE,
     EVENT_SUCCESS,
     EVENT_TIMEOUT,
-    StepParams,
     action_table,
     action_velocities,
     lookahead,
@@ -21,7 +20,7 @@ from astg_rl.envs.scenarios import SCENARIOS, PlacementError, Scenario, register
 
 __all__ = [
     "ConfigError", "CrowdNavEnv", "OBSERVATION_KEYS", "EnvConfig", "EVENT_COLLISION", "EVENT_NAMES", "EVENT_NONE",
-    "EVENT_SUCCESS", "EVENT_TIMEOUT", "PlacementError", "SCENARIOS", "Scenario", "StepParams",
+    "EVENT_SUCCESS", "EVENT_TIMEOUT", "PlacementError", "SCENARIOS", "Scenario",
     "action_table", "action_velocities", "load_env_config", "lookahead", "make_env_config", "nearest_action",
     "register_scenario", "robot_centric", "robot_centric_humans", "robot_centric_robot", "sample_world",
     "step_outcome", "unicycle_actions",

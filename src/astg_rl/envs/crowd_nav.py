@@ -39,7 +39,6 @@ from torchrl.envs import EnvBase
 from astg_rl.config import ConfigError
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.dynamics import (
-    StepParams,
     action_table,
     clip_speed,
     human_contacts,
@@ -205,7 +204,6 @@ class CrowdNavEnv(EnvBase):
             raise ConfigError(f"batch_size: must be one integer >= 1, got {batch_size!r}")
         super().__init__(device=device, batch_size=torch.Size(batch))
         self.cfg = cfg
-        self.params = StepParams.from_config(cfg)
         self.n_dynamic, self.n_static = SCENARIOS[cfg.scenario].counts(cfg)
         self.n_humans = self.n_dynamic + self.n_static
         self.num_worlds = batch[0]
@@ -327,7 +325,7 @@ class CrowdNavEnv(EnvBase):
         info.get("episode")[idx] = torch.tensor(episodes, dtype=torch.int64)
         # the body gap at the start, so that d_min is defined before the first step
         rpos, hpos = robot_row[ROBOT.pos].expand(k, 2), new_humans[..., HUMAN.pos]
-        start = step_outcome(self.params, rpos, rpos, robot_row[ROBOT.goal].expand(k, 2), hpos, hpos,
+        start = step_outcome(cfg, rpos, rpos, robot_row[ROBOT.goal].expand(k, 2), hpos, hpos,
                              new_humans[..., HUMAN.radius_index], new_mask, torch.zeros(k, 1, dtype=torch.int64))
         info.get("d_min")[idx] = start["d_min"]
         humans_np, static_np, mask_np = humans.numpy(), out.get(("humans", "static")).numpy(), mask.numpy()
@@ -388,10 +386,10 @@ class CrowdNavEnv(EnvBase):
                 ("humans", "mask"), "info", "step_count", "action"))
         step = step + 1
 
-        robot_next = robot_next_state(robot, self.robot_command(action), self.cfg.time_step, self.params.kinematics)
+        robot_next = robot_next_state(robot, self.robot_command(action), self.cfg.time_step, self.cfg.robot.kinematics)
         randomized = V_PREF in self.world_state_keys
         humans_next = crowd_step(self._crowd, tensordict, randomized)
-        out = step_outcome(self.params, robot[:, ROBOT.pos], robot_next[:, ROBOT.pos], robot[:, ROBOT.goal],
+        out = step_outcome(self.cfg, robot[:, ROBOT.pos], robot_next[:, ROBOT.pos], robot[:, ROBOT.goal],
                            humans[..., HUMAN.pos], humans_next[..., HUMAN.pos], humans[..., HUMAN.radius_index], mask, step)
         out_state = TensorDict(
             {

@@ -9,7 +9,6 @@ batch dims (``()``, ``[B]``, ``[B, K]``, ...).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -26,39 +25,6 @@ EVENT_COLLISION = 2
 EVENT_TIMEOUT = 3
 EVENT_NAMES = {EVENT_NONE: "none", EVENT_SUCCESS: "success", EVENT_COLLISION: "collision",
                EVENT_TIMEOUT: "timeout"}
-
-
-@dataclass(frozen=True)
-class StepParams:
-    """The numbers the outcome of a step depends on (taken from an :class:`EnvConfig`)."""
-
-    time_step: float
-    max_steps: int
-    robot_radius: float
-    discomfort_dist: float
-    reward_success: float
-    reward_collision: float
-    discomfort_scale: float
-    reward_timeout: float
-    reward_kind: str = "crowdnav"  # the reward registry's entry (RewardConfig.kind; astg_rl.envs.rewards)
-    reward_progress: float = 0.0  # x the distance to the goal gained in the step
-    kinematics: str = "holonomic"  # how an action-table row moves the robot (RobotConfig.kinematics)
-
-    @classmethod
-    def from_config(cls, cfg: EnvConfig) -> "StepParams":
-        return cls(
-            time_step=cfg.time_step,
-            max_steps=cfg.max_steps,
-            robot_radius=cfg.robot.radius,
-            discomfort_dist=cfg.discomfort_dist,
-            reward_success=cfg.reward.success,
-            reward_collision=cfg.reward.collision,
-            discomfort_scale=cfg.reward.discomfort_scale,
-            reward_timeout=cfg.reward.timeout,
-            reward_kind=cfg.reward.kind,
-            reward_progress=cfg.reward.progress,
-            kinematics=cfg.robot.kinematics,
-        )
 
 
 def action_speeds(n_speeds: int, v_pref: float) -> torch.Tensor:
@@ -169,7 +135,7 @@ def closest_approach(rel_start: torch.Tensor, rel_end: torch.Tensor) -> torch.Te
 
 
 def step_outcome(
-    params: StepParams,
+    cfg: EnvConfig,
     robot_pos: torch.Tensor,
     robot_pos_next: torch.Tensor,
     goal: torch.Tensor,
@@ -186,29 +152,28 @@ def step_outcome(
     Out: reward [*L, 1] float, event [*L] int64 (EVENT_*), d_min [*L, 1] (+inf without humans),
     discomfort [*L, 1] bool (the step is a discomfort step: no other event and d_min below the
     discomfort distance), terminated, truncated [*L, 1] bool.
-    Order: timeout → collision → goal → discomfort → nothing. The reward is the registered reward
-    ``params.reward_kind`` (:data:`astg_rl.envs.rewards.REWARDS`) plus ``params.reward_progress`` × the
-    distance to the goal gained.
+    Order: timeout → collision → goal → discomfort → nothing. ``cfg`` is the env's config (the lookahead
+    passes one with the reward it estimates); the reward is the registered reward ``cfg.reward.kind``
+    (:data:`astg_rl.envs.rewards.REWARDS`) plus ``cfg.reward.progress`` × the distance to the goal gained.
     """
-    p = params
     gap = closest_approach(human_pos - robot_pos.unsqueeze(-2), human_pos_next - robot_pos_next.unsqueeze(-2))
-    gap = gap - human_radius - p.robot_radius
+    gap = gap - human_radius - cfg.robot.radius
     gap = torch.where(human_mask, gap, torch.full_like(gap, math.inf))
     if gap.shape[-1] > 0:
         d_min = gap.min(dim=-1, keepdim=True).values
     else:
         d_min = torch.full((*gap.shape[:-1], 1), math.inf, dtype=gap.dtype)
-    timeout, d_min = torch.broadcast_tensors(step_next >= p.max_steps, d_min)
+    timeout, d_min = torch.broadcast_tensors(step_next >= cfg.max_steps, d_min)
     collision = ~timeout & (d_min < 0)
-    reached = (robot_pos_next - goal).norm(dim=-1, keepdim=True) < p.robot_radius
+    reached = (robot_pos_next - goal).norm(dim=-1, keepdim=True) < cfg.robot.radius
     success = ~timeout & ~collision & reached
-    discomfort = ~timeout & ~collision & ~success & (d_min < p.discomfort_dist)
+    discomfort = ~timeout & ~collision & ~success & (d_min < cfg.discomfort_dist)
     events = StepEvents(gap=gap, d_min=d_min, success=success, collision=collision, timeout=timeout,
                         discomfort=discomfort)
-    reward = REWARDS[p.reward_kind](p, events)
-    if p.reward_progress:  # the distance to the goal gained in the step
+    reward = REWARDS[cfg.reward.kind](cfg, events)
+    if cfg.reward.progress:  # the distance to the goal gained in the step
         gained = (robot_pos - goal).norm(dim=-1, keepdim=True) - (robot_pos_next - goal).norm(dim=-1, keepdim=True)
-        reward = reward + p.reward_progress * gained
+        reward = reward + cfg.reward.progress * gained
     event = torch.full(d_min.shape, EVENT_NONE, dtype=torch.int64)
     event = torch.where(success, EVENT_SUCCESS, event)
     event = torch.where(collision, EVENT_COLLISION, event)
@@ -262,12 +227,12 @@ def shift_history(history: torch.Tensor, frame: torch.Tensor) -> torch.Tensor:
     return torch.cat([history[..., 1:, :], frame.unsqueeze(-2)], dim=-2)
 
 
-def lookahead(td: TensorDictBase, actions: torch.Tensor, params: StepParams,
+def lookahead(td: TensorDictBase, actions: torch.Tensor, cfg: EnvConfig,
               humans_next: torch.Tensor | None = None) -> TensorDict:
     """Propagates observation ``td`` [*B] under K candidate robot actions (SPEC §2).
 
     actions: rows of the action table, [K, 2] or [*B, K, 2] (velocities, or (v, rotation) for a
-    unicycle robot: ``params.kinematics``). Humans move at constant velocity (static ones stay), or to
+    unicycle robot: ``cfg.robot.kinematics``). Humans move at constant velocity (static ones stay), or to
     ``humans_next`` [*B, N, 5] when given (the simulator's own next states, CrowdNav's query_env); the
     reward comes from :func:`step_outcome`, the history window shifts in the propagated frame.
     Returns a TensorDict [*B, K] with ("robot", "state"), ("humans", "state" | "history" | "mask" |
@@ -280,11 +245,11 @@ def lookahead(td: TensorDictBase, actions: torch.Tensor, params: StepParams,
     humans = td.get(("humans", "state"))
     mask = td.get(("humans", "mask"))
     step = td.get("step_count").unsqueeze(-2)  # [*B, 1, 1]
-    robot_next = robot_next_state(robot, actions.expand(*batch, k, 2), params.time_step, params.kinematics)
-    humans_next = constant_velocity_humans(humans, params.time_step) if humans_next is None else humans_next
+    robot_next = robot_next_state(robot, actions.expand(*batch, k, 2), cfg.time_step, cfg.robot.kinematics)
+    humans_next = constant_velocity_humans(humans, cfg.time_step) if humans_next is None else humans_next
     history_next = shift_history(td.get(("humans", "history")), humans_next)
     out = step_outcome(
-        params,
+        cfg,
         robot[..., ROBOT.pos],
         robot_next[..., ROBOT.pos],
         robot_next[..., ROBOT.goal],

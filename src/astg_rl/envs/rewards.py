@@ -1,36 +1,25 @@
 """The reward registry: a reward is a function of what one step did (SPEC §1.4).
 
 ``env.reward.kind`` names an entry of :data:`REWARDS`. A reward reads the step's events
-(:class:`StepEvents`) and the numbers of :class:`RewardParams` (the env's
-:class:`~astg_rl.envs.dynamics.StepParams`), and returns the reward [*L, 1]; the simulator's step and
-the lookahead both call it through :func:`~astg_rl.envs.dynamics.step_outcome`, so they never
+(:class:`StepEvents`) and the env's config (an :class:`~astg_rl.envs.config.EnvConfig`: ``cfg.reward``'s
+numbers, ``cfg.discomfort_dist``, ``cfg.time_step``), and returns the reward [*L, 1]; the simulator's
+step and the lookahead both call it through :func:`~astg_rl.envs.dynamics.step_outcome`, so they never
 disagree. ``env.reward.progress`` is added to whichever reward is chosen. A new reward is one
 decorated function::
 
     @register_reward("my_reward")
-    def my_reward(p: RewardParams, ev: StepEvents) -> torch.Tensor:
-        return torch.where(ev.success, p.reward_success, 0.0 * ev.d_min)
+    def my_reward(cfg, ev: StepEvents) -> torch.Tensor:
+        return torch.where(ev.success, cfg.reward.success, 0.0 * ev.d_min)
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Any, Callable
 
 import torch
 
-__all__ = ["REWARDS", "RewardParams", "StepEvents", "crowdnav_reward", "register_reward", "sgd3qn_reward"]
-
-
-class RewardParams(Protocol):
-    """The numbers a reward may read (every :class:`~astg_rl.envs.dynamics.StepParams` has them)."""
-
-    time_step: float
-    discomfort_dist: float
-    reward_success: float
-    reward_collision: float
-    reward_timeout: float
-    discomfort_scale: float
+__all__ = ["REWARDS", "StepEvents", "crowdnav_reward", "register_reward", "sgd3qn_reward"]
 
 
 @dataclass(frozen=True)
@@ -48,7 +37,7 @@ class StepEvents:
     discomfort: torch.Tensor
 
 
-Reward = Callable[[RewardParams, StepEvents], torch.Tensor]
+Reward = Callable[[Any, StepEvents], torch.Tensor]  # (the env's EnvConfig, the step's events) -> [*L, 1]
 REWARDS: dict[str, Reward] = {}
 
 
@@ -65,23 +54,25 @@ def register_reward(name: str) -> Callable[[Reward], Reward]:
 
 
 @register_reward("crowdnav")
-def crowdnav_reward(p: RewardParams, ev: StepEvents) -> torch.Tensor:
+def crowdnav_reward(cfg, ev: StepEvents) -> torch.Tensor:
     """SPEC §1.4 (CrowdNav's): ``success`` at the goal, ``collision`` on a collision, ``timeout`` on a
     timeout, (d_min − discomfort_dist)·discomfort_scale·Δt on a discomfort step, else 0."""
-    reward = torch.where(ev.discomfort, (ev.d_min - p.discomfort_dist) * p.discomfort_scale * p.time_step,
+    r = cfg.reward
+    reward = torch.where(ev.discomfort, (ev.d_min - cfg.discomfort_dist) * r.discomfort_scale * cfg.time_step,
                          torch.zeros_like(ev.d_min))
-    reward = torch.where(ev.success, torch.full_like(reward, p.reward_success), reward)
-    reward = torch.where(ev.collision, torch.full_like(reward, p.reward_collision), reward)
-    return torch.where(ev.timeout, torch.full_like(reward, p.reward_timeout), reward)
+    reward = torch.where(ev.success, torch.full_like(reward, r.success), reward)
+    reward = torch.where(ev.collision, torch.full_like(reward, r.collision), reward)
+    return torch.where(ev.timeout, torch.full_like(reward, r.timeout), reward)
 
 
 @register_reward("sgd3qn")
-def sgd3qn_reward(p: RewardParams, ev: StepEvents) -> torch.Tensor:
+def sgd3qn_reward(cfg, ev: StepEvents) -> torch.Tensor:
     """SG-D3QN's dense reward (its ``crowd_sim.py``): on every step the sum over the humans closer than
     discomfort_dist of (gap − discomfort_dist)·discomfort_scale (no Δt), plus ``success`` or
     ``collision`` on those events (``timeout`` on a timeout)."""
-    close = torch.where(ev.gap < p.discomfort_dist, ev.gap - p.discomfort_dist, torch.zeros_like(ev.gap))
-    reward = close.sum(dim=-1, keepdim=True).expand_as(ev.d_min) * p.discomfort_scale
+    r = cfg.reward
+    close = torch.where(ev.gap < cfg.discomfort_dist, ev.gap - cfg.discomfort_dist, torch.zeros_like(ev.gap))
+    reward = close.sum(dim=-1, keepdim=True).expand_as(ev.d_min) * r.discomfort_scale
     zero = torch.zeros_like(reward)
-    reward = reward + torch.where(ev.success, p.reward_success, zero) + torch.where(ev.collision, p.reward_collision, zero)
-    return reward + torch.where(ev.timeout, p.reward_timeout, zero)
+    reward = reward + torch.where(ev.success, r.success, zero) + torch.where(ev.collision, r.collision, zero)
+    return reward + torch.where(ev.timeout, r.timeout, zero)

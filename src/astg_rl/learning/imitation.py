@@ -72,7 +72,7 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
             step = stepped.select(*OBSERVATION_KEYS, ("info", "episode"), ("next", "done"), ("next", "info", "event"),
                                   *followed).clone()
             moved = stepped.get(("next", "robot", "state"))[..., ROBOT.vel]  # the velocity the robot moved with
-            step.set("action", nearest_action(td.get(("robot", "state")), moved, env.actions, env.params.kinematics))
+            step.set("action", nearest_action(td.get(("robot", "state")), moved, env.actions, env.cfg.robot.kinematics))
             steps.append(step)
             finished |= stepped.get(("next", "done")).squeeze(-1)
             td = step_mdp(stepped)

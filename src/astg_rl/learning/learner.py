@@ -83,7 +83,7 @@ class Learner:
         self.target_copy = TargetCopy(loss, alg.target_period)
         self.cache = TargetCache(loss)
         k = alg.sim_experience
-        self.simulated = SimulatedExperience(train_env.actions, train_env.params, k) if k else None
+        self.simulated = SimulatedExperience(train_env.actions, train_env.cfg, k) if k else None
         self.autocast = autocast if autocast is not None else torch.autocast("cpu", enabled=False)
 
     # -- data

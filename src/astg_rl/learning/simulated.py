@@ -20,7 +20,8 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict, TensorDictBase
 
-from astg_rl.envs.dynamics import StepParams, lookahead
+from astg_rl.envs.config import EnvConfig
+from astg_rl.envs.dynamics import lookahead
 
 HUMAN_KEYS = ("state", "history", "mask", "static")  # the ("humans", ·) entries of an observation
 
@@ -30,15 +31,15 @@ class SimulatedExperience:
 
     Args:
         actions: the env's action table [A, 2] (world-frame velocities, or a unicycle's (v, rotation)).
-        params: the training env's :class:`StepParams` (its reward is the training reward).
+        cfg: the training env's config (its reward is the training reward).
         top_k: simulated actions per sampled state (SG-D3QN: 5).
     """
 
-    def __init__(self, actions: torch.Tensor, params: StepParams, top_k: int):
+    def __init__(self, actions: torch.Tensor, cfg: EnvConfig, top_k: int):
         if top_k < 1:
             raise ValueError(f"simulated experience: top_k must be >= 1, got {top_k}")
         self.actions = actions
-        self.params = params
+        self.cfg = cfg
         self.top_k = min(top_k, actions.shape[0])
 
     @torch.no_grad()
@@ -51,7 +52,7 @@ class SimulatedExperience:
         top = q_values.topk(k, dim=-1).indices  # [N, k]
         nxt = batch.get("next")
         # the robot of s moved by each of its top-k actions, the humans to where they went (the stored s')
-        candidates = lookahead(batch, self.actions[top], self.params, humans_next=nxt.get(("humans", "state")))
+        candidates = lookahead(batch, self.actions[top], self.cfg, humans_next=nxt.get(("humans", "state")))
         robot_next = candidates.get(("robot", "state"))  # [N, k, 9]
 
         def repeat(value: torch.Tensor) -> torch.Tensor:  # [N, ...] -> [N·k, ...], each row k times in a row

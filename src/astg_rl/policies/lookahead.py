@@ -22,9 +22,9 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 
 from astg_rl.config import check_in_unit_interval, check_int_at_least, check_one_of
-from astg_rl.envs.config import RewardConfig
+from astg_rl.envs.config import EnvConfig, RewardConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv, SimulatedHumans
-from astg_rl.envs.dynamics import StepParams, lookahead
+from astg_rl.envs.dynamics import lookahead
 from astg_rl.tdutils import module_device
 
 SCORES = ("lookahead", "scores")  # [B, A]  r̂ + γ̄·V(s') per action (−inf outside SG-DQN's top k)
@@ -76,7 +76,8 @@ class LookaheadActor(TensorDictModuleBase):
     Args:
         value_net: module writing "state_value" [..., 1] (and "action_value" [..., A] for SG-DQN).
         actions: the env's action table [A, 2].
-        params: the env's :class:`StepParams` (same reward code as the simulator).
+        cfg: the env config whose step rules and reward the candidates are scored with (the simulator's
+            own step code; its ``reward`` the one the lookahead estimates).
         discount: γ̄ = γ^{Δt·v_pref}.
         planner: "value" (SARL/RGL/ASTG) or "q_topk" (SG-DQN: keep the top ``top_k`` actions by Q and
             score them by (r̂ + γ̄·V(ŝ') + Q) / 2, with V(ŝ') = max_a Q(ŝ', a) as in SG-D3QN's planner
@@ -95,7 +96,7 @@ class LookaheadActor(TensorDictModuleBase):
     in_keys = list(OBSERVATION_KEYS)
     out_keys = ["action", SCORES]
 
-    def __init__(self, value_net: TensorDictModuleBase, actions: torch.Tensor, params: StepParams, discount: float,
+    def __init__(self, value_net: TensorDictModuleBase, actions: torch.Tensor, cfg: EnvConfig, discount: float,
                  planner: str = "value", top_k: int = 10, epsilon: float = 0.0, seed: int = 0,
                  chunk_states: int = CHUNK_STATES,
                  next_humans: Callable[[TensorDictBase], torch.Tensor] | None = None):
@@ -104,7 +105,7 @@ class LookaheadActor(TensorDictModuleBase):
             raise ValueError(f"planner: must be one of {list(PLANNERS)}, got {planner!r}")
         self.value_net = value_net
         self.register_buffer("actions", actions.clone())
-        self.params = params
+        self.cfg = cfg
         self.discount = discount
         self.planner = planner
         self.top_k = min(top_k, actions.shape[0])
@@ -125,8 +126,8 @@ class LookaheadActor(TensorDictModuleBase):
         ``reward`` is the reward its lookahead estimates (None: ``env``'s own), e.g. the training reward
         of a policy evaluated in an env that pays another; ``query_env``: the candidates see the humans'
         next states from ``env``'s own human policy (:class:`SimulatedHumans`) instead of constant velocity."""
-        params = env.params if reward is None else StepParams.from_config(dataclasses.replace(env.cfg, reward=reward))
-        return cls(value_net, env.actions, params, env.cfg.step_discount(gamma), planner=planner, top_k=top_k,
+        cfg = env.cfg if reward is None else dataclasses.replace(env.cfg, reward=reward)
+        return cls(value_net, env.actions, cfg, env.cfg.step_discount(gamma), planner=planner, top_k=top_k,
                    epsilon=epsilon, seed=seed, chunk_states=chunk_states,
                    next_humans=SimulatedHumans(env.cfg) if query_env else None)
 
@@ -161,14 +162,14 @@ class LookaheadActor(TensorDictModuleBase):
         device = self.value_device()
         humans_next = None if self.next_humans is None else self.next_humans(td)
         if self.planner == "value":
-            candidates = lookahead(td, self.actions, self.params, humans_next)
+            candidates = lookahead(td, self.actions, self.cfg, humans_next)
             reward = candidates.get("reward").squeeze(-1)
             value = self.chunked_values(to_device(candidates, device), "state_value").squeeze(-1)
             return reward + self.discount * value.to(reward.device)
         q = self.value_net(to_device(td.select(*OBSERVATION_KEYS), device)).get("action_value")
         q = q.to(self.actions.device)  # [B, A]
         top = q.topk(self.top_k, dim=-1).indices  # [B, k]
-        candidates = lookahead(td, self.actions[top], self.params, humans_next)  # [B, k]
+        candidates = lookahead(td, self.actions[top], self.cfg, humans_next)  # [B, k]
         value = self.chunked_values(to_device(candidates, device), "action_value").max(dim=-1).values
         refined = (candidates.get("reward").squeeze(-1) + self.discount * value.to(q.device) + q.gather(-1, top)) / 2
         return torch.full_like(q, float("-inf")).scatter(-1, top, refined)
