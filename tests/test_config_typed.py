@@ -56,3 +56,25 @@ def test_a_resolved_string_is_taken_as_it_is_and_dotted_overrides_nest():
 def test_a_bad_model_value_is_one_line(data, message):
     with pytest.raises(ConfigError, match=f"^{__import__('re').escape(message)}$"):
         model_config(data)
+
+
+def test_the_sections_schemas_are_in_hydras_config_store_and_a_user_config_extends_one(tmp_path):
+    """typed() merges into the schema each registry stored in Hydra's ConfigStore; a Hydra user's own YAML
+    can start from one by name (its defaults list) and composes to a checked, typed EnvConfig."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.config_store import ConfigStore
+    from omegaconf import OmegaConf
+
+    from astg_rl.config import schema_name
+    from astg_rl.learning.algorithms import DeepVConfig
+    from astg_rl.models.astg import ASTGConfig
+
+    stored = ConfigStore.instance().repo
+    for cls in (EnvConfig, DeepVConfig, ASTGConfig):
+        assert f"{schema_name(cls)}.yaml" in stored
+    (tmp_path / "mine.yaml").write_text(f"defaults: [{schema_name(EnvConfig)}, _self_]\nn_dynamic: 7\n")
+    with initialize_config_dir(config_dir=str(tmp_path), version_base="1.3"):
+        cfg = OmegaConf.to_object(compose("mine"))
+        with pytest.raises(Exception, match="n_dynamic"):
+            compose("mine", overrides=["n_dynamic=abc"])  # the schema types the user's value
+    assert isinstance(cfg, EnvConfig) and cfg.n_dynamic == 7 and cfg.time_step == 0.25

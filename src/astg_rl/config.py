@@ -260,10 +260,39 @@ def as_declared(value: Any, tp: Any) -> Any:
     return value
 
 
+def schema_name(cls: type) -> str:
+    """The name a config dataclass is stored under in Hydra's ConfigStore: its dotted path."""
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def register_schema(cls: type) -> type:
+    """Stores config dataclass ``cls`` in Hydra's ConfigStore (as :func:`schema_name`), the schema that
+    :func:`typed` merges a section into; a class decorator (the registries of models and algorithms call
+    it for theirs). A user's Hydra config can extend a schema by that name in its defaults list."""
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name=schema_name(cls), node=cls)
+    return cls
+
+
+def schema(cls: type):
+    """The ConfigStore schema of ``cls`` (a DictConfig typed as ``cls``), stored on first use for a
+    dataclass that no registry stored."""
+    from hydra.core.config_store import ConfigStore
+    from hydra.plugins.config_source import ConfigLoadError
+
+    store, name = ConfigStore.instance(), f"{schema_name(cls)}.yaml"
+    try:
+        return store.load(name).node
+    except ConfigLoadError:
+        register_schema(cls)
+        return store.load(name).node
+
+
 def typed(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
     """``data`` (a mapping or a DictConfig) as dataclass ``cls``, its defaults under the keys ``data``
-    lacks: the keys checked here (:func:`_check_structure`), each value's type by OmegaConf's structured
-    merge, the instance made by ``OmegaConf.to_object`` (so the dataclass's own range checks, run when it
+    lacks: the keys and the values' types checked here (:func:`_check_structure`), then merged into the
+    class's ConfigStore schema (:func:`schema`), the instance made by ``OmegaConf.to_object`` (so the dataclass's own range checks, run when it
     is made, see typed values) and its tuples made tuples again. ConfigError in one line naming
     ``prefix.key``: ``env.robot.radius: must be a number, got 'abc'``."""
     from omegaconf import OmegaConf
@@ -271,7 +300,7 @@ def typed(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
 
     _check_structure(cls, data, prefix)
     try:
-        made = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), _plain(data)))
+        made = OmegaConf.to_object(OmegaConf.merge(schema(cls), _plain(data)))
     except OmegaConfBaseException as err:
         path = [part for part in re.split(r"\.|\[\d+\]", err.full_key or "") if part]
         value: Any = data

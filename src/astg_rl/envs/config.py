@@ -19,6 +19,7 @@ from astg_rl.config import (
     check_non_negative,
     check_positive,
     defaults_from_yaml,
+    register_schema,
     is_number,
     load_group_yaml,
     as_declared,
@@ -45,6 +46,7 @@ class AgentConfig:
 KINEMATICS = ("holonomic", "unicycle")  # how the robot moves (RobotConfig.kinematics)
 
 
+@register_schema
 @dataclass
 @defaults_from_yaml("env/default.yaml", "robot")
 class RobotConfig(AgentConfig):
@@ -60,6 +62,7 @@ class RobotConfig(AgentConfig):
 HUMAN_POLICIES = ("orca", "linear")  # how the dynamic humans move (HumanConfig.policy)
 
 
+@register_schema
 @dataclass
 @defaults_from_yaml("env/default.yaml", "human")
 class HumanConfig(AgentConfig):
@@ -71,6 +74,7 @@ class HumanConfig(AgentConfig):
     radius_range: tuple[float, float]
 
 
+@register_schema
 @dataclass
 @defaults_from_yaml("env/default.yaml", "orca")
 class ORCAConfig:
@@ -85,6 +89,7 @@ class ORCAConfig:
 
 
 
+@register_schema
 @dataclass
 @defaults_from_yaml("env/default.yaml", "reward")
 class RewardConfig:
@@ -117,6 +122,7 @@ class RewardConfig:
         return reward
 
 
+@register_schema
 @dataclass
 @defaults_from_yaml("env/default.yaml", "placement")
 class PlacementConfig:
@@ -135,6 +141,7 @@ class PlacementConfig:
     max_world_tries: int
 
 
+@register_schema
 @dataclass
 @defaults_from_yaml("env/default.yaml")
 class EnvConfig:

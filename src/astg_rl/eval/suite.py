@@ -23,7 +23,7 @@ from tqdm import tqdm
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from astg_rl.config import CONFIG_DIR, ConfigError, read_yaml, typed
+from astg_rl.config import CONFIG_DIR, ConfigError, read_yaml, register_schema, typed
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
@@ -34,6 +34,7 @@ from astg_rl.policies.lookahead import LookaheadActor, to_device
 from astg_rl.policies.trained import checkpoint_file, load_policy
 
 
+@register_schema
 @dataclass(frozen=True)
 class SuiteScenario:
     label: str  # column name in the tables

@@ -29,6 +29,7 @@ from astg_rl.config import (
     check_one_of,
     check_positive,
     defaults_from_yaml,
+    register_schema,
     typed,
 )
 from astg_rl.envs.config import RewardConfig
@@ -183,11 +184,14 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
     "deep_v": AlgorithmEntry(DeepVConfig, DeepVLoss),
     "double_dqn": AlgorithmEntry(DoubleDQNConfig, DoubleDQNLoss),
 }
+for _entry in ALGORITHMS.values():  # each algorithm's config dataclass: its section's schema in Hydra's ConfigStore
+    register_schema(_entry.config)
 
 
 def register_algorithm(name: str, config: type, loss: type[TargetLoss]) -> None:
-    """Adds (or replaces) an algorithm; ``config().name`` should be ``name``."""
-    ALGORITHMS[name] = AlgorithmEntry(config, loss)
+    """Adds (or replaces) an algorithm; ``config().name`` should be ``name``; its config dataclass is
+    stored in Hydra's ConfigStore as the schema its section is typed with."""
+    ALGORITHMS[name] = AlgorithmEntry(register_schema(config), loss)
 
 
 def algorithm_config(data: Mapping[str, Any]) -> Any:

@@ -16,7 +16,7 @@ from omegaconf import OmegaConf
 
 from astg_rl.config import (
     ConfigError, check_device, is_int, check_installed, check_int_at_least, check_one_of, check_ray_address,
-    defaults_from_yaml, import_plugins, typed,
+    defaults_from_yaml, import_plugins, register_schema, typed,
 )
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import observation_bytes
@@ -58,6 +58,7 @@ LOGGER_BACKENDS = ("csv", "wandb")
 WANDB_MODES = ("offline", "online", "disabled")
 
 
+@register_schema
 @dataclass
 @defaults_from_yaml("train.yaml", "collector", merge_defaults=False)
 class CollectorConfig:
@@ -77,6 +78,7 @@ class CollectorConfig:
             check_ray_address("collector.ray_address", self.ray_address)
 
 
+@register_schema
 @dataclass
 @defaults_from_yaml("train.yaml", "eval", merge_defaults=False)
 class EvalConfig:
@@ -90,6 +92,7 @@ class EvalConfig:
         check_int_at_least("eval.seed", self.seed, 0)
 
 
+@register_schema
 @dataclass
 @defaults_from_yaml("logger/csv.yaml")
 class LoggerConfig:
@@ -104,6 +107,7 @@ class LoggerConfig:
             check_installed("logger.backend: wandb", "wandb", "pip install wandb")
 
 
+@register_schema
 @dataclass
 @defaults_from_yaml("train.yaml", merge_defaults=False, ignore=("defaults", "hydra"))
 class TrainConfig:

@@ -18,7 +18,7 @@ from typing import Any, Callable, Mapping
 
 from tensordict.nn import TensorDictModuleBase
 
-from astg_rl.config import ConfigError, load_group_yaml, typed
+from astg_rl.config import ConfigError, load_group_yaml, register_schema, typed
 from astg_rl.models.astg import ASTGConfig, make_astg
 from astg_rl.models.cadrl import CADRLConfig, make_cadrl
 from astg_rl.models.lstm_rl import LSTMRLConfig, make_lstm_rl
@@ -45,10 +45,12 @@ MODELS: dict[str, ModelEntry] = {
     "lstm_rl": ModelEntry(LSTMRLConfig, make_lstm_rl),
     "om_sarl": ModelEntry(OMSARLConfig, make_om_sarl),
 }
+for _entry in MODELS.values():  # each model's config dataclass: its section's schema in Hydra's ConfigStore
+    register_schema(_entry.config)
 
 
 def register_model(name: str, config: type, build: Callable[[Any], TensorDictModuleBase], **defaults) -> None:
-    MODELS[name] = ModelEntry(config, build, defaults)
+    MODELS[name] = ModelEntry(register_schema(config), build, defaults)  # the schema of its section, in Hydra's ConfigStore
 
 
 def model_config(name: str | Mapping[str, Any], **overrides: Any) -> tuple[str, Any]:
