@@ -46,6 +46,8 @@ def test_a_resolved_string_is_taken_as_it_is_and_dotted_overrides_nest():
     assert load_env_config("train_mix", {"robot.radius": 0.4, "n_dynamic": 7}).robot.radius == 0.4
     with pytest.raises(ConfigError, match=r"^env.robot.radius: 'robot' is both a key and a group of keys$"):
         load_env_config("default", {"robot": 1, "robot.radius": 0.3})
+    with pytest.raises(ConfigError, match=r"^env.scenario: unknown scenario 'a\$\{b\}'; known: "):
+        load_env_config("default", {"scenario": "a${b}"})  # an override's string is taken as it is
 
 
 @pytest.mark.parametrize("data,message", [

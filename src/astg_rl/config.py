@@ -404,23 +404,20 @@ def merge(*mappings: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def with_dotted(data: Mapping[str, Any], overrides: Mapping[str, Any], prefix: str) -> dict[str, Any]:
-    """``data`` with dotted-key overrides set ({"robot.radius": 0.4, "n_dynamic": 10}, OmegaConf's
-    ``update``); ConfigError naming ``prefix.key`` where a key runs through a value."""
-    from omegaconf import OmegaConf
-    from omegaconf.errors import OmegaConfBaseException
-
-    node = OmegaConf.create(_plain(dict(data)))
-    for key, value in overrides.items():
-        parts = key.split(".")
-        for depth in range(1, len(parts)):
-            above = OmegaConf.select(node, ".".join(parts[:depth]), default=None)
-            if above is not None and not OmegaConf.is_dict(above):
-                raise ConfigError(f"{prefix}.{key}: {parts[depth - 1]!r} is both a key and a group of keys")
-        try:
-            OmegaConf.update(node, key, _plain(value), merge=True)
-        except (OmegaConfBaseException, ValueError, AttributeError, TypeError) as err:
-            raise ConfigError(f"{prefix}.{key}: cannot be set here ({first_line(err)})") from None
-    return OmegaConf.to_container(node)
+    """``data`` merged with dotted-key overrides ({"robot.radius": 0.4, "n_dynamic": 10} sets
+    ``robot: {radius: 0.4}`` and ``n_dynamic``), as :func:`merge` does; ConfigError naming
+    ``prefix.key`` where two overrides make one key both a value and a group of keys."""
+    nested: dict[str, Any] = {}
+    for dotted, value in overrides.items():
+        node = nested
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"{prefix}.{dotted}: {part!r} is both a key and a group of keys")
+            node = child
+        node[leaf] = value
+    return merge(data, nested)
 
 
 def shipped_names(group: str) -> list[str]:

@@ -15,21 +15,21 @@ from typing import Any, Mapping
 
 from astg_rl.config import (
     ConfigError,
+    as_declared,
     check_int_at_least,
     check_non_negative,
     check_positive,
     defaults_from_yaml,
-    register_schema,
     is_number,
     load_group_yaml,
-    as_declared,
     merge,
+    register_schema,
     shipped_names,
     typed,
     with_dotted,
 )
-from astg_rl.envs.rewards import REWARDS
 from astg_rl.envs.registry import SCENARIOS
+from astg_rl.envs.rewards import REWARDS
 
 __all__ = ["AgentConfig", "ConfigError", "EnvConfig", "HUMAN_POLICIES", "HumanConfig", "ORCAConfig", "PlacementConfig", "KINEMATICS", "RewardConfig",
            "RobotConfig", "env_config_names", "load_env_config"]
@@ -85,8 +85,6 @@ class ORCAConfig:
     time_horizon: float
     time_horizon_obst: float
     radius_margin: float
-
-
 
 
 @register_schema

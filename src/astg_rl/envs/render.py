@@ -84,7 +84,7 @@ def _human_colours(ep: Episode, t: int) -> list:
 
 
 def _setup_axes(ax, ep: Episode, title: str | None) -> None:
-    extent = max(5.0, float(np.abs(np.concatenate([ep.robot[:, ROBOT.pos], ep.robot[:, ROBOT.goal]], axis=-1)).max()) + 1.0)
+    extent = max(5.0, float(max(np.abs(ep.robot[:, ROBOT.pos]).max(), np.abs(ep.robot[:, ROBOT.goal]).max())) + 1.0)
     ax.set_xlim(-extent, extent)
     ax.set_ylim(-extent, extent)
     ax.set_aspect("equal")

@@ -15,7 +15,7 @@ from typing import Any, Mapping
 from omegaconf import OmegaConf
 
 from astg_rl.config import (
-    ConfigError, check_device, is_int, check_installed, check_int_at_least, check_one_of, check_ray_address,
+    ConfigError, check_device, check_installed, check_int_at_least, check_one_of, check_ray_address, is_int,
     defaults_from_yaml, import_plugins, register_schema, typed,
 )
 from astg_rl.envs.config import EnvConfig

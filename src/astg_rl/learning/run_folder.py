@@ -29,11 +29,8 @@ from omegaconf.errors import OmegaConfBaseException
 from astg_rl.checkpoint import load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError
 from astg_rl.io import WriteError, atomic_write, ensure_writable, first_line
+from astg_rl.learning.config import TrainConfig, defaulted_keys, leaves, train_config
 from astg_rl.learning.run_state import check_resume_state
-from astg_rl.learning.config import (
-    TrainConfig, defaulted_keys, leaves, train_config,
-)
-
 from astg_rl.run_files import (
     BEST, COMMAND, CONFIG, KEYS_ADDED, LAST, LOCK, PROVENANCE, RUN_FILES, SUMMARY, is_better,
 )
