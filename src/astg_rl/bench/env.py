@@ -1,69 +1,118 @@
 """``astg-bench-env``: simulator throughput, env steps per second, one thread.
 
-    astg-bench-env                       # B in {1, 16, 64, 256} x n in {5, 10, 15, 20}
+    astg-bench-env                                  # B in {1, 16, 64, 256} x n in {5, 10, 15, 20}
     astg-bench-env --batch 64 --humans 5 15 --seconds 3
+    astg-bench-env --view gym --humans 5 20         # the Gymnasium view (one world)
+    astg-bench-env --view step --batch 1 --json     # env.step and a reset when done, one JSON line per cell
 
 One env step of a batch of B worlds counts as B steps. Humans are ORCA circle crossers, the robot
 takes uniformly random discrete actions, and finished worlds reset (so resets are in the figure).
-20 humans do not fit the 4 m circle with the SPEC's 0.8 m clearance (placement fails in about half
-of the worlds), so n = 20 runs on a 6 m circle. The reference is the CrowdNav simulator on this
-machine: about 6,500 steps/s with 5 humans and 550 with 15.
+Views: ``collector`` steps through ``step_and_maybe_reset`` (what TorchRL's collectors and
+``rollout`` call), ``step`` through ``env.step`` with a reset when the episode ends (a user's own
+loop), ``gym`` through ``gymnasium.make("astg_rl/CrowdNav-v0")``. 20 humans do not fit the 4 m circle
+with the SPEC's 0.8 m clearance (placement fails in about half of the worlds), so n > 15 runs on a
+6 m circle. Side by side with CrowdNav's own simulator: ``experiments/crowdnav-bench``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
+import numpy as np
 import torch
 
 from astg_rl.cli import one_line_errors
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 
-
-REFERENCE_STEPS_PER_S = {5: 6500.0, 15: 550.0}  # CrowdNav's simulator, same machine, one world
+VIEWS = ("collector", "step", "gym")
 
 
 def circle_radius_for(n: int) -> float:
     return 4.0 if n <= 15 else 6.0
 
 
-def steps_per_second(batch: int, n: int, seconds: float, seed: int = 0) -> float:
-    env = CrowdNavEnv(batch_size=batch, scenario="circle_crossing", n_dynamic=n,
-                      circle_radius=circle_radius_for(n), seed=seed)
-    gen = torch.Generator().manual_seed(seed)
-    td = env.reset()
-    for _ in range(3):  # warm-up
-        _, td = env.step_and_maybe_reset(td.set("action", torch.randint(0, env.cfg.action_count, (batch,), generator=gen)))
+def world_config(n: int, seed: int = 0) -> dict:
+    """The bench's world: n ORCA circle crossers (on a 6 m circle beyond 15)."""
+    return dict(scenario="circle_crossing", n_dynamic=n, circle_radius=circle_radius_for(n), seed=seed)
+
+
+def _timed(step, seconds: float, per_step: int) -> float:
+    """Steps/s of ``step()`` after 3 warm-up calls, timed for at least ``seconds`` and 5 calls."""
+    for _ in range(3):
+        step()
     steps, start = 0, time.perf_counter()
     while True:
-        _, td = env.step_and_maybe_reset(td.set("action", torch.randint(0, env.cfg.action_count, (batch,), generator=gen)))
+        step()
         steps += 1
         elapsed = time.perf_counter() - start
         if elapsed >= seconds and steps >= 5:
-            return steps * batch / elapsed
+            return steps * per_step / elapsed
+
+
+def steps_per_second(batch: int, n: int, seconds: float, seed: int = 0, view: str = "collector") -> float:
+    """Env steps per second of ``batch`` worlds of ``n`` humans through ``view`` (see the module's docstring)."""
+    if view == "gym":
+        if batch != 1:
+            raise ValueError("the gym view is one world: --batch 1")
+        import gymnasium
+
+        import astg_rl  # noqa: F401  (registers the Gymnasium id)
+
+        env = gymnasium.make("astg_rl/CrowdNav-v0", **world_config(n, seed))
+        rng = np.random.default_rng(seed)
+        env.reset(seed=seed)
+
+        def gym_step():
+            _, _, terminated, truncated, _ = env.step(int(rng.integers(81)))
+            if terminated or truncated:
+                env.reset()
+
+        return _timed(gym_step, seconds, 1)
+    env = CrowdNavEnv(batch_size=batch, **world_config(n, seed))
+    gen = torch.Generator().manual_seed(seed)
+    td = env.reset()
+
+    def action() -> torch.Tensor:
+        return torch.randint(0, env.cfg.action_count, (batch,), generator=gen)
+
+    def collector_step():
+        nonlocal td
+        _, td = env.step_and_maybe_reset(td.set("action", action()))
+
+    def plain_step():
+        nonlocal td
+        td = env.step(td.set("action", action())).get("next")
+        if td.get("done").any():
+            td = env.reset(td.set("_reset", td.get("done")))
+
+    return _timed(collector_step if view == "collector" else plain_step, seconds, batch)
 
 
 @one_line_errors("astg-bench-env")
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     parser = argparse.ArgumentParser(prog="astg-bench-env", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--batch", type=int, nargs="+", default=[1, 16, 64, 256], help="worlds per env")
+    parser.add_argument("--batch", type=int, nargs="+", default=None, help="worlds per env (gym: 1)")
     parser.add_argument("--humans", type=int, nargs="+", default=[5, 10, 15, 20], help="dynamic humans")
     parser.add_argument("--seconds", type=float, default=2.0, help="timed seconds per cell")
+    parser.add_argument("--view", choices=VIEWS, default="collector", help="how the worlds are stepped")
+    parser.add_argument("--json", action="store_true", help="one JSON line per cell instead of the table")
     args = parser.parse_args(argv)
-    results = {(b, n): steps_per_second(b, n, args.seconds) for b in args.batch for n in args.humans}
-    print(f"env steps/s, one thread (torch {torch.__version__}); n = 20 on a 6 m circle\n")
+    batches = args.batch or ([1] if args.view == "gym" else [1, 16, 64, 256])
+    if args.view == "gym" and batches != [1]:
+        parser.error("--view gym steps one world: --batch 1")
+    results = {(b, n): steps_per_second(b, n, args.seconds, view=args.view) for b in batches for n in args.humans}
+    if args.json:
+        for (b, n), value in results.items():
+            print(json.dumps({"view": args.view, "batch": b, "humans": n, "steps_per_s": value}))
+        return 0
+    print(f"env steps/s through {args.view}, one thread (torch {torch.__version__}); n > 15 on a 6 m circle\n")
     print("| B \\ n | " + " | ".join(str(n) for n in args.humans) + " |")
     print("|---|" + "---|" * len(args.humans))
-    for b in args.batch:
+    for b in batches:
         print(f"| {b} | " + " | ".join(f"{results[b, n]:,.0f}" for n in args.humans) + " |")
-    refs = [(b, n) for b in args.batch for n in args.humans if n in REFERENCE_STEPS_PER_S]
-    if refs:
-        print("\nagainst the CrowdNav simulator (one world):")
-        for b, n in refs:
-            print(f"  B = {b:>3}, n = {n:>2}: {results[b, n] / REFERENCE_STEPS_PER_S[n]:.1f}x "
-                  f"({REFERENCE_STEPS_PER_S[n]:,.0f} steps/s)")
     return 0
 
 

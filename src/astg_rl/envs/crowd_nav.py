@@ -37,6 +37,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from astg_rl.config import ConfigError
+from astg_rl.envs.arrays import Array
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.dynamics import (
     action_table,
@@ -49,7 +50,7 @@ from astg_rl.envs.dynamics import (
 from astg_rl.envs.orca import CROWDS
 from astg_rl.envs.scenarios import PHASES, SCENARIOS, sample_world
 from astg_rl.envs.state import HUMAN, ROBOT, row
-from astg_rl.tdutils import require
+from astg_rl.tdutils import entries, nested_tensordict, require
 
 STATE_KEYS = (
     ("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "goal"),
@@ -58,6 +59,8 @@ STATE_KEYS = (
     ("info", "phase"), ("info", "episode"),
 )
 V_PREF = ("humans", "v_pref")  # [B, N] each human's preferred speed: a state entry with human.randomize_attributes only
+STEP_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "goal"),
+             ("humans", "mask"), ("humans", "static"), "step_count")  # what a step reads (and V_PREF)
 # What a policy may read of the state (the humans' goals and the info entries are the simulator's):
 # the inputs of the lookahead actor, the entries of imitation data and of the replay buffer.
 OBSERVATION_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask"),
@@ -85,16 +88,21 @@ def episode_indices(episodes: torch.Tensor | Sequence[int]) -> list[int]:
     return [int(e) for e in values.tolist()]
 
 
-def crowd_step(crowd, td: TensorDictBase, randomized: bool) -> torch.Tensor:
-    """The humans' next states [B, N, 5] from state ``td`` [B]: one step of ``crowd`` (a :data:`CROWDS`
-    entry; ORCA reads the robot's current state when it is visible, never the action it is about to take).
+def crowd_step(crowd, state: TensorDictBase | Mapping[Any, np.ndarray], randomized: bool) -> Array:
+    """The humans' next states [B, N, 5] from ``state`` [B] (a tensordict, or its entries as NumPy
+    arrays: the result is of the same kind): one step of ``crowd`` (a :data:`CROWDS` entry; ORCA reads
+    the robot's current state when it is visible, never the action it is about to take).
     ``randomized`` (``human.randomize_attributes``): each human walks at its own preferred speed, the
     state's :data:`V_PREF` [B, N]; else at the config's."""
-    humans, goal, static, mask, robot = (require(td, key, "the humans' step") for key in (
+    tensors = isinstance(state, TensorDictBase)
+    def read(key):
+        value = require(state, key, "the humans' step") if tensors else state[key]
+        return value.numpy() if tensors else value
+    humans, goal, static, mask, robot = (read(key) for key in (
         ("humans", "state"), ("humans", "goal"), ("humans", "static"), ("humans", "mask"), ("robot", "state")))
-    v_pref = require(td, V_PREF, "the humans' step").numpy() if randomized else None
-    pos, vel = crowd.step(humans.numpy(), goal.numpy(), static.numpy(), mask.numpy(), robot.numpy(), v_pref)
-    return torch.cat([torch.from_numpy(pos), torch.from_numpy(vel), humans[..., HUMAN.kept]], dim=-1)
+    pos, vel = crowd.step(humans, goal, static, mask, robot, read(V_PREF) if randomized else None)
+    nxt = np.concatenate([pos, vel, humans[..., HUMAN.kept]], axis=-1)
+    return torch.from_numpy(nxt) if tensors else nxt
 
 
 class SimulatedHumans:
@@ -208,10 +216,12 @@ class CrowdNavEnv(EnvBase):
         self.n_humans = self.n_dynamic + self.n_static
         self.num_worlds = batch[0]
         self.actions = action_table(cfg)  # [A, 2] (vx, vy), or (v, rotation) for a unicycle robot
+        self._action_rows = self.actions.numpy()
         self._crowd = CROWDS[cfg.human.policy](self.num_worlds, self.n_humans, cfg)  # the humans' motion
         self._counters = {name: 0 for name in PHASES}
         self.set_phase(phase)
         self.world_state_keys = STATE_KEYS + ((V_PREF,) if cfg.human.randomize_attributes else ())
+        self.step_keys = STEP_KEYS + ((V_PREF,) if cfg.human.randomize_attributes else ())  # what a step reads
         self._make_specs()
         self._zero_state = self.observation_spec.zero().select(*self.world_state_keys)
         check_placement(cfg, ("train", "test"))  # a crowd too dense to place fails here rather than mid-run
@@ -353,67 +363,69 @@ class CrowdNavEnv(EnvBase):
         return zeros
 
     # ------------------------------------------------------------------ step
-    def robot_command(self, action: torch.Tensor) -> torch.Tensor:
+    def robot_command(self, action: Array) -> Array:
         """The action-table row [B, 2] an action stands for: a discrete index [B], or a continuous
         action [B, 2] clipped to what the robot can do. Rows are velocities (vx, vy), speed at most
         v_pref; for a unicycle robot (v, rotation) with v in [0, v_pref] and |rotation| at most the
-        rotation constraint."""
+        rotation constraint. A torch tensor in gives a tensor out, a NumPy array an array."""
+        command = self._command(action.numpy() if isinstance(action, torch.Tensor) else np.asarray(action))
+        return torch.from_numpy(command) if isinstance(action, torch.Tensor) else command
+
+    def _command(self, action: np.ndarray) -> np.ndarray:
         b = self.num_worlds
         if self.cfg.action_mode == "discrete":
-            if action.dtype.is_floating_point or action.dtype == torch.bool or tuple(action.shape) != (b,):
+            if action.dtype.kind not in "iu" or action.shape != (b,):
                 raise ConfigError(f"action: expected integer indices of shape [{b}], got {action.dtype} "
                                   f"{list(action.shape)}")
-            if b and (int(action.min()) < 0 or int(action.max()) >= self.actions.shape[0]):
-                raise ConfigError(f"action: indices must lie in 0..{self.actions.shape[0] - 1}, got "
-                                  f"{int(action.min())}..{int(action.max())}")
-            return self.actions[action.long()]  # any integer dtype (uint8 would otherwise index as a mask)
-        if tuple(action.shape) != (b, 2):
+            low, high = int(action.min()), int(action.max())
+            if low < 0 or high >= len(self._action_rows):
+                raise ConfigError(f"action: indices must lie in 0..{len(self._action_rows) - 1}, got {low}..{high}")
+            return self._action_rows[action]
+        if action.shape != (b, 2):
             raise ConfigError(f"action: expected velocities of shape [{b}, 2], got {list(action.shape)}")
-        command, robot = action.to(torch.float32), self.cfg.robot
-        if not torch.isfinite(command).all():
-            bad = command[~torch.isfinite(command).all(-1)].tolist()
+        command, robot = action.astype(np.float32, copy=False), self.cfg.robot
+        finite = np.isfinite(command).all(-1)
+        if not finite.all():
             what = "(v, rotation) pairs" if robot.kinematics == "unicycle" else "velocities"
-            raise ConfigError(f"action: {what} must be finite numbers, got {bad}")
+            raise ConfigError(f"action: {what} must be finite numbers, got {command[~finite].tolist()}")
         if robot.kinematics == "unicycle":
-            return torch.stack([command[:, 0].clamp(0.0, robot.v_pref),
-                                command[:, 1].clamp(-robot.rotation_constraint, robot.rotation_constraint)], dim=-1)
+            return np.stack([np.clip(command[:, 0], 0.0, robot.v_pref),
+                             np.clip(command[:, 1], -robot.rotation_constraint, robot.rotation_constraint)], axis=-1)
         return clip_speed(command, robot.v_pref)
 
-    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        robot, humans, goal, static, mask, info, step, action = (
-            require(tensordict, key, "CrowdNavEnv.step") for key in (
-                ("robot", "state"), ("humans", "state"), ("humans", "goal"), ("humans", "static"),
-                ("humans", "mask"), "info", "step_count", "action"))
-        step = step + 1
-
-        robot_next = robot_next_state(robot, self.robot_command(action), self.cfg.time_step, self.cfg.robot.kinematics)
-        randomized = V_PREF in self.world_state_keys
-        humans_next = crowd_step(self._crowd, tensordict, randomized)
-        out = step_outcome(self.cfg, robot[:, ROBOT.pos], robot_next[:, ROBOT.pos], robot[:, ROBOT.goal],
+    def step_arrays(self, state: Mapping[Any, np.ndarray], action: np.ndarray) -> dict[Any, np.ndarray]:
+        """One step of the B worlds as NumPy arrays: ``state`` holds the :attr:`step_keys` (shapes as
+        in the table above), ``action`` the actions [B] or [B, 2]. Returns the entries the step
+        changes (the robot's and humans' states, the history, the step count and
+        time, the info of the step) and "reward", "terminated", "truncated", "done" [B, 1]; the other
+        state entries carry over as they are. :meth:`step` runs this on the tensordict's memory; the
+        Gymnasium view calls it directly."""
+        robot, humans, mask = state[("robot", "state")], state[("humans", "state")], state[("humans", "mask")]
+        step = state["step_count"] + 1
+        cfg = self.cfg
+        robot_next = robot_next_state(robot, self._command(action), cfg.time_step, cfg.robot.kinematics)
+        humans_next = crowd_step(self._crowd, state, cfg.human.randomize_attributes)
+        out = step_outcome(cfg, robot[:, ROBOT.pos], robot_next[:, ROBOT.pos], robot[:, ROBOT.goal],
                            humans[..., HUMAN.pos], humans_next[..., HUMAN.pos], humans[..., HUMAN.radius_index], mask, step)
-        out_state = TensorDict(
-            {
-                ("robot", "state"): robot_next,
-                ("humans", "state"): humans_next,
-                ("humans", "history"): shift_history(tensordict.get(("humans", "history")), humans_next),
-                ("humans", "goal"): goal,
-                ("humans", "mask"): mask,
-                ("humans", "static"): static,
-                "step_count": step,
-                "time": step.to(torch.float32) * self.cfg.time_step,
-                ("info", "event"): out["event"],
-                ("info", "d_min"): out["d_min"],
-                ("info", "discomfort"): out["discomfort"],
-                ("info", "human_contacts"): human_contacts(humans_next, mask),
-                ("info", "phase"): info.get("phase"),
-                ("info", "episode"): info.get("episode"),
-                "reward": out["reward"],
-                "terminated": out["terminated"],
-                "truncated": out["truncated"],
-                "done": out["terminated"] | out["truncated"],
-            },
-            batch_size=self.batch_size,
-        )
-        if randomized:  # a human keeps its preferred speed for the whole episode
-            out_state.set(V_PREF, tensordict.get(V_PREF))
-        return out_state
+        return {
+            ("robot", "state"): robot_next,
+            ("humans", "state"): humans_next,
+            ("humans", "history"): shift_history(state[("humans", "history")], humans_next),
+            "step_count": step,
+            "time": step.astype(np.float32) * np.float32(cfg.time_step),
+            ("info", "event"): out["event"],
+            ("info", "d_min"): out["d_min"],
+            ("info", "discomfort"): out["discomfort"],
+            ("info", "human_contacts"): human_contacts(humans_next, mask),
+            "reward": out["reward"],
+            "terminated": out["terminated"],
+            "truncated": out["truncated"],
+            "done": out["terminated"] | out["truncated"],
+        }
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        current = entries(tensordict, self.world_state_keys + ("action",), "CrowdNavEnv.step")
+        changed = self.step_arrays({key: current[key].numpy() for key in self.step_keys}, current["action"].numpy())
+        out = {key: current[key] for key in self.world_state_keys}
+        out.update((key, torch.from_numpy(value)) for key, value in changed.items())
+        return nested_tensordict(out, self.batch_size, self.device)

@@ -3,19 +3,24 @@
 One outcome function, :func:`step_outcome`, decides collision, goal, discomfort, timeout and the
 reward. The simulator calls it with ORCA-moved humans; :func:`lookahead` calls it with
 constant-velocity humans for K candidate robot velocities. All functions work over any leading
-batch dims (``()``, ``[B]``, ``[B, K]``, ...).
+batch dims (``()``, ``[B]``, ``[B, K]``, ...). The functions of one step (kinematics, separation,
+outcome, history) take torch tensors or NumPy arrays and return the same kind, bit for bit alike
+(:mod:`astg_rl.envs.arrays`): the simulator steps on NumPy, the lookahead on torch.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
+import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 
+from astg_rl.envs.arrays import Array, TorchOps, as_torch, lead_shape, on_torch, ops
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.frames import wrap_angle
-from astg_rl.envs.rewards import REWARDS, StepEvents
+from astg_rl.envs.rewards import ARRAY_REWARDS, REWARDS, StepEvents
 from astg_rl.envs.state import HUMAN, ROBOT
 
 # Event codes of ("info", "event").
@@ -74,19 +79,19 @@ def action_table(cfg: EnvConfig) -> torch.Tensor:
     return action_velocities(cfg.n_speeds, cfg.n_headings, cfg.robot.v_pref)
 
 
-def executed_velocity(robot_state: torch.Tensor, action: torch.Tensor,
-                      kinematics: str = "holonomic") -> tuple[torch.Tensor, torch.Tensor]:
+def executed_velocity(robot_state: Array, action: Array, kinematics: str = "holonomic") -> tuple[Array, Array]:
     """(velocity [..., 2], heading [..., 1]) the robot [..., 9] moves with under action rows [..., 2].
 
     Holonomic: the row is the velocity and the heading θ is kept. Unicycle: the row is (v, rotation);
     the robot turns first, θ' = θ + rotation (in [−π, π)), then moves at v along θ' (CrowdNav's order).
     """
-    lead = torch.broadcast_shapes(robot_state.shape[:-1], action.shape[:-1])
-    theta = robot_state[..., ROBOT.theta].expand(*lead, 1)
+    xp = ops(robot_state)
+    lead = lead_shape(robot_state.shape[:-1], action.shape[:-1])
+    theta = xp.expand(robot_state[..., ROBOT.theta], (*lead, 1))
     if kinematics == "holonomic":
-        return action.expand(*lead, 2), theta
-    heading = wrap_angle(theta + action[..., 1:2])
-    return action[..., 0:1] * torch.cat([torch.cos(heading), torch.sin(heading)], dim=-1), heading
+        return xp.expand(action, (*lead, 2)), theta
+    heading = on_torch(wrap_angle, theta + action[..., 1:2])
+    return action[..., 0:1] * on_torch(lambda h: torch.cat([torch.cos(h), torch.sin(h)], dim=-1), heading), heading
 
 
 def nearest_action(robot_state: torch.Tensor, velocity: torch.Tensor, table: torch.Tensor,
@@ -110,41 +115,44 @@ def feasible_unicycle(robot_state: torch.Tensor, velocity: torch.Tensor, v_max: 
     return torch.cat([along.clamp(0.0, v_max), rotation], dim=-1)
 
 
-def preferred_velocity(position: torch.Tensor, goal: torch.Tensor, v_pref: torch.Tensor | float) -> torch.Tensor:
+def preferred_velocity(position: Array, goal: Array, v_pref: Array | float) -> Array:
     """goal − position, scaled down to length v_pref when longer (SPEC §1.2). [..., 2]."""
+    xp = ops(position)
     delta = goal - position
-    dist = delta.norm(dim=-1, keepdim=True)
-    v_pref = torch.as_tensor(v_pref, dtype=delta.dtype)
-    scale = torch.where(dist > v_pref, v_pref / dist.clamp_min(1e-12), torch.ones_like(dist))
+    dist = xp.norm(delta, keepdim=True)
+    v_pref = xp.like(v_pref, delta)
+    scale = xp.where(dist > v_pref, v_pref / xp.clamp(dist, 1e-12), xp.ones_like(dist))
     return delta * scale
 
 
-def clip_speed(velocity: torch.Tensor, v_max: float) -> torch.Tensor:
+def clip_speed(velocity: Array, v_max: float) -> Array:
     """Scales velocities [..., 2] whose norm exceeds ``v_max`` down to ``v_max``."""
-    speed = velocity.norm(dim=-1, keepdim=True)
-    return velocity * torch.where(speed > v_max, v_max / speed.clamp_min(1e-12), torch.ones_like(speed))
+    xp = ops(velocity)
+    speed = xp.norm(velocity, keepdim=True)
+    return velocity * xp.where(speed > v_max, v_max / xp.clamp(speed, 1e-12), xp.ones_like(speed))
 
 
-def closest_approach(rel_start: torch.Tensor, rel_end: torch.Tensor) -> torch.Tensor:
+def closest_approach(rel_start: Array, rel_end: Array) -> Array:
     """Distance from the origin to the segment rel_start → rel_end. [..., 2] -> [...]."""
+    xp = ops(rel_start)
     seg = rel_end - rel_start
     seg_sq = (seg * seg).sum(-1)
-    t = -(rel_start * seg).sum(-1) / seg_sq.clamp_min(1e-12)
-    t = torch.where(seg_sq > 0, t.clamp(0.0, 1.0), torch.zeros_like(t))
-    return (rel_start + t.unsqueeze(-1) * seg).norm(dim=-1)
+    t = -(rel_start * seg).sum(-1) / xp.clamp(seg_sq, 1e-12)
+    t = xp.where(seg_sq > 0, xp.clamp(t, 0.0, 1.0), xp.zeros_like(t))
+    return xp.norm(rel_start + t[..., None] * seg)
 
 
 def step_outcome(
     cfg: EnvConfig,
-    robot_pos: torch.Tensor,
-    robot_pos_next: torch.Tensor,
-    goal: torch.Tensor,
-    human_pos: torch.Tensor,
-    human_pos_next: torch.Tensor,
-    human_radius: torch.Tensor,
-    human_mask: torch.Tensor,
-    step_next: torch.Tensor,
-) -> dict[str, torch.Tensor]:
+    robot_pos: Array,
+    robot_pos_next: Array,
+    goal: Array,
+    human_pos: Array,
+    human_pos_next: Array,
+    human_radius: Array,
+    human_mask: Array,
+    step_next: Array,
+) -> dict[str, Array]:
     """The outcome of one step (SPEC §1.4), over any leading dims ``*L``.
 
     Shapes in: robot_pos, robot_pos_next, goal [*L, 2]; human_pos, human_pos_next [*L, N, 2];
@@ -155,32 +163,37 @@ def step_outcome(
     Order: timeout → collision → goal → discomfort → nothing. ``cfg`` is the env's config (the lookahead
     passes one with the reward it estimates); the reward is the registered reward ``cfg.reward.kind``
     (:data:`astg_rl.envs.rewards.REWARDS`) plus ``cfg.reward.progress`` × the distance to the goal gained.
+    The reward function gets the arrays as they are when it is registered with ``arrays=True``, else
+    torch views of them.
     """
-    gap = closest_approach(human_pos - robot_pos.unsqueeze(-2), human_pos_next - robot_pos_next.unsqueeze(-2))
+    xp = ops(robot_pos)
+    gap = closest_approach(human_pos - robot_pos[..., None, :], human_pos_next - robot_pos_next[..., None, :])
     gap = gap - human_radius - cfg.robot.radius
-    gap = torch.where(human_mask, gap, torch.full_like(gap, math.inf))
+    gap = xp.where(human_mask, gap, xp.full_like(gap, math.inf))
     if gap.shape[-1] > 0:
-        d_min = gap.min(dim=-1, keepdim=True).values
+        d_min = xp.amin(gap)
     else:
-        d_min = torch.full((*gap.shape[:-1], 1), math.inf, dtype=gap.dtype)
-    timeout, d_min = torch.broadcast_tensors(step_next >= cfg.max_steps, d_min)
+        d_min = xp.full((*gap.shape[:-1], 1), math.inf, gap)
+    timeout, d_min = xp.broadcast(step_next >= cfg.max_steps, d_min)
     collision = ~timeout & (d_min < 0)
-    reached = (robot_pos_next - goal).norm(dim=-1, keepdim=True) < cfg.robot.radius
+    reached = xp.norm(robot_pos_next - goal, keepdim=True) < cfg.robot.radius
     success = ~timeout & ~collision & reached
     discomfort = ~timeout & ~collision & ~success & (d_min < cfg.discomfort_dist)
-    events = StepEvents(gap=gap, d_min=d_min, success=success, collision=collision, timeout=timeout,
-                        discomfort=discomfort)
-    reward = REWARDS[cfg.reward.kind](cfg, events)
+    events = (gap, d_min, success, collision, timeout, discomfort)
+    if xp is TorchOps or cfg.reward.kind in ARRAY_REWARDS:
+        reward = REWARDS[cfg.reward.kind](cfg, StepEvents(*events))
+    else:  # a reward of torch tensors, on views of the arrays
+        reward = REWARDS[cfg.reward.kind](cfg, StepEvents(*map(as_torch, events))).numpy()
     if cfg.reward.progress:  # the distance to the goal gained in the step
-        gained = (robot_pos - goal).norm(dim=-1, keepdim=True) - (robot_pos_next - goal).norm(dim=-1, keepdim=True)
+        gained = xp.norm(robot_pos - goal, keepdim=True) - xp.norm(robot_pos_next - goal, keepdim=True)
         reward = reward + cfg.reward.progress * gained
-    event = torch.full(d_min.shape, EVENT_NONE, dtype=torch.int64)
-    event = torch.where(success, EVENT_SUCCESS, event)
-    event = torch.where(collision, EVENT_COLLISION, event)
-    event = torch.where(timeout, EVENT_TIMEOUT, event)
+    event = xp.ints(d_min.shape, EVENT_NONE)
+    event = xp.where(success, EVENT_SUCCESS, event)
+    event = xp.where(collision, EVENT_COLLISION, event)
+    event = xp.where(timeout, EVENT_TIMEOUT, event)
     return {
         "reward": reward,
-        "event": event.squeeze(-1),
+        "event": event[..., 0],
         "d_min": d_min,
         "discomfort": discomfort,
         "terminated": collision | success,
@@ -188,29 +201,36 @@ def step_outcome(
     }
 
 
-def human_contacts(human_state: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+@functools.lru_cache(maxsize=None)
+def pairs_once(n: int) -> np.ndarray:
+    """[n, n] bool, True above the diagonal: each pair of n humans once (shared: not to be written)."""
+    return np.triu(np.ones((n, n), dtype=bool), 1)
+
+
+def human_contacts(human_state: Array, mask: Array) -> Array:
     """Pairs of real humans whose bodies overlap: [..., N, 5], [..., N] -> [..., 1] int64."""
+    xp = ops(human_state)
     pos, radius = human_state[..., HUMAN.pos], human_state[..., HUMAN.radius_index]
-    dist = (pos.unsqueeze(-2) - pos.unsqueeze(-3)).norm(dim=-1)
-    overlap = dist < radius.unsqueeze(-1) + radius.unsqueeze(-2)
-    pair = mask.unsqueeze(-1) & mask.unsqueeze(-2)
-    upper = torch.ones(dist.shape[-2:], dtype=torch.bool).triu(1)
-    return (overlap & pair & upper).sum(dim=(-2, -1)).unsqueeze(-1)
+    dist = xp.norm(pos[..., :, None, :] - pos[..., None, :, :])
+    overlap = dist < radius[..., :, None] + radius[..., None, :]
+    pair = mask[..., :, None] & mask[..., None, :]
+    upper = xp.like(pairs_once(dist.shape[-1]), pair)
+    return (overlap & pair & upper).sum((-2, -1))[..., None]
 
 
-def robot_next_state(robot_state: torch.Tensor, action: torch.Tensor, time_step: float,
-                     kinematics: str = "holonomic") -> torch.Tensor:
+def robot_next_state(robot_state: Array, action: Array, time_step: float, kinematics: str = "holonomic") -> Array:
     """The robot moved by action rows for one step: [..., 9], [..., 2] -> [..., 9].
 
     Holonomic: the row is the velocity; position += velocity·Δt, velocity := velocity; radius, goal,
     v_pref and θ are kept. Unicycle: the row is (v, rotation); θ := θ + rotation, then the same move at
     the velocity v·(cos θ, sin θ) (see :func:`executed_velocity`).
     """
-    lead = torch.broadcast_shapes(robot_state.shape[:-1], action.shape[:-1])
-    robot_state = robot_state.expand(*lead, robot_state.shape[-1])
+    xp = ops(robot_state)
+    lead = lead_shape(robot_state.shape[:-1], action.shape[:-1])
+    robot_state = xp.expand(robot_state, (*lead, robot_state.shape[-1]))
     velocity, heading = executed_velocity(robot_state, action, kinematics)
     pos = robot_state[..., ROBOT.pos] + velocity * time_step
-    return torch.cat([pos, velocity, robot_state[..., ROBOT.kept], heading], dim=-1)
+    return xp.cat([pos, velocity, robot_state[..., ROBOT.kept], heading])
 
 
 def constant_velocity_humans(human_state: torch.Tensor, time_step: float) -> torch.Tensor:
@@ -222,9 +242,9 @@ def constant_velocity_humans(human_state: torch.Tensor, time_step: float) -> tor
     return torch.cat([pos, human_state[..., HUMAN.from_vel]], dim=-1)
 
 
-def shift_history(history: torch.Tensor, frame: torch.Tensor) -> torch.Tensor:
+def shift_history(history: Array, frame: Array) -> Array:
     """Drops the oldest frame and appends ``frame``: [..., N, H, 5], [..., N, 5] -> [..., N, H, 5]."""
-    return torch.cat([history[..., 1:, :], frame.unsqueeze(-2)], dim=-2)
+    return ops(history).cat([history[..., 1:, :], frame[..., None, :]], axis=-2)
 
 
 def lookahead(td: TensorDictBase, actions: torch.Tensor, cfg: EnvConfig,

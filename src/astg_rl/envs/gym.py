@@ -5,6 +5,10 @@ Observation: a dict of NumPy arrays, ``robot`` [9], ``humans`` [N, 5], ``history
 mode ((v, rotation) for a unicycle robot). ``info`` carries ``event`` ("none", "success", "collision", "timeout"), ``d_min``,
 ``discomfort``, ``time`` and ``episode``. ``reset(seed=s)`` restarts the episode counter of seed s;
 ``reset(options={"phase": "test", "episode": i})`` runs a chosen fixed world.
+
+A step runs the env's NumPy step (:meth:`CrowdNavEnv.step_arrays`) on the world's arrays directly,
+without building a tensordict: the same trajectory as ``CrowdNavEnv(batch_size=1).step``, bit for bit
+(``tests/test_env_step.py``), at a fraction of the cost.
 """
 
 from __future__ import annotations
@@ -13,7 +17,6 @@ from typing import Any
 
 import gymnasium
 import numpy as np
-import torch
 from gymnasium import spaces
 
 from astg_rl.config import ConfigError
@@ -43,26 +46,26 @@ class CrowdNavGymEnv(gymnasium.Env):
         else:  # the env's bounds: (vx, vy) in [−v_pref, v_pref]², or a unicycle's (v, rotation) in [0, v_pref] × [−c, c]
             space = self.env.action_spec.space
             self.action_space = spaces.Box(space.low[0].numpy(), space.high[0].numpy(), dtype=np.float32)
-        self._td = None
+        self._state: dict[Any, np.ndarray] | None = None  # the world's state entries, [1, ...] each
 
     def _observation(self) -> dict[str, np.ndarray]:
-        td = self._td
+        state = self._state
         return {
-            "robot": td.get(("robot", "state"))[0].numpy().copy(),
-            "humans": td.get(("humans", "state"))[0].numpy().copy(),
-            "history": td.get(("humans", "history"))[0].numpy().copy(),
-            "mask": td.get(("humans", "mask"))[0].numpy().astype(np.int8),
-            "static": td.get(("humans", "static"))[0].numpy().astype(np.int8),
+            "robot": state[("robot", "state")][0].copy(),
+            "humans": state[("humans", "state")][0].copy(),
+            "history": state[("humans", "history")][0].copy(),
+            "mask": state[("humans", "mask")][0].astype(np.int8),
+            "static": state[("humans", "static")][0].astype(np.int8),
         }
 
     def _info(self) -> dict[str, Any]:
-        td = self._td
+        state = self._state
         return {
-            "event": EVENT_NAMES[int(td.get(("info", "event"))[0])],
-            "d_min": float(td.get(("info", "d_min"))[0, 0]),
-            "discomfort": bool(td.get(("info", "discomfort"))[0, 0]),
-            "time": float(td.get("time")[0, 0]),
-            "episode": int(td.get(("info", "episode"))[0]),
+            "event": EVENT_NAMES[int(state[("info", "event")][0])],
+            "d_min": float(state[("info", "d_min")][0, 0]),
+            "discomfort": bool(state[("info", "discomfort")][0, 0]),
+            "time": float(state["time"][0, 0]),
+            "episode": int(state[("info", "episode")][0]),
         }
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -78,22 +81,21 @@ class CrowdNavGymEnv(gymnasium.Env):
         if episode is not None and not whole:  # 2.7 would silently run episode 2
             raise ConfigError(f"reset options: episode must be an integer index, got {episode!r}")
         self.env.set_phase(phase)
-        self._td = self.env.reset(episodes=None if episode is None else [int(episode)])
+        td = self.env.reset(episodes=None if episode is None else [int(episode)])
+        self._state = {key: td.get(key).numpy() for key in self.env.world_state_keys}
         return self._observation(), self._info()
 
     def step(self, action):
-        if self._td is None:
+        if self._state is None:
             raise RuntimeError("CrowdNavGymEnv.step called before reset")
         if self.env.cfg.action_mode == "discrete":
-            act = torch.tensor([discrete_index(action)], dtype=torch.int64)
+            act = np.array([discrete_index(action)], dtype=np.int64)
         else:
-            act = torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, 2)
-        td = self._td.clone(False)
-        td.set("action", act)
-        nxt = self.env.step(td).get("next")
-        self._td = nxt
-        return (self._observation(), float(nxt.get("reward")[0, 0]), bool(nxt.get("terminated")[0, 0]),
-                bool(nxt.get("truncated")[0, 0]), self._info())
+            act = np.asarray(action, dtype=np.float32).reshape(1, 2)
+        out = self.env.step_arrays(self._state, act)
+        self._state = {**self._state, **out}
+        return (self._observation(), float(out["reward"][0, 0]), bool(out["terminated"][0, 0]),
+                bool(out["truncated"][0, 0]), self._info())
 
 
 def discrete_index(action) -> int:

@@ -57,6 +57,16 @@ class HumanCrowd:
         self.moving: list[list[tuple[int, int]]] = [[] for _ in range(batch)]  # (slot, agent) of dynamic humans
         self._flat: tuple[np.ndarray, np.ndarray] | None = None  # (world, slot) of every moving human
         self.held = np.full((batch, n_humans, 4), np.nan, dtype=np.float32)  # pos/vel each sim holds
+        # the bytes of what every simulator was built from and holds, after the last step: a state that
+        # continues the last step matches them, and needs no comparison world by world
+        self._built_key: bytes | None = None
+        self._held_key: bytes | None = None
+
+    @staticmethod
+    def _key(state: np.ndarray, static: np.ndarray, mask: np.ndarray, v_pref: np.ndarray | None) -> bytes:
+        """The bytes of what the simulators are built from (mask, static, radius, v_pref of every human)."""
+        speed = b"" if v_pref is None else v_pref.tobytes()
+        return mask.tobytes() + static.tobytes() + state[..., HUMAN.radius_index].tobytes() + speed
 
     def _signature(self, state: np.ndarray, static: np.ndarray, mask: np.ndarray,
                    v_pref: np.ndarray | None) -> np.ndarray:
@@ -85,6 +95,7 @@ class HumanCrowd:
         self._flat = None
         self.built[b] = self._signature(state, static, mask, v_pref)
         self.held[b] = state[:, HUMAN.motion]
+        self._built_key = self._held_key = None
 
     def _write_back(self, b: int, state: np.ndarray) -> None:
         sim = self.sims[b]
@@ -93,22 +104,27 @@ class HumanCrowd:
             sim.set_agent_position(agent, (px, py))
             sim.set_agent_velocity(agent, (vx, vy))
         self.held[b] = state[:, HUMAN.motion]
+        self._held_key = None
 
     def step(self, state: np.ndarray, goal: np.ndarray, static: np.ndarray, mask: np.ndarray,
              robot: np.ndarray | None = None, v_pref: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """One ORCA step of every world; returns new positions and velocities [B, N, 2]."""
-        rebuild = (self._signature(state, static, mask, v_pref) != self.built).any(axis=(1, 2))
-        stale = (state[..., HUMAN.motion] != self.held).any(axis=(1, 2))
-        for b in np.flatnonzero(rebuild):
-            self.build(b, state[b], static[b], mask[b], None if robot is None else robot[b],
-                       None if v_pref is None else v_pref[b])
-        for b in np.flatnonzero(stale & ~rebuild):
-            self._write_back(b, state[b])
+        key = self._key(state, static, mask, v_pref)
+        if key != self._built_key:  # some world may differ from what its simulator was built from
+            rebuild = (self._signature(state, static, mask, v_pref) != self.built).any(axis=(1, 2))
+            for b in np.flatnonzero(rebuild):
+                self.build(b, state[b], static[b], mask[b], None if robot is None else robot[b],
+                           None if v_pref is None else v_pref[b])
+            self._built_key = key
+        motion = state[..., HUMAN.motion]
+        if motion.tobytes() != self._held_key:  # some world may hold other positions or velocities
+            for b in np.flatnonzero((motion != self.held).any(axis=(1, 2))):
+                self._write_back(b, state[b])
         if self._flat is None:
             pairs = [(b, slot) for b, moving in enumerate(self.moving) for slot, _ in moving]
             self._flat = (np.array([p[0] for p in pairs], dtype=np.int64), np.array([p[1] for p in pairs], dtype=np.int64))
-        speed = self.cfg.human.v_pref if v_pref is None else torch.from_numpy(v_pref).unsqueeze(-1)
-        pref = preferred_velocity(torch.from_numpy(state[..., HUMAN.pos]), torch.from_numpy(goal), speed).tolist()
+        speed = self.cfg.human.v_pref if v_pref is None else v_pref[..., None]
+        pref = preferred_velocity(state[..., HUMAN.pos], goal, speed).tolist()
         new_vel = []
         robots = robot[:, ROBOT.motion].tolist() if self.sees_robot else None
         for b, (sim, moving, pref_b) in enumerate(zip(self.sims, self.moving, pref)):
@@ -131,6 +147,7 @@ class HumanCrowd:
             pos[worlds, slots] += vel[worlds, slots] * np.float32(self.cfg.time_step)
         self.held[..., HUMAN.pos] = pos
         self.held[..., HUMAN.vel] = vel
+        self._held_key = self.held.tobytes()
         return pos, vel
 
 
@@ -149,9 +166,9 @@ class LinearCrowd:
     def step(self, state: np.ndarray, goal: np.ndarray, static: np.ndarray, mask: np.ndarray,
              robot: np.ndarray | None = None, v_pref: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """New positions and velocities [B, N, 2]: position += preferred velocity · Δt, in float32."""
-        speed = self.cfg.human.v_pref if v_pref is None else torch.from_numpy(v_pref).unsqueeze(-1)
-        pref = preferred_velocity(torch.from_numpy(state[..., HUMAN.pos]), torch.from_numpy(goal), speed)
-        vel = np.where((mask & ~static)[..., None], pref.numpy(), np.float32(0.0)).astype(np.float32)
+        speed = self.cfg.human.v_pref if v_pref is None else v_pref[..., None]
+        pref = preferred_velocity(state[..., HUMAN.pos], goal, speed)
+        vel = np.where((mask & ~static)[..., None], pref, np.float32(0.0)).astype(np.float32)
         return state[..., HUMAN.pos] + vel * np.float32(self.cfg.time_step), vel
 
 

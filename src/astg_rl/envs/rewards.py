@@ -5,11 +5,16 @@
 numbers, ``cfg.discomfort_dist``, ``cfg.time_step``), and returns the reward [*L, 1]; the simulator's
 step and the lookahead both call it through :func:`~astg_rl.envs.dynamics.step_outcome`, so they never
 disagree. ``env.reward.progress`` is added to whichever reward is chosen. A new reward is one
-decorated function::
+decorated function of torch tensors::
 
     @register_reward("my_reward")
     def my_reward(cfg, ev: StepEvents) -> torch.Tensor:
         return torch.where(ev.success, cfg.reward.success, 0.0 * ev.d_min)
+
+The simulator steps on NumPy arrays (:mod:`astg_rl.envs.arrays`) and hands such a reward torch views
+of them. A reward written with ``ops(ev.d_min)`` for either kind, as the shipped ``crowdnav`` one is,
+registers with ``arrays=True`` and is called on the arrays themselves, which for one world is
+cheaper than the round trip (``astg-bench-env`` measures it).
 """
 
 from __future__ import annotations
@@ -19,7 +24,9 @@ from typing import Any, Callable
 
 import torch
 
-__all__ = ["REWARDS", "StepEvents", "crowdnav_reward", "register_reward", "sgd3qn_reward"]
+from astg_rl.envs.arrays import ops
+
+__all__ = ["ARRAY_REWARDS", "REWARDS", "StepEvents", "crowdnav_reward", "register_reward", "sgd3qn_reward"]
 
 
 @dataclass(frozen=True)
@@ -27,7 +34,7 @@ class StepEvents:
     """What one step did, over any leading dims ``*L``: ``gap`` [*L, N] the body gap to each human
     over the step (+inf where there is none), ``d_min`` [*L, 1] the smallest; ``success``,
     ``collision``, ``timeout``, ``discomfort`` [*L, 1] bool, exclusive (timeout first, then collision,
-    goal, discomfort)."""
+    goal, discomfort). Torch tensors, or NumPy arrays for a reward registered with ``arrays=True``."""
 
     gap: torch.Tensor
     d_min: torch.Tensor
@@ -39,37 +46,43 @@ class StepEvents:
 
 Reward = Callable[[Any, StepEvents], torch.Tensor]  # (the env's EnvConfig, the step's events) -> [*L, 1]
 REWARDS: dict[str, Reward] = {}
+ARRAY_REWARDS: set[str] = set()  # the rewards that take NumPy arrays as well as torch tensors
 
 
-def register_reward(name: str) -> Callable[[Reward], Reward]:
-    """Registers a reward under ``name`` (``env.reward.kind: name``); a name is taken once."""
+def register_reward(name: str, arrays: bool = False) -> Callable[[Reward], Reward]:
+    """Registers a reward under ``name`` (``env.reward.kind: name``); a name is taken once.
+    ``arrays``: the reward computes on either kind of array, returning the kind it is given (written
+    with :func:`astg_rl.envs.arrays.ops`; the same float32 bits on both)."""
 
     def add(reward: Reward) -> Reward:
         if name in REWARDS:
             raise ValueError(f"reward {name!r} is already registered")
         REWARDS[name] = reward
+        if arrays:
+            ARRAY_REWARDS.add(name)
         return reward
 
     return add
 
 
-@register_reward("crowdnav")
-def crowdnav_reward(cfg, ev: StepEvents) -> torch.Tensor:
+@register_reward("crowdnav", arrays=True)
+def crowdnav_reward(cfg, ev: StepEvents):
     """SPEC §1.4 (CrowdNav's): ``success`` at the goal, ``collision`` on a collision, ``timeout`` on a
     timeout, (d_min − discomfort_dist)·discomfort_scale·Δt on a discomfort step, else 0."""
-    r = cfg.reward
-    reward = torch.where(ev.discomfort, (ev.d_min - cfg.discomfort_dist) * r.discomfort_scale * cfg.time_step,
-                         torch.zeros_like(ev.d_min))
-    reward = torch.where(ev.success, torch.full_like(reward, r.success), reward)
-    reward = torch.where(ev.collision, torch.full_like(reward, r.collision), reward)
-    return torch.where(ev.timeout, torch.full_like(reward, r.timeout), reward)
+    r, xp = cfg.reward, ops(ev.d_min)
+    reward = xp.where(ev.discomfort, (ev.d_min - cfg.discomfort_dist) * r.discomfort_scale * cfg.time_step,
+                      xp.zeros_like(ev.d_min))
+    reward = xp.where(ev.success, r.success, reward)  # a number takes the reward's dtype, float32
+    reward = xp.where(ev.collision, r.collision, reward)
+    return xp.where(ev.timeout, r.timeout, reward)
 
 
 @register_reward("sgd3qn")
 def sgd3qn_reward(cfg, ev: StepEvents) -> torch.Tensor:
     """SG-D3QN's dense reward (its ``crowd_sim.py``): on every step the sum over the humans closer than
     discomfort_dist of (gap − discomfort_dist)·discomfort_scale (no Δt), plus ``success`` or
-    ``collision`` on those events (``timeout`` on a timeout)."""
+    ``collision`` on those events (``timeout`` on a timeout). Torch only: its sum over the humans
+    is torch's (NumPy adds in another order)."""
     r = cfg.reward
     close = torch.where(ev.gap < cfg.discomfort_dist, ev.gap - cfg.discomfort_dist, torch.zeros_like(ev.gap))
     reward = close.sum(dim=-1, keepdim=True).expand_as(ev.d_min) * r.discomfort_scale
