@@ -317,3 +317,51 @@ def test_randomized_humans_draw_their_speed_and_size_per_world_from_crowdnavs_ra
 def test_a_bad_attribute_range_is_one_line(human, message):
     with pytest.raises(ConfigError, match=re.escape(message)):
         EnvConfig.from_dict(human={"randomize_attributes": True, **human})
+
+
+def test_a_state_from_before_a_reset_steps_as_in_a_fresh_env():
+    """The crowd skips its per-world checks when a state continues the last step; a reset rebuilds a
+    simulator, so a state from before it must not be mistaken for one that continues."""
+    env = CrowdNavEnv(batch_size=1, scenario="circle_crossing", n_dynamic=5)
+    td = env.reset()
+    for _ in range(3):
+        td = env.step(td.set("action", torch.zeros(1, dtype=torch.long))).get("next")
+    before = td.clone()
+    env.reset()  # world 0's simulator now holds episode 1
+    again = env.step(before.clone().set("action", torch.zeros(1, dtype=torch.long))).get("next")
+    fresh = CrowdNavEnv(batch_size=1, scenario="circle_crossing", n_dynamic=5)
+    fresh.reset()
+    expected = fresh.step(before.clone().set("action", torch.zeros(1, dtype=torch.long))).get("next")
+    assert torch.equal(again.get(("humans", "state")), expected.get(("humans", "state")))
+
+
+@pytest.mark.parametrize("overrides", [{}, {"human": {"randomize_attributes": True}}, {"robot": {"kinematics": "unicycle"}},
+                                       {"action_mode": "continuous"}, {"reward": {"kind": "sgd3qn"}}])
+def test_the_gymnasium_view_steps_the_very_trajectory_of_the_env(overrides):
+    """The Gymnasium view steps NumPy arrays without tensordicts; observations, rewards and ends are
+    the bits CrowdNavEnv(batch_size=1) produces for the same actions."""
+    import numpy as np
+
+    from astg_rl.envs.gym import CrowdNavGymEnv
+
+    view, env = CrowdNavGymEnv(None, **overrides), CrowdNavEnv(batch_size=1, **overrides)
+    obs, _ = view.reset(seed=3)
+    env.set_seed(3)
+    td = env.reset()
+    gen = np.random.default_rng(0)
+    for _ in range(120):
+        if env.cfg.action_mode == "discrete":
+            action = int(gen.integers(env.cfg.action_count))
+            td.set("action", torch.tensor([action]))
+        else:
+            action = gen.uniform(-1.2, 1.2, 2).astype(np.float32)
+            td.set("action", torch.from_numpy(action)[None])
+        obs, reward, terminated, truncated, info = view.step(action)
+        td = env.step(td).get("next")
+        assert obs["robot"].tobytes() == td.get(("robot", "state"))[0].numpy().tobytes()
+        assert obs["history"].tobytes() == td.get(("humans", "history"))[0].numpy().tobytes()
+        assert np.float32(reward) == td.get("reward")[0, 0].item()
+        assert (terminated, truncated) == (td.get("terminated").item(), td.get("truncated").item())
+        if terminated or truncated:
+            obs, _ = view.reset()
+            td = env.reset()

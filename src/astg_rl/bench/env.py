@@ -9,9 +9,10 @@ One env step of a batch of B worlds counts as B steps. Humans are ORCA circle cr
 takes uniformly random discrete actions, and finished worlds reset (so resets are in the figure).
 Views: ``collector`` steps through ``step_and_maybe_reset`` (what TorchRL's collectors and
 ``rollout`` call), ``step`` through ``env.step`` with a reset when the episode ends (a user's own
-loop), ``gym`` through ``gymnasium.make("astg_rl/CrowdNav-v0")``. 20 humans do not fit the 4 m circle
-with the SPEC's 0.8 m clearance (placement fails in about half of the worlds), so n > 15 runs on a
-6 m circle. Side by side with CrowdNav's own simulator: ``experiments/crowdnav-bench``.
+loop), ``gym`` through ``gymnasium.make("astg_rl/CrowdNav-v0")``, ``arrays`` through
+:meth:`CrowdNavEnv.step_arrays` alone (the simulation without TorchRL or Gymnasium around it). 20
+humans do not fit the 4 m circle with the SPEC's 0.8 m clearance (placement fails in about half of
+the worlds), so n > 15 runs on a circle of max(6, n/4) m. Side by side with CrowdNav's own simulator: ``experiments/crowdnav-bench``.
 """
 
 from __future__ import annotations
@@ -30,7 +31,9 @@ VIEWS = ("collector", "step", "gym")
 
 
 def circle_radius_for(n: int) -> float:
-    return 4.0 if n <= 15 else 6.0
+    """The crossing circle of n humans: the SPEC's 4 m up to 15, then max(6, n/4) m (placement
+    fails in about half of the 20-human worlds on 4 m)."""
+    return 4.0 if n <= 15 else max(6.0, n / 4)
 
 
 def world_config(n: int, seed: int = 0) -> dict:

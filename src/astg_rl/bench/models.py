@@ -6,6 +6,8 @@
     astg-bench-models --compile --models astg --humans 5   # eager vs torch.compile training step
     astg-bench-models --updates --humans 5     # the real update: target per batch vs cached per target copy
     astg-bench-models --plain --humans 5       # ASTG against the plain eager formulation, same weights
+    astg-bench-models --decision               # one world's decision, every shipped checkpoint, n in {5, 20, 50, 75}
+    astg-bench-models --scaling --models astg  # env step, lookahead and update at n in {5, 10, 20, 50, 75}
 
 Lookahead: 64 worlds x 81 candidate actions, propagated with the env's lookahead and scored by the
 model (no grad) as the actor does it, a few worlds per call; the figure is the model's forward only,
@@ -13,6 +15,13 @@ the propagation is printed beside it.
 Training step: a batch of 100 states — forward, MSE backward, a target-network forward on the 100
 next states, and a (fused) Adam step. The reference is CrowdNav's SARL: 6.5 ms per training step of 100
 on this machine (data loading included).
+Decision: what a robot pays every control step — one world (batch 1), the lookahead actor's whole
+call (the 81 candidates propagated, scored by the model, the argmax) of a shipped checkpoint
+(``checkpoints/paper/<model>-s0``, ``checkpoints/zoo/<model>-s0``; a model without one: fresh
+weights, marked), with the propagation alone beside it. Crowds beyond 15 walk a circle of
+max(6, n/4) m (``astg-bench-env``'s worlds).
+Scaling: per n, one world's env step (µs), one world's ASTG decision and one update of 100 (ms),
+each with its growth exponent against the previous n (log cost ratio / log n ratio: 1 is linear).
 """
 
 from __future__ import annotations
@@ -23,6 +32,7 @@ import time
 
 import torch
 
+from astg_rl.bench.env import steps_per_second, world_config
 from astg_rl.cli import one_line_errors
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.dynamics import lookahead
@@ -31,6 +41,7 @@ from astg_rl.learning.learner import Learner
 from astg_rl.models.factory import MODELS, make_model, parameter_count
 from astg_rl.models.plain import plain_astg_value
 from astg_rl.policies.lookahead import LookaheadActor
+from astg_rl.policies.trained import load_policy
 
 
 CROWDNAV_SARL_TRAIN_STEP_MS = 6.5
@@ -44,9 +55,15 @@ def _timed(fn, repeats: int) -> float:
     return (time.perf_counter() - start) / repeats * 1e3
 
 
+SHIPPED = {"paper": ("astg", "astg_spatial", "astg_temporal", "rgl", "sarl", "sgdqn"),
+           "zoo": ("cadrl", "lstm_rl", "om_sarl")}  # checkpoints/<folder>/<model>-s0
+DECISION_HUMANS = [5, 20, 50, 75]
+SCALING_HUMANS = [5, 10, 20, 50, 75]
+
+
 def _states(n: int, batch: int, seed: int = 0):
     """Observations [batch] of n-human crossings a few steps in, and their next states."""
-    env = CrowdNavEnv(batch_size=batch, scenario="circle_crossing", n_dynamic=n, seed=seed)
+    env = CrowdNavEnv(batch_size=batch, **world_config(n, seed))
     td = env.reset()
     gen = torch.Generator().manual_seed(seed)
     for _ in range(3):
@@ -67,6 +84,37 @@ def bench_lookahead(name: str, n: int, repeats: int) -> tuple[float, float]:
     with torch.no_grad():
         forward_ms = _timed(lambda: actor.chunked_values(candidates, key), repeats)
     return forward_ms, propagate_ms
+
+
+def shipped_checkpoint(name: str):
+    """checkpoints/<paper|zoo>/<name>-s0 when it is there (from the repository's root), else None."""
+    from pathlib import Path
+
+    for folder, names in SHIPPED.items():
+        path = Path("checkpoints") / folder / f"{name}-s0"
+        if name in names and (path / "best.pt").is_file():
+            return path
+    return None
+
+
+def bench_decision(name: str, n: int, repeats: int) -> tuple[float, float, bool]:
+    """(one world's whole decision, its propagation alone) in ms, and whether a shipped checkpoint
+    decided (else fresh weights of the model's default config)."""
+    env, td, _ = _states(n, 1)
+    path = shipped_checkpoint(name)
+    actor = load_policy(path).actor(env) if path else LookaheadActor.for_env(make_model(name), env, 0.9)
+    with torch.no_grad():
+        decision_ms = _timed(lambda: actor(td.clone(False)), repeats)
+        propagate_ms = _timed(lambda: lookahead(td, env.actions, env.cfg), repeats)
+    return decision_ms, propagate_ms, path is not None
+
+
+def growth(costs: list[float], humans: list[int]) -> list[str]:
+    """The growth exponent of each cost against the previous crowd size: log(c2/c1) / log(n2/n1)."""
+    import math
+
+    return ["—"] + [f"{math.log(c2 / c1) / math.log(n2 / n1):.2f}"
+                    for c1, c2, n1, n2 in zip(costs, costs[1:], humans, humans[1:])]
 
 
 class _OneBatch:
@@ -163,8 +211,10 @@ def bench_train_step(name: str, n: int, repeats: int, compile: bool = False) -> 
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     parser = argparse.ArgumentParser(prog="astg-bench-models", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--models", nargs="+", default=sorted(MODELS), choices=sorted(MODELS))
-    parser.add_argument("--humans", type=int, nargs="+", default=[5, 10, 15])
+    parser.add_argument("--models", nargs="+", default=None, choices=sorted(MODELS),
+                        help="default: every model (--decision, --scaling: every shipped one)")
+    parser.add_argument("--humans", type=int, nargs="+", default=None,
+                        help="crowd sizes (default 5 10 15; --decision 5 20 50 75; --scaling 5 10 20 50 75)")
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--params", action="store_true", help="print the parameter counts only")
     parser.add_argument("--plain", action="store_true",
@@ -173,7 +223,16 @@ def main(argv: list[str] | None = None) -> int:
                         help="time the real loss's update with the target computed per batch vs cached")
     parser.add_argument("--compile", action="store_true",
                         help="time the training step only, eager against torch.compile (slow to start)")
+    parser.add_argument("--decision", action="store_true",
+                        help="one world's decision (batch 1) of every shipped checkpoint; --humans default 5 20 50 75")
+    parser.add_argument("--scaling", action="store_true",
+                        help="env step, decision and update against the crowd size; --humans default 5 10 20 50 75")
     args = parser.parse_args(argv)
+    if args.decision or args.scaling:
+        humans = args.humans or (DECISION_HUMANS if args.decision else SCALING_HUMANS)
+        models = args.models or sorted(set(MODELS) & {*SHIPPED["paper"], *SHIPPED["zoo"]})
+        return print_decisions(models, humans, args.repeats) if args.decision else print_scaling(models, humans, args.repeats)
+    args.models, args.humans = args.models or sorted(MODELS), args.humans or [5, 10, 15]
     if args.params:
         print("| model | parameters |\n|---|---|")
         for name in args.models:
@@ -228,6 +287,36 @@ def main(argv: list[str] | None = None) -> int:
               f"{CROWDNAV_SARL_TRAIN_STEP_MS} ms ({CROWDNAV_SARL_TRAIN_STEP_MS / train['sarl', n0]:.1f}x faster)")
         if ("astg", n0) in train:
             print(f"ASTG / SARL training step at n={n0}: {train['astg', n0] / train['sarl', n0]:.2f}x")
+    return 0
+
+
+def print_decisions(models: list[str], humans: list[int], repeats: int) -> int:
+    print(f"one world's decision (batch 1, 81 candidates), one thread, torch {torch.__version__}; ms: "
+          "the whole call (the propagation alone)\n")
+    print("| model | " + " | ".join(f"n = {n}" for n in humans) + " |\n|---|" + "---|" * len(humans))
+    for name in models:
+        cells, shipped = [], True
+        for n in humans:
+            decision, propagate, shipped = bench_decision(name, n, repeats)
+            cells.append(f"{decision:.2f} ({propagate:.2f})")
+        print(f"| {name}{'' if shipped else ' (fresh weights)'} | " + " | ".join(cells) + " |", flush=True)
+    return 0
+
+
+def print_scaling(models: list[str], humans: list[int], repeats: int) -> int:
+    print(f"cost against the crowd size, one thread, torch {torch.__version__}; growth: the exponent against "
+          "the previous n (1 linear, 2 quadratic)\n")
+    env_us = [1e6 / steps_per_second(1, n, 1.0, view="step") for n in humans]
+    print("| n | " + " | ".join(str(n) for n in humans) + " |\n|---|" + "---|" * len(humans))
+    print("| env step, one world (µs) | " + " | ".join(f"{c:.0f}" for c in env_us) + " |")
+    print("| growth | " + " | ".join(growth(env_us, humans)) + " |", flush=True)
+    for name in models:
+        decision = [bench_decision(name, n, repeats)[0] for n in humans]
+        print(f"| {name} decision, one world (ms) | " + " | ".join(f"{c:.2f}" for c in decision) + " |")
+        print("| growth | " + " | ".join(growth(decision, humans)) + " |", flush=True)
+        update = [bench_update(name, n, max(3, repeats // 4), cached=True) for n in humans]
+        print(f"| {name} update of 100 (ms) | " + " | ".join(f"{c:.1f}" for c in update) + " |")
+        print("| growth | " + " | ".join(growth(update, humans)) + " |", flush=True)
     return 0
 
 

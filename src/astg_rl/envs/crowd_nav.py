@@ -223,7 +223,8 @@ class CrowdNavEnv(EnvBase):
         self.world_state_keys = STATE_KEYS + ((V_PREF,) if cfg.human.randomize_attributes else ())
         self.step_keys = STEP_KEYS + ((V_PREF,) if cfg.human.randomize_attributes else ())  # what a step reads
         self._make_specs()
-        self._zero_state = self.observation_spec.zero().select(*self.world_state_keys)
+        self._state_shapes = {key: (shape, torch.empty((), dtype=dtype).numpy().dtype)  # NumPy's dtypes
+                              for key, (shape, dtype) in state_shapes(cfg, self.num_worlds).items()}
         check_placement(cfg, ("train", "test"))  # a crowd too dense to place fails here rather than mid-run
 
     # ------------------------------------------------------------------ phases and seeds
@@ -274,7 +275,7 @@ class CrowdNavEnv(EnvBase):
     # ------------------------------------------------------------------ reset
     def _reset(self, tensordict: TensorDictBase | None, episodes: torch.Tensor | Sequence[int] | None = None,
                **kwargs: Any) -> TensorDictBase:
-        b, n, h, cfg = self.num_worlds, self.n_humans, self.cfg.history, self.cfg
+        b = self.num_worlds
         if tensordict is not None and "_reset" in tensordict.keys():
             reset = tensordict.get("_reset").reshape(b)
         else:
@@ -288,79 +289,76 @@ class CrowdNavEnv(EnvBase):
             episodes = episode_indices(episodes)
             if len(episodes) != len(worlds):
                 raise ConfigError(f"episodes: {len(episodes)} indices given for {len(worlds)} worlds to reset")
+        state = self._current_or_zeros(tensordict)
+        if worlds:
+            # sampling is per world (rejection sampling from the episode's own generator); the writes
+            # are batched over the reset worlds
+            layouts = [sample_world(self.cfg, self.phase, episode) for episode in episodes]
+            if advance:  # only once every world could be placed
+                self._counters[self.phase] += len(worlds)
+            self._place(state, np.array(worlds, dtype=np.int64), layouts, episodes)
+        flags = np.zeros((b, 1), dtype=bool)
+        state.update(done=flags, terminated=flags.copy(), truncated=flags.copy())
+        return nested_tensordict({key: torch.from_numpy(value) for key, value in state.items()}, self.batch_size,
+                                 self.device)
 
-        out = self._current_or_zeros(tensordict)
-        for key in ("done", "terminated", "truncated"):
-            out.set(key, torch.zeros(b, 1, dtype=torch.bool))
-        if not worlds:
-            return out
-        # sampling is per world (rejection sampling from the episode's own generator); the writes
-        # below are batched over the reset worlds
-        layouts = [sample_world(cfg, self.phase, episode) for episode in episodes]
-        if advance:  # only once every world could be placed
-            self._counters[self.phase] += len(worlds)
+    def _place(self, state: dict[Any, np.ndarray], idx: np.ndarray, layouts: list, episodes: list[int]) -> None:
+        """Writes the start of episodes ``episodes`` (their sampled ``layouts``) into worlds ``idx`` of
+        ``state`` (NumPy arrays, written in place), and builds their ORCA simulators."""
+        cfg, n, h, k = self.cfg, self.n_humans, self.cfg.history, len(idx)
         positions = np.stack([np.concatenate([w.dynamic_start, w.static_position]) for w in layouts])
         goals = np.stack([np.concatenate([w.dynamic_goal, w.static_position]) for w in layouts])
-        k, idx = len(worlds), torch.tensor(worlds, dtype=torch.long)
         gx, gy = cfg.robot_goal
         sx, sy = cfg.robot_start
-        robot_row = torch.tensor(row(ROBOT.fields, px=sx, py=sy, vx=0.0, vy=0.0, radius=cfg.robot.radius, gx=gx, gy=gy,
-                                     v_pref=cfg.robot.v_pref, theta=math.atan2(gy - sy, gx - sx)))
-        new_humans = torch.zeros(k, n, HUMAN.width)
-        new_humans[..., HUMAN.pos] = torch.from_numpy(positions).float()
+        robot_row = np.array(row(ROBOT.fields, px=sx, py=sy, vx=0.0, vy=0.0, radius=cfg.robot.radius, gx=gx, gy=gy,
+                                 v_pref=cfg.robot.v_pref, theta=math.atan2(gy - sy, gx - sx)), dtype=np.float32)
+        new_humans = np.zeros((k, n, HUMAN.width), dtype=np.float32)
+        new_humans[..., HUMAN.pos] = positions.astype(np.float32)
         new_humans[..., HUMAN.radius_index] = cfg.human.radius
-        randomized = V_PREF in self.world_state_keys
+        randomized = V_PREF in state
         if randomized:  # each dynamic human's own radius and speed (static humans: human.radius, speed 0)
             nd = self.n_dynamic
-            new_humans[:, :nd, HUMAN.radius_index] = torch.from_numpy(np.stack([w.dynamic_radius for w in layouts]))
-            new_v_pref = torch.zeros(k, n)
-            new_v_pref[:, :nd] = torch.from_numpy(np.stack([w.dynamic_v_pref for w in layouts]))
-        new_mask = torch.ones(k, n, dtype=torch.bool)
-        robot, humans, mask = out.get(("robot", "state")), out.get(("humans", "state")), out.get(("humans", "mask"))
-        robot[idx] = robot_row
-        humans[idx] = new_humans
-        mask[idx] = new_mask
-        out.get(("humans", "goal"))[idx] = torch.from_numpy(goals).float()
-        out.get(("humans", "static"))[idx] = (torch.arange(n) >= self.n_dynamic).expand(k, n)
-        out.get(("humans", "history"))[idx] = new_humans.unsqueeze(-2).expand(k, n, h, HUMAN.width)
-        if randomized:
-            out.get(V_PREF)[idx] = new_v_pref
-        out.get("step_count")[idx] = 0
-        out.get("time")[idx] = 0.0
-        info = out.get("info")
-        info.get("event")[idx] = 0
-        info.get("discomfort")[idx] = False
-        info.get("human_contacts")[idx] = human_contacts(new_humans, new_mask)
-        info.get("phase")[idx] = PHASES[self.phase]
-        info.get("episode")[idx] = torch.tensor(episodes, dtype=torch.int64)
+            new_humans[:, :nd, HUMAN.radius_index] = np.stack([w.dynamic_radius for w in layouts])
+            state[V_PREF][idx] = 0.0
+            state[V_PREF][idx, :nd] = np.stack([w.dynamic_v_pref for w in layouts])
+        new_mask = np.ones((k, n), dtype=bool)
+        state[("robot", "state")][idx] = robot_row
+        state[("humans", "state")][idx] = new_humans
+        state[("humans", "mask")][idx] = new_mask
+        state[("humans", "goal")][idx] = goals.astype(np.float32)
+        state[("humans", "static")][idx] = np.arange(n) >= self.n_dynamic
+        state[("humans", "history")][idx] = new_humans[..., None, :]
+        state["step_count"][idx] = 0
+        state["time"][idx] = 0.0
+        state[("info", "event")][idx] = 0
+        state[("info", "discomfort")][idx] = False
+        state[("info", "human_contacts")][idx] = human_contacts(new_humans, new_mask)
+        state[("info", "phase")][idx] = PHASES[self.phase]
+        state[("info", "episode")][idx] = episodes
         # the body gap at the start, so that d_min is defined before the first step
-        rpos, hpos = robot_row[ROBOT.pos].expand(k, 2), new_humans[..., HUMAN.pos]
-        start = step_outcome(cfg, rpos, rpos, robot_row[ROBOT.goal].expand(k, 2), hpos, hpos,
-                             new_humans[..., HUMAN.radius_index], new_mask, torch.zeros(k, 1, dtype=torch.int64))
-        info.get("d_min")[idx] = start["d_min"]
-        humans_np, static_np, mask_np = humans.numpy(), out.get(("humans", "static")).numpy(), mask.numpy()
-        robot_np = robot.numpy()
-        v_pref_np = out.get(V_PREF).numpy() if randomized else None
-        for world in worlds:
-            self._crowd.build(world, humans_np[world], static_np[world], mask_np[world], robot_np[world],
-                              None if v_pref_np is None else v_pref_np[world])
-        return out
+        rpos, hpos = np.broadcast_to(robot_row[ROBOT.pos], (k, 2)), new_humans[..., HUMAN.pos]
+        start = step_outcome(cfg, rpos, rpos, np.broadcast_to(robot_row[ROBOT.goal], (k, 2)), hpos, hpos,
+                             new_humans[..., HUMAN.radius_index], new_mask, np.zeros((k, 1), dtype=np.int64))
+        state[("info", "d_min")][idx] = start["d_min"]
+        humans, static, mask, robot = (state[key] for key in (
+            ("humans", "state"), ("humans", "static"), ("humans", "mask"), ("robot", "state")))
+        v_pref = state[V_PREF] if randomized else None
+        for world in idx.tolist():
+            self._crowd.build(world, humans[world], static[world], mask[world], robot[world],
+                              None if v_pref is None else v_pref[world])
 
-    def _current_or_zeros(self, tensordict: TensorDictBase | None) -> TensorDictBase:
-        """A copy of the state entries of ``tensordict`` (zeros where absent) to write resets into.
+    def _current_or_zeros(self, tensordict: TensorDictBase | None) -> dict[Any, np.ndarray]:
+        """Copies of the state entries of ``tensordict`` as NumPy arrays (zeros where absent), to write
+        resets into.
 
         TorchRL's ``step_and_maybe_reset`` passes only the "_reset" mask; the rows of the worlds not
         reset are then taken from its own copy, so zeros there are never seen.
         """
-        if tensordict is not None and all(key in tensordict.keys(True) for key in self.world_state_keys):
-            return tensordict.select(*self.world_state_keys).clone()
-        zeros = self._zero_state.clone()
-        if tensordict is not None:
-            for key in self.world_state_keys:
-                value = tensordict.get(key, None)
-                if value is not None:
-                    zeros.set(key, value.clone())
-        return zeros
+        state = {}
+        for key, (shape, dtype) in self._state_shapes.items():
+            value = None if tensordict is None else tensordict.get(key, None)
+            state[key] = value.numpy().copy() if value is not None else np.zeros(shape, dtype=dtype)
+        return state
 
     # ------------------------------------------------------------------ step
     def robot_command(self, action: Array) -> Array:
