@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 
 import pytest
@@ -22,6 +23,31 @@ def test_bench_env_prints_steps_per_second_per_batch_and_crowd(capsys):
     assert bench_env.main(["--batch", "1", "4", "--humans", "5", "--seconds", "0.05"]) == 0
     rows = _rows(capsys.readouterr().out)
     assert [r[0] for r in rows[1:]] == ["1", "4"] and all(float(r[1].replace(",", "")) > 0 for r in rows[1:])
+
+
+@pytest.mark.parametrize("view", ["step", "gym", "arrays"])
+def test_bench_env_steps_one_world_through_every_view(view, capsys):
+    assert bench_env.main(["--view", view, "--batch", "1", "--humans", "5", "20", "--seconds", "0.05", "--json"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [(c["view"], c["humans"]) for c in lines] == [(view, 5), (view, 20)] and all(c["steps_per_s"] > 0 for c in lines)
+
+
+def test_bench_env_refuses_a_batched_gymnasium_view(capsys):
+    with pytest.raises(SystemExit):
+        bench_env.main(["--view", "gym", "--batch", "4"])
+    assert "--batch 1" in capsys.readouterr().err
+
+
+def test_bench_models_prices_one_worlds_decision_and_the_growth_with_the_crowd(capsys):
+    assert bench_models.main(["--decision", "--models", "astg", "rgl", "--humans", "5", "20", "--repeats", "1"]) == 0
+    rows = _rows(capsys.readouterr().out)
+    assert [r[0] for r in rows[1:]] == ["astg", "rgl"]  # the shipped checkpoints decide
+    assert all(re.fullmatch(r"[\d.]+ \([\d.]+\)", cell) for r in rows[1:] for cell in r[1:])
+    assert bench_models.main(["--scaling", "--models", "rgl", "--humans", "5", "10", "--repeats", "1"]) == 0
+    rows = _rows(capsys.readouterr().out)
+    assert [r[0] for r in rows] == ["n", "env step, one world (µs)", "growth", "rgl decision, one world (ms)",
+                                    "growth", "rgl update of 100 (ms)", "growth"]
+    assert rows[2][1] == "—" and re.fullmatch(r"-?[\d.]+", rows[2][2])
 
 
 @pytest.mark.parametrize("flag", ["--updates", "--plain", "--params", "--compile"])

@@ -26,8 +26,9 @@ import torch
 
 from astg_rl.cli import one_line_errors
 from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.tdutils import nested_tensordict
 
-VIEWS = ("collector", "step", "gym")
+VIEWS = ("collector", "step", "gym", "arrays")
 
 
 def circle_radius_for(n: int) -> float:
@@ -76,6 +77,20 @@ def steps_per_second(batch: int, n: int, seconds: float, seed: int = 0, view: st
     env = CrowdNavEnv(batch_size=batch, **world_config(n, seed))
     gen = torch.Generator().manual_seed(seed)
     td = env.reset()
+    if view == "arrays":
+        state = {key: td.get(key).numpy() for key in env.world_state_keys}
+
+        def arrays_step():
+            nonlocal state
+            out = env.step_arrays(state, torch.randint(0, env.cfg.action_count, (batch,), generator=gen).numpy())
+            state = {**state, **out}
+            if out["done"].any():  # the finished worlds reset, through the env's own reset
+                now = nested_tensordict({key: torch.from_numpy(state[key]) for key in env.world_state_keys},
+                                        env.batch_size, env.device)
+                now = env.reset(now.set("_reset", torch.from_numpy(out["done"])))
+                state = {key: now.get(key).numpy() for key in env.world_state_keys}
+
+        return _timed(arrays_step, seconds, batch)
 
     def action() -> torch.Tensor:
         return torch.randint(0, env.cfg.action_count, (batch,), generator=gen)

@@ -121,15 +121,14 @@ def preferred_velocity(position: Array, goal: Array, v_pref: Array | float) -> A
     delta = goal - position
     dist = xp.norm(delta, keepdim=True)
     v_pref = xp.like(v_pref, delta)
-    scale = xp.where(dist > v_pref, v_pref / xp.clamp(dist, 1e-12), xp.ones_like(dist))
-    return delta * scale
+    return delta * xp.where(dist > v_pref, v_pref / xp.clamp(dist, 1e-12), 1.0)
 
 
 def clip_speed(velocity: Array, v_max: float) -> Array:
     """Scales velocities [..., 2] whose norm exceeds ``v_max`` down to ``v_max``."""
     xp = ops(velocity)
     speed = xp.norm(velocity, keepdim=True)
-    return velocity * xp.where(speed > v_max, v_max / xp.clamp(speed, 1e-12), xp.ones_like(speed))
+    return velocity * xp.where(speed > v_max, v_max / xp.clamp(speed, 1e-12), 1.0)
 
 
 def closest_approach(rel_start: Array, rel_end: Array) -> Array:
@@ -138,7 +137,7 @@ def closest_approach(rel_start: Array, rel_end: Array) -> Array:
     seg = rel_end - rel_start
     seg_sq = (seg * seg).sum(-1)
     t = -(rel_start * seg).sum(-1) / xp.clamp(seg_sq, 1e-12)
-    t = xp.where(seg_sq > 0, xp.clamp(t, 0.0, 1.0), xp.zeros_like(t))
+    t = xp.where(seg_sq > 0, xp.clamp(t, 0.0, 1.0), 0.0)
     return xp.norm(rel_start + t[..., None] * seg)
 
 
@@ -169,7 +168,7 @@ def step_outcome(
     xp = ops(robot_pos)
     gap = closest_approach(human_pos - robot_pos[..., None, :], human_pos_next - robot_pos_next[..., None, :])
     gap = gap - human_radius - cfg.robot.radius
-    gap = xp.where(human_mask, gap, xp.full_like(gap, math.inf))
+    gap = xp.where(human_mask, gap, math.inf)
     if gap.shape[-1] > 0:
         d_min = xp.amin(gap)
     else:
@@ -187,8 +186,7 @@ def step_outcome(
     if cfg.reward.progress:  # the distance to the goal gained in the step
         gained = xp.norm(robot_pos - goal, keepdim=True) - xp.norm(robot_pos_next - goal, keepdim=True)
         reward = reward + cfg.reward.progress * gained
-    event = xp.ints(d_min.shape, EVENT_NONE)
-    event = xp.where(success, EVENT_SUCCESS, event)
+    event = xp.where(success, EVENT_SUCCESS, EVENT_NONE)  # int64 on both
     event = xp.where(collision, EVENT_COLLISION, event)
     event = xp.where(timeout, EVENT_TIMEOUT, event)
     return {

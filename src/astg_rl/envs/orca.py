@@ -138,13 +138,18 @@ class HumanCrowd:
                 sim.set_agent_pref_velocity(agent, (vx, vy))
             sim.do_step()
             new_vel.extend([sim.get_agent_velocity(agent).to_tuple() for _, agent in moving])
-        pos, vel = state[..., HUMAN.pos].copy(), state[..., HUMAN.vel].copy()
-        if new_vel:
-            worlds, slots = self._flat
-            vel[worlds, slots] = new_vel
-            # RVO2 moves an agent by position += velocity * time_step in float32; the same two
-            # float32 operations here give its positions bit for bit (tested) at half the calls
-            pos[worlds, slots] += vel[worlds, slots] * np.float32(self.cfg.time_step)
+        # RVO2 moves an agent by position += velocity * time_step in float32; the same two float32
+        # operations here give its positions bit for bit (tested) at half the calls
+        step = np.float32(self.cfg.time_step)
+        if len(new_vel) == state.shape[0] * state.shape[1]:  # every human of every world walks
+            vel = np.array(new_vel, dtype=np.float32).reshape(state.shape[:-1] + (2,))
+            pos = state[..., HUMAN.pos] + vel * step
+        else:
+            pos, vel = state[..., HUMAN.pos].copy(), state[..., HUMAN.vel].copy()
+            if new_vel:
+                worlds, slots = self._flat
+                vel[worlds, slots] = new_vel
+                pos[worlds, slots] += vel[worlds, slots] * step
         self.held[..., HUMAN.pos] = pos
         self.held[..., HUMAN.vel] = vel
         self._held_key = self.held.tobytes()

@@ -70,8 +70,7 @@ def crowdnav_reward(cfg, ev: StepEvents):
     """SPEC §1.4 (CrowdNav's): ``success`` at the goal, ``collision`` on a collision, ``timeout`` on a
     timeout, (d_min − discomfort_dist)·discomfort_scale·Δt on a discomfort step, else 0."""
     r, xp = cfg.reward, ops(ev.d_min)
-    reward = xp.where(ev.discomfort, (ev.d_min - cfg.discomfort_dist) * r.discomfort_scale * cfg.time_step,
-                      xp.zeros_like(ev.d_min))
+    reward = xp.where(ev.discomfort, (ev.d_min - cfg.discomfort_dist) * r.discomfort_scale * cfg.time_step, 0.0)
     reward = xp.where(ev.success, r.success, reward)  # a number takes the reward's dtype, float32
     reward = xp.where(ev.collision, r.collision, reward)
     return xp.where(ev.timeout, r.timeout, reward)
