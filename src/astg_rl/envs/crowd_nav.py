@@ -375,7 +375,7 @@ class CrowdNavEnv(EnvBase):
             if action.dtype.kind not in "iu" or action.shape != (b,):
                 raise ConfigError(f"action: expected integer indices of shape [{b}], got {action.dtype} "
                                   f"{list(action.shape)}")
-            low, high = int(action.min()), int(action.max())
+            low, high = (int(action[0]),) * 2 if b == 1 else (int(action.min()), int(action.max()))
             if low < 0 or high >= len(self._action_rows):
                 raise ConfigError(f"action: indices must lie in 0..{len(self._action_rows) - 1}, got {low}..{high}")
             return self._action_rows[action]

@@ -100,6 +100,8 @@ class CrowdNavGymEnv(gymnasium.Env):
 
 def discrete_index(action) -> int:
     """One integer action index (a Python or NumPy int, or an integral float); ConfigError otherwise."""
+    if type(action) is int and -2**63 <= action < 2**63:  # the common case, without NumPy
+        return action
     value = np.asarray(action)
     integral = value.dtype.kind in "iu" or (value.dtype.kind == "f" and np.isfinite(value).all()
                                             and (value == np.round(value)).all())
