@@ -4,6 +4,10 @@ import pytest
 import torch
 
 os.environ.setdefault("WANDB_MODE", "disabled")
+# the ETH/UCY recordings beside the project (../shared/data/eth_ucy) when the variable is not set
+_SHARED_ETH_UCY = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "eth_ucy")
+if "ASTG_RL_ETH_UCY" not in os.environ and os.path.isdir(_SHARED_ETH_UCY):
+    os.environ["ASTG_RL_ETH_UCY"] = os.path.abspath(_SHARED_ETH_UCY)
 torch.set_num_threads(1)
 
 

@@ -21,7 +21,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 OURS = [("EnvBase, step_and_maybe_reset", "collector", 1), ("EnvBase, step + reset", "step", 1),
-        ("Gymnasium", "gym", 1), ("batched, B = 64", "collector", 64)]
+        ("Gymnasium", "gym", 1), ("batched, B = 64", "collector", 64),
+        ("TorchRL's floor: step_and_maybe_reset, no arithmetic", "torchrl-floor", 1)]
 
 
 def one_thread_env() -> dict:

@@ -36,6 +36,8 @@ KEYS_ADDED: dict[str, object] = {
     "algorithm.reward": None, "algorithm.rl_optimizer": "adam", "algorithm.rl_momentum": 0.9,
     "algorithm.min_target_copies": None, "algorithm.sim_experience": 0, "algorithm.keep_demonstrations": False,
     "algorithm.query_env": False, "plugins": [], "collector.ray_address": None, "keep_last": True,
+    "env.recording.data": None, "env.recording.seconds_per_frame": 0.04, "env.recording.robot_distance": 8.0,
+    "env.recording.path_jitter": 1.0, "env.recording.path_angle": 0.3490658503988659, "env.recording.held_out": None,
 }
 
 

@@ -10,7 +10,9 @@ takes uniformly random discrete actions, and finished worlds reset (so resets ar
 Views: ``collector`` steps through ``step_and_maybe_reset`` (what TorchRL's collectors and
 ``rollout`` call), ``step`` through ``env.step`` with a reset when the episode ends (a user's own
 loop), ``gym`` through ``gymnasium.make("astg_rl/CrowdNav-v0")``, ``arrays`` through
-:meth:`CrowdNavEnv.step_arrays` alone (the simulation without TorchRL or Gymnasium around it). 20
+:meth:`CrowdNavEnv.step_arrays` alone (the simulation without TorchRL or Gymnasium around it), and
+``torchrl-floor`` through ``step_and_maybe_reset`` of an env whose step replays one stored step (no
+arithmetic: what TorchRL costs around a step of this state layout). 20
 humans do not fit the 4 m circle with the SPEC's 0.8 m clearance (placement fails in about half of
 the worlds), so n > 15 runs on a circle of max(6, n/4) m. Side by side with CrowdNav's own simulator: ``experiments/crowdnav-bench``.
 """
@@ -28,7 +30,7 @@ from astg_rl.cli import one_line_errors
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.tdutils import nested_tensordict
 
-VIEWS = ("collector", "step", "gym", "arrays")
+VIEWS = ("collector", "step", "gym", "arrays", "torchrl-floor")
 
 
 def circle_radius_for(n: int) -> float:
@@ -55,6 +57,14 @@ def _timed(step, seconds: float, per_step: int) -> float:
             return steps * per_step / elapsed
 
 
+class _StoredStep(CrowdNavEnv):
+    """A CrowdNavEnv whose every step returns one stored step's output (built afresh each call, as a
+    step builds it): what TorchRL's machinery costs around a step, with no arithmetic."""
+
+    def _step(self, tensordict):
+        return nested_tensordict(self.stored, self.batch_size, self.device)
+
+
 def steps_per_second(batch: int, n: int, seconds: float, seed: int = 0, view: str = "collector") -> float:
     """Env steps per second of ``batch`` worlds of ``n`` humans through ``view`` (see the module's docstring)."""
     if view == "gym":
@@ -74,9 +84,12 @@ def steps_per_second(batch: int, n: int, seconds: float, seed: int = 0, view: st
                 env.reset()
 
         return _timed(gym_step, seconds, 1)
-    env = CrowdNavEnv(batch_size=batch, **world_config(n, seed))
+    env = (_StoredStep if view == "torchrl-floor" else CrowdNavEnv)(batch_size=batch, **world_config(n, seed))
     gen = torch.Generator().manual_seed(seed)
     td = env.reset()
+    if view == "torchrl-floor":  # the step after the reset (not done), stored
+        out = CrowdNavEnv._step(env, td.clone().set("action", torch.zeros(batch, dtype=torch.int64)))
+        env.stored = {key: out.get(key) for key in out.keys(True, True)}
     if view == "arrays":
         state = {key: td.get(key).numpy() for key in env.world_state_keys}
 
@@ -105,7 +118,7 @@ def steps_per_second(batch: int, n: int, seconds: float, seed: int = 0, view: st
         if td.get("done").any():
             td = env.reset(td.set("_reset", td.get("done")))
 
-    return _timed(collector_step if view == "collector" else plain_step, seconds, batch)
+    return _timed(plain_step if view == "step" else collector_step, seconds, batch)
 
 
 @one_line_errors("astg-bench-env")

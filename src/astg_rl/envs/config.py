@@ -31,7 +31,8 @@ from astg_rl.config import (
 from astg_rl.envs.registry import SCENARIOS
 from astg_rl.envs.rewards import REWARDS
 
-__all__ = ["AgentConfig", "ConfigError", "EnvConfig", "HUMAN_POLICIES", "HumanConfig", "ORCAConfig", "PlacementConfig", "KINEMATICS", "RewardConfig",
+__all__ = ["AgentConfig", "ConfigError", "EnvConfig", "HUMAN_POLICIES", "HumanConfig", "ORCAConfig", "PlacementConfig", "KINEMATICS",
+           "RecordingConfig", "RewardConfig",
            "RobotConfig", "env_config_names", "load_env_config"]
 
 
@@ -59,7 +60,7 @@ class RobotConfig(AgentConfig):
     rotation_constraint: float
 
 
-HUMAN_POLICIES = ("orca", "linear")  # how the dynamic humans move (HumanConfig.policy)
+HUMAN_POLICIES = ("orca", "linear", "replay")  # how the dynamic humans move (HumanConfig.policy)
 
 
 @register_schema
@@ -122,6 +123,21 @@ class RewardConfig:
 
 @register_schema
 @dataclass
+@defaults_from_yaml("env/default.yaml", "recording")
+class RecordingConfig:
+    """Recorded pedestrians (the ETH/UCY scenarios, :mod:`astg_rl.envs.replay`): where the files are,
+    their clock, and the seeded rule that places the robot's path across a scene."""
+
+    data: str | None
+    seconds_per_frame: float
+    robot_distance: float
+    path_jitter: float
+    path_angle: float
+    held_out: str | None
+
+
+@register_schema
+@dataclass
 @defaults_from_yaml("env/default.yaml", "placement")
 class PlacementConfig:
     """Sampling of starts, goals and static formations (SPEC §1.2-1.3)."""
@@ -166,6 +182,7 @@ class EnvConfig:
     orca: ORCAConfig = field(default_factory=ORCAConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     placement: PlacementConfig = field(default_factory=PlacementConfig)
+    recording: RecordingConfig = field(default_factory=RecordingConfig)
 
     # ---------------------------------------------------------------- derived values
     @property
@@ -272,6 +289,19 @@ class EnvConfig:
         check_positive("env.placement.square_width", p.square_width)
         check_int_at_least("env.placement.max_tries", p.max_tries, 1)
         check_int_at_least("env.placement.max_world_tries", p.max_world_tries, 1)
+        r = self.recording
+        check_positive("env.recording.seconds_per_frame", r.seconds_per_frame)
+        check_positive("env.recording.robot_distance", r.robot_distance)
+        check_non_negative("env.recording.path_jitter", r.path_jitter)
+        if not is_number(r.path_angle) or not 0 <= r.path_angle <= math.pi / 2:
+            raise ConfigError(f"env.recording.path_angle: must lie in [0, π/2] rad, got {r.path_angle!r}")
+        replayed = getattr(SCENARIOS[self.scenario], "replayed", False)
+        if replayed and self.human.policy != "replay":
+            raise ConfigError(f"env.human.policy: scenario {self.scenario!r} replays recorded pedestrians; set "
+                              f"env.human.policy=replay (env=eth_ucy does), got {self.human.policy!r}")
+        if not replayed and self.human.policy == "replay":
+            raise ConfigError(f"env.human.policy: replay needs a recorded scenario (eth, hotel, univ, zara1, zara2, "
+                              f"eth_ucy_loo), got scenario {self.scenario!r}")
         SCENARIOS[self.scenario].check_counts(self)
 
 

@@ -48,6 +48,7 @@ from astg_rl.envs.dynamics import (
     step_outcome,
 )
 from astg_rl.envs.orca import CROWDS
+from astg_rl.envs.replay import ReplayCrowd
 from astg_rl.envs.scenarios import PHASES, SCENARIOS, sample_world
 from astg_rl.envs.state import HUMAN, ROBOT, row
 from astg_rl.tdutils import entries, nested_tensordict, require
@@ -61,6 +62,8 @@ STATE_KEYS = (
 V_PREF = ("humans", "v_pref")  # [B, N] each human's preferred speed: a state entry with human.randomize_attributes only
 STEP_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "goal"),
              ("humans", "mask"), ("humans", "static"), "step_count")  # what a step reads (and V_PREF)
+REPLAY_KEYS = (("info", "phase"), ("info", "episode"))  # what a recorded world's step reads besides
+CROWDS["replay"] = ReplayCrowd  # env.human.policy=replay: the recorded scenarios (astg_rl.envs.replay)
 # What a policy may read of the state (the humans' goals and the info entries are the simulator's):
 # the inputs of the lookahead actor, the entries of imitation data and of the replay buffer.
 OBSERVATION_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask"),
@@ -98,6 +101,9 @@ def crowd_step(crowd, state: TensorDictBase | Mapping[Any, np.ndarray], randomiz
     def read(key):
         value = require(state, key, "the humans' step") if tensors else state[key]
         return value.numpy() if tensors else value
+    if isinstance(crowd, ReplayCrowd):  # the recording's next row (who is there may change: see CrowdNavEnv.step_arrays)
+        nxt = crowd.advance({key: read(key) for key in (*STEP_KEYS, *REPLAY_KEYS)})[0]
+        return torch.from_numpy(nxt) if tensors else nxt
     humans, goal, static, mask, robot = (read(key) for key in (
         ("humans", "state"), ("humans", "goal"), ("humans", "static"), ("humans", "mask"), ("robot", "state")))
     pos, vel = crowd.step(humans, goal, static, mask, robot, read(V_PREF) if randomized else None)
@@ -222,6 +228,9 @@ class CrowdNavEnv(EnvBase):
         self.set_phase(phase)
         self.world_state_keys = STATE_KEYS + ((V_PREF,) if cfg.human.randomize_attributes else ())
         self.step_keys = STEP_KEYS + ((V_PREF,) if cfg.human.randomize_attributes else ())  # what a step reads
+        self.replayed = cfg.human.policy == "replay"  # recorded people: who is there changes during an episode
+        if self.replayed:
+            self.step_keys += REPLAY_KEYS
         self._make_specs()
         self._state_shapes = {key: (shape, torch.empty((), dtype=dtype).numpy().dtype)  # NumPy's dtypes
                               for key, (shape, dtype) in state_shapes(cfg, self.num_worlds).items()}
@@ -308,13 +317,16 @@ class CrowdNavEnv(EnvBase):
         cfg, n, h, k = self.cfg, self.n_humans, self.cfg.history, len(idx)
         positions = np.stack([np.concatenate([w.dynamic_start, w.static_position]) for w in layouts])
         goals = np.stack([np.concatenate([w.dynamic_goal, w.static_position]) for w in layouts])
-        gx, gy = cfg.robot_goal
-        sx, sy = cfg.robot_start
-        robot_row = np.array(row(ROBOT.fields, px=sx, py=sy, vx=0.0, vy=0.0, radius=cfg.robot.radius, gx=gx, gy=gy,
-                                 v_pref=cfg.robot.v_pref, theta=math.atan2(gy - sy, gx - sx)), dtype=np.float32)
+        robots = []
+        for w in layouts:  # a recorded world has a robot path of its own
+            (sx, sy), (gx, gy) = w.robot_start or cfg.robot_start, w.robot_goal or cfg.robot_goal
+            robots.append(row(ROBOT.fields, px=sx, py=sy, vx=0.0, vy=0.0, radius=cfg.robot.radius, gx=gx, gy=gy,
+                              v_pref=cfg.robot.v_pref, theta=math.atan2(gy - sy, gx - sx)))
+        robot_row = np.array(robots, dtype=np.float32)  # [k, 9]
         new_humans = np.zeros((k, n, HUMAN.width), dtype=np.float32)
         new_humans[..., HUMAN.pos] = positions.astype(np.float32)
         new_humans[..., HUMAN.radius_index] = cfg.human.radius
+        replayed = layouts[0].plan is not None
         randomized = V_PREF in state
         if randomized:  # each dynamic human's own radius and speed (static humans: human.radius, speed 0)
             nd = self.n_dynamic
@@ -322,12 +334,20 @@ class CrowdNavEnv(EnvBase):
             state[V_PREF][idx] = 0.0
             state[V_PREF][idx, :nd] = np.stack([w.dynamic_v_pref for w in layouts])
         new_mask = np.ones((k, n), dtype=bool)
+        if replayed:  # who is there, how they move, and their recorded past
+            new_mask = np.stack([w.mask for w in layouts])
+            new_humans[..., HUMAN.vel] = np.stack([w.velocity for w in layouts])
+            past = np.zeros((k, n, h, HUMAN.width), dtype=np.float32)
+            past[..., HUMAN.motion] = np.stack([w.history for w in layouts])
+            past[..., HUMAN.radius_index] = cfg.human.radius
+            for w, episode in zip(layouts, episodes):
+                self._crowd.remember(PHASES[self.phase], episode, w.plan)
         state[("robot", "state")][idx] = robot_row
         state[("humans", "state")][idx] = new_humans
         state[("humans", "mask")][idx] = new_mask
         state[("humans", "goal")][idx] = goals.astype(np.float32)
         state[("humans", "static")][idx] = np.arange(n) >= self.n_dynamic
-        state[("humans", "history")][idx] = new_humans[..., None, :]
+        state[("humans", "history")][idx] = past if replayed else new_humans[..., None, :]
         state["step_count"][idx] = 0
         state["time"][idx] = 0.0
         state[("info", "event")][idx] = 0
@@ -336,8 +356,8 @@ class CrowdNavEnv(EnvBase):
         state[("info", "phase")][idx] = PHASES[self.phase]
         state[("info", "episode")][idx] = episodes
         # the body gap at the start, so that d_min is defined before the first step
-        rpos, hpos = np.broadcast_to(robot_row[ROBOT.pos], (k, 2)), new_humans[..., HUMAN.pos]
-        start = step_outcome(cfg, rpos, rpos, np.broadcast_to(robot_row[ROBOT.goal], (k, 2)), hpos, hpos,
+        rpos, hpos = robot_row[:, ROBOT.pos], new_humans[..., HUMAN.pos]
+        start = step_outcome(cfg, rpos, rpos, robot_row[:, ROBOT.goal], hpos, hpos,
                              new_humans[..., HUMAN.radius_index], new_mask, np.zeros((k, 1), dtype=np.int64))
         state[("info", "d_min")][idx] = start["d_min"]
         humans, static, mask, robot = (state[key] for key in (
@@ -402,13 +422,26 @@ class CrowdNavEnv(EnvBase):
         step = state["step_count"] + 1
         cfg = self.cfg
         robot_next = robot_next_state(robot, self._command(action), cfg.time_step, cfg.robot.kinematics)
-        humans_next = crowd_step(self._crowd, state, cfg.human.randomize_attributes)
+        before = humans[..., HUMAN.pos]
+        if self.replayed:  # people come and go: a newcomer is checked where they appear, with their own past
+            humans_next, mask, fresh = self._crowd.advance(state)
+            if fresh:
+                before = before.copy()
+                for b, slot, _ in fresh:
+                    before[b, slot] = humans_next[b, slot, HUMAN.pos]
+        else:
+            humans_next, fresh = crowd_step(self._crowd, state, cfg.human.randomize_attributes), ()
         out = step_outcome(cfg, robot[:, ROBOT.pos], robot_next[:, ROBOT.pos], robot[:, ROBOT.goal],
-                           humans[..., HUMAN.pos], humans_next[..., HUMAN.pos], humans[..., HUMAN.radius_index], mask, step)
+                           before, humans_next[..., HUMAN.pos], humans[..., HUMAN.radius_index], mask, step)
+        history = shift_history(state[("humans", "history")], humans_next)
+        for b, slot, past in fresh:
+            history[b, slot] = past
+        changed = {("humans", "mask"): mask} if self.replayed else {}
         return {
+            **changed,
             ("robot", "state"): robot_next,
             ("humans", "state"): humans_next,
-            ("humans", "history"): shift_history(state[("humans", "history")], humans_next),
+            ("humans", "history"): history,
             "step_count": step,
             "time": step.astype(np.float32) * np.float32(cfg.time_step),
             ("info", "event"): out["event"],

@@ -33,6 +33,10 @@ class World:
 
     dynamic_start, dynamic_goal: [n, 2]; static_position: [m, 2]; with ``human.randomize_attributes``,
     dynamic_radius and dynamic_v_pref [n] (else None: every human has ``human.radius``, ``human.v_pref``).
+    A recorded world (:mod:`astg_rl.envs.replay`) also gives the robot's own ``robot_start`` and
+    ``robot_goal``, which slots hold a person (``mask`` [n]), their ``velocity`` [n, 2] and recorded past
+    (``history`` [n, H, 4]: px, py, vx, vy), and the episode's ``plan``; None elsewhere (the config's
+    start and goal, everyone present, at rest, the start repeated as the past).
     """
 
     dynamic_start: np.ndarray
@@ -40,6 +44,12 @@ class World:
     static_position: np.ndarray
     dynamic_radius: np.ndarray | None = None
     dynamic_v_pref: np.ndarray | None = None
+    robot_start: tuple[float, float] | None = None
+    robot_goal: tuple[float, float] | None = None
+    mask: np.ndarray | None = None
+    velocity: np.ndarray | None = None
+    history: np.ndarray | None = None
+    plan: object | None = None
 
 
 def human_attributes(rng: np.random.Generator, cfg: EnvConfig, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -123,6 +133,11 @@ class Scenario:
                 f"env.n_static: scenario {self.name!r} has no static humans; use 'distributed' "
                 f"for {cfg.n_static} static humans"
             )
+
+    def sample_episode(self, rng: np.random.Generator, cfg: EnvConfig, phase: str, episode: int) -> World:
+        """Episode ``episode`` of ``phase`` from its own generator ``rng``: :meth:`sample` (a scenario whose
+        worlds depend on the index itself, as a recording's start moments do, overrides this)."""
+        return self.sample(rng, cfg)
 
     def sample(self, rng: np.random.Generator, cfg: EnvConfig) -> World:
         n, m = self.counts(cfg)
@@ -336,7 +351,7 @@ def draw_world(cfg: EnvConfig, phase: str, episode: int) -> tuple[World, int]:
     tries = cfg.placement.max_world_tries
     for attempt in range(1, tries + 1):
         try:
-            return scenario.sample(rng, cfg), attempt
+            return scenario.sample_episode(rng, cfg, phase, episode), attempt
         except PlacementError as err:
             if attempt == tries:
                 raise PlacementError(f"{err} (episode {episode} of {phase!r}, {tries} whole-world draws)") from None

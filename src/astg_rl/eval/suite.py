@@ -307,7 +307,8 @@ def env_key(cfg: EnvConfig) -> dict:
         section, _, key = rest.partition(".")
         if scope == "env" and key and (section, key) not in ENV_KEYS_INERT and data[section][key] == old:
             del data[section][key]
-    return data
+    data["recording"].pop("data", None)  # where the recordings lie, not what they are
+    return {name: value for name, value in data.items() if value != {}}  # a section added whole, at its old values
 
 
 def _evaluate_one(method: Method, base: EnvConfig, scenario: SuiteScenario, episodes: int, batch: int, seed: int,

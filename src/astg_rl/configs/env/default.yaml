@@ -51,3 +51,10 @@ placement:
   square_width: 10.0       # square_crossing: starts on one half of this square, goals on the other (m)
   max_tries: 1000          # redraws per human or formation before the whole world is drawn again
   max_world_tries: 100     # whole-world draws (same episode stream) before placement fails with an error
+recording:                 # recorded pedestrians: the eth, hotel, univ, zara1, zara2 scenarios (docs/real-crowds.md)
+  data: null               # folder of the ETH/UCY text files; null: the ASTG_RL_ETH_UCY environment variable
+  seconds_per_frame: 0.04  # seconds per frame number (ETH/UCY: 10 frames between observations, 0.4 s)
+  robot_distance: 8.0      # the robot's start to goal (m), across the scene's main flow, as the circle's 2 × 4 m
+  path_jitter: 1.0         # the path's centre is drawn within this distance of the walked area's centre (m)
+  path_angle: 0.3490658503988659  # the path turns by at most this away from square to the main flow (rad; 20°)
+  held_out: null           # scenario eth_ucy_loo: the scene left out of training (eth, hotel, univ, zara1, zara2)

@@ -1,0 +1,193 @@
+"""Recorded pedestrians as worlds (envs/recordings.py, envs/replay.py): the replay against the files,
+people who enter mid-episode, the robot's path, and bad input named in one line."""
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from astg_rl.config import ConfigError
+from astg_rl.envs.crowd_nav import CrowdNavEnv
+from astg_rl.envs.recordings import RecordingError, read_recording
+from astg_rl.envs.registry import SCENARIOS
+from astg_rl.envs.scenarios import PlacementError, sample_world
+
+REAL = os.environ.get("ASTG_RL_ETH_UCY")
+needs_real = pytest.mark.skipif(not (REAL and Path(REAL, "crowds_zara01.txt").is_file()),
+                                reason="the ETH/UCY recordings are not here (set ASTG_RL_ETH_UCY)")
+REPLAY = {"human": {"policy": "replay"}}
+
+
+def write(path: Path, rows) -> Path:
+    path.write_text("".join("\t".join(f"{v}" for v in row) + "\n" for row in rows))
+    return path
+
+
+def walk(person, frames, start, velocity, every=10):
+    """Observation rows of a person walking at ``velocity`` (m per frame unit) from ``start``."""
+    return [(f, person, round(start[0] + velocity[0] * (f - frames[0]), 4), round(start[1] + velocity[1] * (f - frames[0]), 4))
+            for f in range(frames[0], frames[1] + 1, every)]
+
+
+@pytest.fixture
+def mini(tmp_path):
+    """A small recording under zara1's file name: A walks along x the whole time, B enters at frame
+    100 (4 s) walking along y, C stands still; observations every 10 frames (0.4 s)."""
+    rows = walk(1, (0, 900), (0.0, 5.0), (0.02, 0.0)) + walk(2, (100, 800), (10.0, 0.0), (0.0, 0.018)) \
+        + walk(3, (0, 900), (15.0, 12.0), (0.0, 0.0))
+    write(tmp_path / "crowds_zara01.txt", sorted(rows))
+    return tmp_path
+
+
+def recorded(folder: Path, name: str, person: int) -> dict[float, tuple[float, float]]:
+    """{seconds from the file's first frame: (x, y)} of one person, read straight from the file."""
+    lines = [line.split() for line in (folder / name).read_text().splitlines() if line.strip()]
+    first = min(float(f) for f, *_ in lines)
+    return {round((float(f) - first) * 0.04, 6): (float(x), float(y)) for f, p, x, y in lines if float(p) == person}
+
+
+def test_a_person_who_enters_mid_episode_is_where_the_file_has_them_with_their_own_past(mini):
+    env = CrowdNavEnv(batch_size=1, scenario="zara1", recording={"data": str(mini)}, **REPLAY)
+    scene = SCENARIOS["zara1"]
+    episode = next(i for i in range(100) if sample_world(env.cfg, "test", i).plan.times[3] < 3.5)
+    env.set_phase("test", episode)
+    td = env.reset()
+    plan = env._crowd.plan(2, episode)
+    t0 = float(plan.times[plan.row(0)])
+    b_track = [i for i, track in enumerate(plan.recording.tracks) if abs(track.first - 4.0) < 1e-9][0]
+    b_file = recorded(mini, "crowds_zara01.txt", 2)
+    assert not (plan.track[plan.row(0)] == b_track).any()  # B is not there at the start
+    seen_b = False
+    for step in range(1, 60):
+        before_mask = td.get(("humans", "mask"))[0].clone()
+        td = env.step(td.set("action", torch.zeros(1, dtype=torch.long))).get("next")
+        t = round(t0 + 0.25 * step, 6)
+        slots = np.flatnonzero(plan.track[plan.row(step)] == b_track)
+        if t < 4.0:
+            assert len(slots) == 0
+            continue
+        slot = int(slots[0])
+        assert td.get(("humans", "mask"))[0, slot]
+        if not seen_b:  # the step B appears: the slot was free, and its history is B's own first state
+            assert not before_mask[slot]
+            past = td.get(("humans", "history"))[0, slot]
+            first = torch.tensor(b_file[4.0], dtype=torch.float32)
+            assert torch.allclose(past[:-1, 0:2], first.expand(3, 2), atol=1e-5)
+            seen_b = True
+        if t in b_file:  # a recorded moment: the state holds the file's position
+            assert td.get(("humans", "state"))[0, slot, 0:2].tolist() == pytest.approx(b_file[t], abs=1e-5)
+    assert seen_b and scene.world_count(env.cfg) > 0
+
+
+@needs_real
+def test_zara1s_recorded_positions_are_in_the_state_at_their_time():
+    env = CrowdNavEnv(batch_size=1, scenario="zara1", **REPLAY)
+    env.set_phase("test", 0)
+    td = env.reset()
+    plan = env._crowd.plan(2, 0)
+    t0 = float(plan.times[plan.row(0)])
+    folder = Path(REAL)
+    checked = 0
+    for step in range(1, 41):
+        td = env.step(td.set("action", torch.zeros(1, dtype=torch.long))).get("next")
+        if td.get("done").item():
+            break
+        t = round(t0 + 0.25 * step, 6)
+        for slot in np.flatnonzero(plan.present[plan.row(step)]):
+            person_index = plan.track[plan.row(step), slot]
+            track = plan.recording.tracks[person_index]
+            hit = np.flatnonzero(np.isclose(track.times, t))
+            if len(hit):
+                assert td.get(("humans", "state"))[0, slot, 0:2].tolist() == pytest.approx(track.xy[hit[0]], abs=1e-5)
+                checked += 1
+    # and the tracks are the file's: one line of the file, found in the recording
+    frame, person, x, y = (float(v) for v in (folder / "crowds_zara01.txt").read_text().splitlines()[100].split())
+    recording = read_recording(str(folder / "crowds_zara01.txt"), 0.04)
+    assert any(np.isclose(t.xy, [x, y]).all(axis=1).any() for t in recording.tracks)
+    assert checked >= 10
+
+
+@needs_real
+def test_every_scene_has_its_recorded_crowd_and_a_fixed_world_per_index():
+    counts = {}
+    for scene in ("eth", "hotel", "univ", "zara1", "zara2"):
+        env = CrowdNavEnv(batch_size=3, scenario=scene, **REPLAY)
+        counts[scene] = env.n_humans
+        one = sample_world(env.cfg, "test", 5)
+        again = sample_world(env.cfg, "test", 5)
+        assert one.robot_start == again.robot_start and np.array_equal(one.mask, again.mask)
+        start, goal = np.array(one.robot_start), np.array(one.robot_goal)
+        assert np.linalg.norm(goal - start) == pytest.approx(env.cfg.recording.robot_distance)
+        people = one.dynamic_start[one.mask]
+        assert len(people) == 0 or np.linalg.norm(people - start, axis=1).min() >= 0.8 - 1e-9
+    assert counts == {"eth": 27, "hotel": 18, "univ": 75, "zara1": 20, "zara2": 20}  # the README's "most at once"
+
+
+def test_the_same_world_whatever_the_batch(mini):
+    one = CrowdNavEnv(batch_size=1, scenario="zara1", recording={"data": str(mini)}, **REPLAY)
+    three = CrowdNavEnv(batch_size=3, scenario="zara1", recording={"data": str(mini)}, **REPLAY)
+    one.set_phase("test", 2)
+    three.set_phase("test", 0)
+    a, b = one.reset(), three.reset()
+    for _ in range(10):
+        a = one.step(a.set("action", torch.zeros(1, dtype=torch.long))).get("next")
+        b = three.step(b.set("action", torch.zeros(3, dtype=torch.long))).get("next")
+    assert torch.equal(a.get(("humans", "state"))[0], b.get(("humans", "state"))[2])
+    assert torch.equal(a.get(("robot", "state"))[0], b.get(("robot", "state"))[2])
+
+
+@pytest.mark.parametrize("rows,message", [
+    ([(0, 1, 1.0)], r"line 1: expected 4 numbers"),
+    ([(0, 1, 1.0, 2.0), (10, 1, "x", 2.0)], r"line 2: not a number"),
+    ([(10, 1, 1.0, 2.0), (0, 2, 1.0, 2.0)], r"line 2: frame 0 comes after frame 10"),
+    ([(0, 1, 1.0, 2.0), (10, 1, "nan", 2.0)], r"line 2: a coordinate is NaN"),
+    ([(0, 1, 1.0, 2.0), (0, 1, 1.5, 2.0)], r"line 2: pedestrian 1 is observed twice in frame 0"),
+])
+def test_a_malformed_recording_is_one_line_naming_the_file_and_the_line(tmp_path, rows, message):
+    path = write(tmp_path / "crowds_zara01.txt", rows)
+    with pytest.raises(RecordingError, match=message) as err:
+        CrowdNavEnv(batch_size=1, scenario="zara1", recording={"data": str(tmp_path)}, **REPLAY)
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_missing_file_or_folder_is_one_line(tmp_path, monkeypatch):
+    with pytest.raises(RecordingError, match=r"crowds_zara01.txt'?: no such file"):
+        CrowdNavEnv(batch_size=1, scenario="zara1", recording={"data": str(tmp_path)}, **REPLAY)
+    with pytest.raises(ConfigError, match=r"env.recording.data: '.*nowhere' is not a folder"):
+        CrowdNavEnv(batch_size=1, scenario="zara1", recording={"data": str(tmp_path / "nowhere")}, **REPLAY)
+    monkeypatch.delenv("ASTG_RL_ETH_UCY", raising=False)
+    with pytest.raises(ConfigError, match=r"env.recording.data: not set; .* set ASTG_RL_ETH_UCY"):
+        CrowdNavEnv(batch_size=1, scenario="zara1", **REPLAY)
+
+
+def test_a_scene_where_no_robot_path_is_clear_names_the_file(tmp_path):
+    # people standing 0.5 m apart over the whole walked area: no start is clear of them
+    rows = [(f, 100 * i + j, i * 0.5, j * 0.5) for f in range(0, 1000, 10) for i in range(20) for j in range(20)]
+    path = write(tmp_path / "crowds_zara01.txt", rows)
+    with pytest.raises(PlacementError, match=r"no robot path clear of the people") as err:
+        CrowdNavEnv(batch_size=1, scenario="zara1", recording={"data": str(tmp_path)}, **REPLAY)
+    assert str(path) in str(err.value)
+
+
+@pytest.mark.parametrize("overrides,message", [
+    ({"scenario": "zara1"}, r"env.human.policy: scenario 'zara1' replays recorded pedestrians; set env.human.policy=replay"),
+    ({"human": {"policy": "replay"}}, r"env.human.policy: replay needs a recorded scenario"),
+    ({"scenario": "zara1", "n_dynamic": 5, **REPLAY}, r"env.n_dynamic: scenario 'zara1' replays its recording"),
+    ({"scenario": "eth_ucy_loo", **REPLAY}, r"env.recording.held_out: scenario eth_ucy_loo needs the scene left out"),
+    ({"scenario": "zara1", "recording": {"path_angle": 2.0}, **REPLAY}, r"env.recording.path_angle: must lie in"),
+])
+def test_recorded_scenario_keys_are_checked_in_one_line(overrides, message, mini):
+    overrides = {**overrides, "recording": {"data": str(mini), **overrides.get("recording", {})}}
+    with pytest.raises(ConfigError, match=message):
+        CrowdNavEnv(batch_size=1, **overrides)
+
+
+def test_the_recording_reads_positions_between_frames_on_the_straight_line(mini):
+    recording = read_recording(str(mini / "crowds_zara01.txt"), 0.04)
+    a = recording.tracks[0]  # A: x = 0.02 per frame unit = 0.5 m/s
+    x, y, vx, vy = recording.state_at(0, 1.0)  # 1.0 s: between the observations at 0.8 s and 1.2 s
+    assert (x, y) == pytest.approx((0.5, 5.0)) and (vx, vy) == pytest.approx((0.5, 0.0))
+    assert a.first == 0.0 and a.last == pytest.approx(36.0) and math.isclose(recording.duration, 36.0)
