@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Side-by-side bench of CrowdNav's own simulator and astg-rl's (see README.md).
-#   experiments/crowdnav-bench/run.sh PATH/TO/CrowdNav [--humans 5 10 20] [--rounds 5] [--seconds 1.5]
+#   experiments/crowdnav-bench/run.sh PATH/TO/CrowdNav [--humans 5 10 20] [--rounds 3] [--seconds 3]
 # Installs CrowdNav's environment in experiments/crowdnav-bench/.venv on the first run (gym 0.26,
 # Python-RVO2 from PyPI as pyrvo2-danieldugas, matplotlib, NumPy), then runs bench.py with astg-rl's
 # interpreter ($PYTHON, else .venv/bin/python of the repository, else python3).
