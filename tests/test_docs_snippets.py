@@ -125,6 +125,11 @@ def test_the_shell_commands_of_a_docs_page_name_real_commands_and_valid_configs(
             if words[0] == "bash":
                 assert (REPO / words[1]).is_file(), f"{page}: {command!r}: no {words[1]}"
                 continue
+            if words[:2] == ["git", "clone"]:  # a public reference checkout (the CrowdNav bench's)
+                continue
+            if "/" in words[0] and not words[0].startswith(".venv/"):  # a script of the repository
+                assert os.access(REPO / words[0], os.X_OK), f"{page}: {command!r}: no executable {words[0]}"
+                continue
             program = Path(words[0]).name
             assert program in ENTRY_POINTS, f"{page}: {command!r}: not an entry point of this package"
             if program == "astg-eval":
