@@ -191,3 +191,33 @@ def test_the_recording_reads_positions_between_frames_on_the_straight_line(mini)
     x, y, vx, vy = recording.state_at(0, 1.0)  # 1.0 s: between the observations at 0.8 s and 1.2 s
     assert (x, y) == pytest.approx((0.5, 5.0)) and (vx, vy) == pytest.approx((0.5, 0.0))
     assert a.first == 0.0 and a.last == pytest.approx(36.0) and math.isclose(recording.duration, 36.0)
+
+
+@needs_real
+def test_max_people_shows_the_nearest_people_in_that_many_slots():
+    from astg_rl.envs.replay import PERSON
+
+    env = CrowdNavEnv(batch_size=2, scenario="zara2", recording={"max_people": 4}, **REPLAY)
+    assert env.n_humans == 4
+    td = env.reset()
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(25):
+        td = env.step(td.set("action", torch.randint(0, 81, (2,), generator=gen))).get("next")
+        if td.get("done").any():
+            break
+        for b in range(2):
+            plan = env._crowd.plan(td.get(("info", "phase"))[b], td.get(("info", "episode"))[b])
+            row = plan.row(int(td.get("step_count")[b]))
+            robot = td.get(("robot", "state"))[b, 0:2].numpy()
+            here = plan.motion[row, plan.present[row], :2]
+            gaps = np.sort(np.linalg.norm(here - robot, axis=1))[:4]
+            shown = td.get(("humans", "state"))[b, td.get(("humans", "mask"))[b], 0:2].numpy()
+            assert np.allclose(np.sort(np.linalg.norm(shown - robot, axis=1)), gaps, atol=1e-5)
+            assert (td.get(PERSON)[b] >= 0).sum() == td.get(("humans", "mask"))[b].sum()
+
+
+def test_a_recorded_env_passes_torchrls_spec_check(mini):
+    from torchrl.envs.utils import check_env_specs
+
+    check_env_specs(CrowdNavEnv(batch_size=2, scenario="zara1", recording={"data": str(mini)}, **REPLAY))
+    check_env_specs(CrowdNavEnv(batch_size=1, scenario="zara1", recording={"data": str(mini), "max_people": 2}, **REPLAY))

@@ -134,6 +134,7 @@ class RecordingConfig:
     path_jitter: float
     path_angle: float
     held_out: str | None
+    max_people: int | None
 
 
 @register_schema
@@ -295,6 +296,8 @@ class EnvConfig:
         check_non_negative("env.recording.path_jitter", r.path_jitter)
         if not is_number(r.path_angle) or not 0 <= r.path_angle <= math.pi / 2:
             raise ConfigError(f"env.recording.path_angle: must lie in [0, π/2] rad, got {r.path_angle!r}")
+        if r.max_people is not None:
+            check_int_at_least("env.recording.max_people", r.max_people, 1)
         replayed = getattr(SCENARIOS[self.scenario], "replayed", False)
         if replayed and self.human.policy != "replay":
             raise ConfigError(f"env.human.policy: scenario {self.scenario!r} replays recorded pedestrians; set "

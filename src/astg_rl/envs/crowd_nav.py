@@ -48,7 +48,7 @@ from astg_rl.envs.dynamics import (
     step_outcome,
 )
 from astg_rl.envs.orca import CROWDS
-from astg_rl.envs.replay import ReplayCrowd
+from astg_rl.envs.replay import PERSON, ReplayCrowd
 from astg_rl.envs.scenarios import PHASES, SCENARIOS, sample_world
 from astg_rl.envs.state import HUMAN, ROBOT, row
 from astg_rl.tdutils import entries, nested_tensordict, require
@@ -62,7 +62,7 @@ STATE_KEYS = (
 V_PREF = ("humans", "v_pref")  # [B, N] each human's preferred speed: a state entry with human.randomize_attributes only
 STEP_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "goal"),
              ("humans", "mask"), ("humans", "static"), "step_count")  # what a step reads (and V_PREF)
-REPLAY_KEYS = (("info", "phase"), ("info", "episode"))  # what a recorded world's step reads besides
+REPLAY_KEYS = (("info", "phase"), ("info", "episode"), PERSON)  # what a recorded world's step reads besides
 CROWDS["replay"] = ReplayCrowd  # env.human.policy=replay: the recorded scenarios (astg_rl.envs.replay)
 # What a policy may read of the state (the humans' goals and the info entries are the simulator's):
 # the inputs of the lookahead actor, the entries of imitation data and of the replay buffer.
@@ -126,7 +126,8 @@ class SimulatedHumans:
     def __init__(self, cfg: EnvConfig):
         self.cfg = cfg
         self._crowd, self._shape = None, None
-        self.in_keys = [*OBSERVATION_KEYS, ("humans", "goal"), *((V_PREF,) if cfg.human.randomize_attributes else ())]
+        self.in_keys = [*OBSERVATION_KEYS, ("humans", "goal"), *((V_PREF,) if cfg.human.randomize_attributes else ()),
+                        *(REPLAY_KEYS if cfg.human.policy == "replay" else ())]
 
     def __call__(self, td: TensorDictBase) -> torch.Tensor:
         shape = tuple(require(td, ("humans", "state"), "the humans' step").shape[:2])
@@ -171,6 +172,8 @@ def state_shapes(cfg: EnvConfig, batch: int) -> dict[tuple[str, ...] | str, tupl
     }
     if cfg.human.randomize_attributes:
         shapes[V_PREF] = ((batch, n), f32)
+    if cfg.human.policy == "replay":
+        shapes[PERSON] = ((batch, n), i64)
     return shapes
 
 
@@ -231,6 +234,7 @@ class CrowdNavEnv(EnvBase):
         self.replayed = cfg.human.policy == "replay"  # recorded people: who is there changes during an episode
         if self.replayed:
             self.step_keys += REPLAY_KEYS
+            self.world_state_keys += (PERSON,)
         self._make_specs()
         self._state_shapes = {key: (shape, torch.empty((), dtype=dtype).numpy().dtype)  # NumPy's dtypes
                               for key, (shape, dtype) in state_shapes(cfg, self.num_worlds).items()}
@@ -340,6 +344,7 @@ class CrowdNavEnv(EnvBase):
             past = np.zeros((k, n, h, HUMAN.width), dtype=np.float32)
             past[..., HUMAN.motion] = np.stack([w.history for w in layouts])
             past[..., HUMAN.radius_index] = cfg.human.radius
+            state[PERSON][idx] = np.stack([w.person for w in layouts])
             for w, episode in zip(layouts, episodes):
                 self._crowd.remember(PHASES[self.phase], episode, w.plan)
         state[("robot", "state")][idx] = robot_row
@@ -424,7 +429,7 @@ class CrowdNavEnv(EnvBase):
         robot_next = robot_next_state(robot, self._command(action), cfg.time_step, cfg.robot.kinematics)
         before = humans[..., HUMAN.pos]
         if self.replayed:  # people come and go: a newcomer is checked where they appear, with their own past
-            humans_next, mask, fresh = self._crowd.advance(state)
+            humans_next, mask, fresh, person = self._crowd.advance(state, robot_next[:, ROBOT.pos])
             if fresh:
                 before = before.copy()
                 for b, slot, _ in fresh:
@@ -436,7 +441,7 @@ class CrowdNavEnv(EnvBase):
         history = shift_history(state[("humans", "history")], humans_next)
         for b, slot, past in fresh:
             history[b, slot] = past
-        changed = {("humans", "mask"): mask} if self.replayed else {}
+        changed = {("humans", "mask"): mask, PERSON: person} if self.replayed else {}
         return {
             **changed,
             ("robot", "state"): robot_next,

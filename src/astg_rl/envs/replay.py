@@ -43,6 +43,7 @@ SCENES: dict[str, tuple[str, ...]] = {
     "zara1": ("crowds_zara01.txt",), "zara2": ("crowds_zara02.txt",),
     "zara3": ("crowds_zara03.txt",), "uni_examples": ("uni_examples.txt",),
 }
+PERSON = ("humans", "person")  # [B, N] int64: the recorded person each slot shows (−1: none); recorded worlds only
 HELD_OUT_SCENES = ("eth", "hotel", "univ", "zara1", "zara2")  # the leave-one-out protocol's five
 TRAINING_ONLY = ("zara3", "uni_examples")
 
@@ -64,10 +65,9 @@ class ReplayPlan:
     def row(self, step: int) -> int:
         return step + self.history - 1
 
-    def own_past(self, step: int, slot: int) -> np.ndarray:
-        """[H, 4]: the motion of the person in ``slot`` at ``step`` over the H frames up to it, held at
+    def own_past(self, step: int, track: int) -> np.ndarray:
+        """[H, 4]: the motion of recorded person ``track`` over the H frames up to ``step``, held at
         their first recorded state before they appear."""
-        track = self.track[self.row(step), slot]
         times = self.times[self.row(step) - self.history + 1:self.row(step) + 1]
         first = self.recording.tracks[track].first
         return np.array([self.recording.state_at(track, max(t, first)) for t in times], dtype=np.float32)
@@ -158,7 +158,10 @@ class RecordedScene(Scenario):
         return [read_recording(str(folder / file), cfg.recording.seconds_per_frame) for file in self.scene_files(cfg)]
 
     def counts(self, cfg) -> tuple[int, int]:
-        return max(most_at_once(r) for r in self.recordings(cfg)), 0
+        """(slots, 0): as many as the recordings ever hold at once, or ``recording.max_people`` if fewer."""
+        most = max(most_at_once(r) for r in self.recordings(cfg))
+        limit = cfg.recording.max_people
+        return (most if limit is None else min(most, limit)), 0
 
     def check_counts(self, cfg) -> None:
         for key in ("n_dynamic", "n_static"):
@@ -193,15 +196,52 @@ class RecordedScene(Scenario):
         index, start = moments[order[episode % len(moments)]]
         recording = self.recordings(cfg)[index]
         slots = self.counts(cfg)[0]
-        plan = make_plan(recording, start, slots, cfg)
+        plan = make_plan(recording, start, max(most_at_once(r) for r in self.recordings(cfg)), cfg)
         robot_start, robot_goal = robot_path(rng, cfg, recording, plan)
-        row = plan.row(0)
-        history = np.stack([plan.motion[row - cfg.history + 1 + k] for k in range(cfg.history)], axis=1)  # [N, H, 4]
-        for slot in np.flatnonzero(plan.present[row]):
-            history[slot] = plan.own_past(0, slot)
-        return World(plan.motion[row, :, :2].astype(np.float64), plan.motion[row, :, :2].astype(np.float64),
-                     np.zeros((0, 2)), robot_start=robot_start, robot_goal=robot_goal, mask=plan.present[row].copy(),
-                     velocity=plan.motion[row, :, 2:], history=history, plan=plan)
+        person, _ = shown_people(plan, 0, np.array(robot_start, dtype=np.float32), None, cfg.recording.max_people)
+        motion, mask = people_motion(plan, 0, person)
+        history = np.zeros((len(person), cfg.history, 4), dtype=np.float32)
+        for slot in np.flatnonzero(mask):
+            history[slot] = plan.own_past(0, int(person[slot]))
+        return World(motion[:, :2].astype(np.float64), motion[:, :2].astype(np.float64), np.zeros((0, 2)),
+                     robot_start=robot_start, robot_goal=robot_goal, mask=mask, velocity=motion[:, 2:],
+                     history=history, plan=plan, person=person)
+
+
+def shown_people(plan: ReplayPlan, step: int, robot_pos: np.ndarray, shown: np.ndarray | None,
+                 limit: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """(the recorded person each env slot shows at ``step`` [slots], −1 for none; which slots show a new
+    person [slots] bool). Everyone (``limit`` None): slot j shows the plan's slot j. Else the ``limit``
+    people nearest to ``robot_pos`` (ties by slot): one still among them keeps its env slot, newcomers
+    take the free ones nearest first. ``shown``: the slots' people at the step before (None at reset)."""
+    row = plan.row(step)
+    if limit is None:
+        person = np.where(plan.present[row], plan.track[row], -1)
+    else:
+        slots = np.flatnonzero(plan.present[row])
+        gaps = np.linalg.norm(plan.motion[row, slots, :2] - robot_pos, axis=1)
+        nearest = plan.track[row, slots[np.lexsort((slots, gaps))][:limit]]
+        size = min(limit, plan.present.shape[1])
+        person = np.full(size, -1, dtype=np.int64)
+        keep = np.zeros(0, dtype=np.int64) if shown is None else shown[np.isin(shown, nearest) & (shown >= 0)]
+        if shown is not None:
+            person[np.isin(shown, keep)] = shown[np.isin(shown, keep)]
+        newcomers = [p for p in nearest.tolist() if p not in set(keep.tolist())]
+        person[np.flatnonzero(person < 0)[:len(newcomers)]] = newcomers
+    before = np.full_like(person, -1) if shown is None else shown
+    return person, (person >= 0) & (person != before)
+
+
+def people_motion(plan: ReplayPlan, step: int, person: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(px, py, vx, vy) [slots, 4] of the people the env slots show at ``step`` (zeros where none),
+    and the mask [slots]."""
+    row = plan.row(step)
+    mask = person >= 0
+    motion = np.zeros((len(person), 4), dtype=np.float32)
+    if mask.any():
+        slot_of = {int(t): j for j, t in enumerate(plan.track[row]) if t >= 0}
+        motion[mask] = plan.motion[row, [slot_of[int(t)] for t in person[mask]]]
+    return motion, mask
 
 
 def robot_path(rng: np.random.Generator, cfg, recording: Recording, plan: ReplayPlan) -> tuple[tuple, tuple]:
@@ -277,25 +317,29 @@ class ReplayCrowd:
     def build(self, *args: Any, **kwargs: Any) -> None:
         pass
 
-    def advance(self, state: Mapping[Any, np.ndarray]) -> tuple[np.ndarray, np.ndarray, list]:
-        """(humans [B, N, 5] at the next step, their mask [B, N], and the (world, slot, history [H, 5])
-        of every slot whose occupant is new at the next step)."""
-        humans = state[("humans", "state")]
+    def advance(self, state: Mapping[Any, np.ndarray], robot_pos: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, list, np.ndarray]:
+        """(humans [B, N, 5] at the next step, their mask [B, N], the (world, slot, history [H, 5]) of
+        every slot that shows a new person at the next step, and the person each slot shows [B, N]).
+        ``robot_pos`` [B, 2]: where the robot will be (who is nearest, with ``recording.max_people``);
+        None: where it is."""
+        humans, shown = state[("humans", "state")], state[PERSON]
         phases, episodes = state[("info", "phase")], state[("info", "episode")]
         steps = state["step_count"][:, 0] + 1
+        robot_pos = state[("robot", "state")][:, 0:2] if robot_pos is None else robot_pos
         nxt = humans.copy()
         mask = np.zeros(humans.shape[:2], dtype=bool)
+        person = np.full(humans.shape[:2], -1, dtype=np.int64)
         fresh = []
         radius = np.float32(self.cfg.human.radius)
         for b in range(humans.shape[0]):
             plan = self.plan(phases[b], episodes[b])
             step = min(int(steps[b]), self.cfg.max_steps)
-            row = plan.row(step)
-            nxt[b, :, :4] = plan.motion[row]
+            person[b], new = shown_people(plan, step, robot_pos[b], shown[b], self.cfg.recording.max_people)
+            motion, mask[b] = people_motion(plan, step, person[b])
+            nxt[b, :, :4] = motion
             nxt[b, :, 4] = radius
-            mask[b] = plan.present[row]
-            changed = plan.present[row] & (plan.track[row] != plan.track[row - 1])
-            for slot in np.flatnonzero(changed):
-                past = plan.own_past(step, slot)
+            for slot in np.flatnonzero(new):
+                past = plan.own_past(step, int(person[b, slot]))
                 fresh.append((b, int(slot), np.concatenate([past, np.full((len(past), 1), radius)], axis=1)))
-        return nxt, mask, fresh
+        return nxt, mask, fresh, person

@@ -35,7 +35,8 @@ class World:
     dynamic_radius and dynamic_v_pref [n] (else None: every human has ``human.radius``, ``human.v_pref``).
     A recorded world (:mod:`astg_rl.envs.replay`) also gives the robot's own ``robot_start`` and
     ``robot_goal``, which slots hold a person (``mask`` [n]), their ``velocity`` [n, 2] and recorded past
-    (``history`` [n, H, 4]: px, py, vx, vy), and the episode's ``plan``; None elsewhere (the config's
+    (``history`` [n, H, 4]: px, py, vx, vy), the episode's ``plan`` and the recorded ``person`` each slot
+    shows [n]; None elsewhere (the config's
     start and goal, everyone present, at rest, the start repeated as the past).
     """
 
@@ -50,6 +51,7 @@ class World:
     velocity: np.ndarray | None = None
     history: np.ndarray | None = None
     plan: object | None = None
+    person: np.ndarray | None = None
 
 
 def human_attributes(rng: np.random.Generator, cfg: EnvConfig, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -58,3 +58,4 @@ recording:                 # recorded pedestrians: the eth, hotel, univ, zara1, 
   path_jitter: 1.0         # the path's centre is drawn within this distance of the walked area's centre (m)
   path_angle: 0.3490658503988659  # the path turns by at most this away from square to the main flow (rad; 20°)
   held_out: null           # scenario eth_ucy_loo: the scene left out of training (eth, hotel, univ, zara1, zara2)
+  max_people: null         # null: every recorded person; K: only the K nearest the robot, in K slots (a cut: cheaper, changes results)
