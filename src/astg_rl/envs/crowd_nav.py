@@ -62,7 +62,7 @@ STATE_KEYS = (
 V_PREF = ("humans", "v_pref")  # [B, N] each human's preferred speed: a state entry with human.randomize_attributes only
 STEP_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "goal"),
              ("humans", "mask"), ("humans", "static"), "step_count")  # what a step reads (and V_PREF)
-REPLAY_KEYS = (("info", "phase"), ("info", "episode"), PERSON)  # what a recorded world's step reads besides
+RECORDED_KEYS = (("info", "phase"), ("info", "episode"), PERSON)  # what a recorded world's step reads besides
 CROWDS["replay"] = ReplayCrowd  # env.human.policy=replay: the recorded scenarios (astg_rl.envs.replay)
 # What a policy may read of the state (the humans' goals and the info entries are the simulator's):
 # the inputs of the lookahead actor, the entries of imitation data and of the replay buffer.
@@ -102,7 +102,7 @@ def crowd_step(crowd, state: TensorDictBase | Mapping[Any, np.ndarray], randomiz
         value = require(state, key, "the humans' step") if tensors else state[key]
         return value.numpy() if tensors else value
     if isinstance(crowd, ReplayCrowd):  # the recording's next row (who is there may change: see CrowdNavEnv.step_arrays)
-        nxt = crowd.advance({key: read(key) for key in (*STEP_KEYS, *REPLAY_KEYS)})[0]
+        nxt = crowd.advance({key: read(key) for key in (*STEP_KEYS, *RECORDED_KEYS)})[0]
         return torch.from_numpy(nxt) if tensors else nxt
     humans, goal, static, mask, robot = (read(key) for key in (
         ("humans", "state"), ("humans", "goal"), ("humans", "static"), ("humans", "mask"), ("robot", "state")))
@@ -127,7 +127,7 @@ class SimulatedHumans:
         self.cfg = cfg
         self._crowd, self._shape = None, None
         self.in_keys = [*OBSERVATION_KEYS, ("humans", "goal"), *((V_PREF,) if cfg.human.randomize_attributes else ()),
-                        *(REPLAY_KEYS if cfg.human.policy == "replay" else ())]
+                        *(RECORDED_KEYS if cfg.human.policy == "replay" else ())]
 
     def __call__(self, td: TensorDictBase) -> torch.Tensor:
         shape = tuple(require(td, ("humans", "state"), "the humans' step").shape[:2])
@@ -233,7 +233,7 @@ class CrowdNavEnv(EnvBase):
         self.step_keys = STEP_KEYS + ((V_PREF,) if cfg.human.randomize_attributes else ())  # what a step reads
         self.replayed = cfg.human.policy == "replay"  # recorded people: who is there changes during an episode
         if self.replayed:
-            self.step_keys += REPLAY_KEYS
+            self.step_keys += RECORDED_KEYS
             self.world_state_keys += (PERSON,)
         self._make_specs()
         self._state_shapes = {key: (shape, torch.empty((), dtype=dtype).numpy().dtype)  # NumPy's dtypes

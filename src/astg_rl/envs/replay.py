@@ -273,6 +273,10 @@ class LeaveOneOut(RecordedScene):
 
     name = "eth_ucy_loo"
 
+    def test_scenario(self, cfg) -> str:
+        self.scene_files(cfg)  # checks the held-out key
+        return cfg.recording.held_out
+
     def scene_files(self, cfg) -> tuple[str, ...]:
         held = cfg.recording.held_out
         if held not in HELD_OUT_SCENES:

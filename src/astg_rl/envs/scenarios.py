@@ -136,6 +136,11 @@ class Scenario:
                 f"for {cfg.n_static} static humans"
             )
 
+    def test_scenario(self, cfg: EnvConfig) -> str:
+        """The scenario a run trained in this one is tested on (its own; a leave-one-out scenario: the
+        scene it leaves out)."""
+        return self.name
+
     def sample_episode(self, rng: np.random.Generator, cfg: EnvConfig, phase: str, episode: int) -> World:
         """Episode ``episode`` of ``phase`` from its own generator ``rng``: :meth:`sample` (a scenario whose
         worlds depend on the index itself, as a recording's start moments do, overrides this)."""

@@ -12,6 +12,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv, check_placement
+from astg_rl.envs.registry import SCENARIOS
 from astg_rl.learning.algorithms import make_loss as make_algorithm_loss
 from astg_rl.learning.config import TrainConfig
 from astg_rl.models.factory import make_model
@@ -127,7 +128,8 @@ def check_run_placement(cfg: TrainConfig) -> None:
     validation and test with the eval seed), so that a crowd that does not fit fails before the run
     starts, not in the middle."""
     check_placement(cfg.env, ("imitation",))
-    check_placement(eval_env_config(cfg), ("val", "test"))
+    check_placement(eval_env_config(cfg), ("val",))
+    check_placement(test_env_config(cfg), ("test",))
 
 
 def train_env_config(cfg: TrainConfig) -> EnvConfig:
@@ -142,3 +144,10 @@ def eval_env_config(cfg: TrainConfig) -> EnvConfig:
     the fixed ``eval.seed``, so that runs of any training seed are validated and tested on the same
     worlds and every method's metrics mean the same."""
     return dataclasses.replace(cfg.env, seed=cfg.eval.seed)
+
+
+def test_env_config(cfg: TrainConfig) -> EnvConfig:
+    """The env of the run's final test: :func:`eval_env_config` in the scenario the training scenario
+    is tested on (itself, but for ``eth_ucy_loo``: its held-out scene)."""
+    env = eval_env_config(cfg)
+    return dataclasses.replace(env, scenario=SCENARIOS[env.scenario].test_scenario(env))

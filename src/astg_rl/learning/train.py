@@ -29,7 +29,7 @@ from astg_rl.io import write_json
 from astg_rl.learning.config import TrainConfig
 from astg_rl.learning.factories import (
     REPLAY_KEYS, check_run_placement, eval_env_config, make_actor, make_buffer, make_collector, make_loss,
-    make_value_net, shutting_down, train_env_config,
+    make_value_net, shutting_down, test_env_config, train_env_config,
 )
 from astg_rl.learning.imitation import collect_demonstrations, demonstration_rows, fit_imitation, mark_collected
 from astg_rl.learning.learner import Learner
@@ -278,12 +278,13 @@ def test(run: Run) -> dict[str, Any]:
         best_weights = load_best_weights(run.dir, run.resolved)
         if best_weights is not None:
             run.weights.load_state_dict(best_weights)
-        metrics = evaluate_policy(eval_env_config(cfg), lambda env: run.actor, cfg.eval.episodes, "test",
+        tested = test_env_config(cfg)
+        metrics = evaluate_policy(tested, lambda env: run.actor, cfg.eval.episodes, "test",
                                   cfg.eval.batch, cfg.algorithm.gamma)
         summary["test"] = metrics
         run.emit({f"{TEST_PREFIX}{k}": v for k, v in metrics.items()}, step=counters["episodes"])
         name = cfg.model["name"]
-        print(f"\n{name} on {cfg.env.scenario}, {cfg.eval.episodes} test episodes (best checkpoint):\n")
+        print(f"\n{name} on {tested.scenario}, {cfg.eval.episodes} test episodes (best checkpoint):\n")
         print(metrics_table({name: metrics}))
     return summary
 
