@@ -33,11 +33,11 @@ from astg_rl.eval.job_cache import JobCache
 from astg_rl.eval.plots import plot_curves, plot_outcomes
 from astg_rl.eval.published import published
 from astg_rl.eval.suite import (
-    JOB_BACKENDS, SCENARIO_LABELS, JobBackend, baseline_method, evaluate, record_episode, select_scenarios,
-    trained_method,
+    JOB_BACKENDS, SCENARIO_LABELS, JobBackend, baseline_method, evaluate, record_episode, scenario_config,
+    select_scenarios, trained_method,
 )
 from astg_rl.eval.tables import (
-    COLUMNS, beside_paper, grouped_table, metrics_table, one_row_per_method, outcomes_table, over_seeds,
+    COLUMNS, beside_paper, grouped_table, metrics_table, one_row_per_method, outcomes_table, over_seeds, real_table,
 )
 from astg_rl.io import atomic_write, ensure_writable, write_json
 from astg_rl.policies.baselines import BASELINES
@@ -159,7 +159,7 @@ def _main(args: argparse.Namespace) -> int:
         results = evaluate(methods, base, scenarios, args.episodes, args.batch, args.seed,
                            progress=not args.no_progress, workers=args.workers,
                            cache=JobCache(out / "jobs", reuse=args.resume), backend=backend)
-        write_report(out, methods, scenarios, results, args, time.perf_counter() - start)
+        write_report(out, methods, base, scenarios, results, args, time.perf_counter() - start)
     if render_label is not None:
         rollouts = {m.name: record_episode(m, base, render_label, args.render, args.seed) for m in methods}
         stem = out / f"episode{args.render}_{render_label.label.replace('+', 'p')}"
@@ -171,7 +171,7 @@ def _main(args: argparse.Namespace) -> int:
     return 0
 
 
-def write_report(out: Path, methods, scenarios, results, args: argparse.Namespace, wall: float) -> None:
+def write_report(out: Path, methods, base, scenarios, results, args: argparse.Namespace, wall: float) -> None:
     """Prints the tables and writes the tables, metrics and plots into ``out``."""
     labels = [s.label for s in scenarios]
     seeds = over_seeds(results)  # "<method> (n seeds)": mean ± std over the runs <method>-s<seed>
@@ -180,21 +180,30 @@ def write_report(out: Path, methods, scenarios, results, args: argparse.Namespac
     shown = beside_paper(ours, paper)  # each method's "(paper)" row right under ours
     table1_labels = [s.label for s in scenarios if s.group in ("dynamic", "static")]
     table2_labels = [s.label for s in scenarios if s.group == "complex"]
-    parts = [f"{len(methods)} methods × {len(scenarios)} scenarios, {args.episodes} test episodes each, "
-             f"seed {args.seed} ({wall:.0f} s)\n"]
+    real_labels = [s.label for s in scenarios if s.group == "real"]
+    worlds = {s.label: s.episodes(scenario_config(methods[0], base, s, args.seed), args.episodes) for s in scenarios}
+    fewer = {label: n for label, n in worlds.items() if n != args.episodes}
+    parts = [f"{len(methods)} methods × {len(scenarios)} scenarios, {args.episodes} test episodes each"
+             + (" (" + ", ".join(f"{label}: {n}, all its worlds" for label, n in fewer.items()) + ")" if fewer else "")
+             + f", seed {args.seed} ({wall:.0f} s)\n"]
     if table1_labels:
         parts.append("Table I layout (simple scenarios)\n\n" + grouped_table(shown, table1_labels))
     if table2_labels:
         parts.append("Table II layout (5 dynamic + 5 static)\n\n" + grouped_table(shown, table2_labels))
+    if real_labels:
+        parts.append("Real crowds (ETH/UCY, recorded people)\n\n" + real_table(ours, real_labels, worlds))
     parts.append("Outcomes: success / collision / timeout\n\n" + outcomes_table(ours, labels))
     print("\n\n".join(parts))
 
-    write_json(str(out / "metrics.json"), {"episodes": args.episodes, "seed": args.seed, "scenarios": labels,
+    write_json(str(out / "metrics.json"), {"episodes": args.episodes, "worlds": worlds, "seed": args.seed, "scenarios": labels,
                                            "methods": {m.name: m.source for m in methods}, "results": results,
                                            "over_seeds": seeds})
-    for name, table_labels in (("table1.md", table1_labels), ("table2.md", table2_labels)):
+    layouts = (("table1.md", table1_labels, lambda ls: grouped_table(shown, ls)),
+               ("table2.md", table2_labels, lambda ls: grouped_table(shown, ls)),
+               ("real.md", real_labels, lambda ls: real_table(ours, ls, worlds)))
+    for name, table_labels, layout in layouts:
         if table_labels:  # a layout none of whose scenarios ran is not written (nor left from an earlier run)
-            atomic_write(str(out / name), lambda p, ls=table_labels: Path(p).write_text(grouped_table(shown, ls) + "\n"))
+            atomic_write(str(out / name), lambda p, ls=table_labels, f=layout: Path(p).write_text(f(ls) + "\n"))
         else:
             (out / name).unlink(missing_ok=True)
     atomic_write(str(out / "outcomes.md"),

@@ -11,3 +11,11 @@ paper:
   - {label: "DS", scenario: distributed, n_dynamic: 5, n_static: 5, group: complex}          # distributed: 5 + 5 static
   - {label: "RO", scenario: row3and2, n_dynamic: 5, n_static: null, group: complex}          # rows of 3 and 2 static humans
   - {label: "CO", scenario: concave5, n_dynamic: 5, n_static: null, group: complex}          # 5 static humans in a cup
+# Real crowds (issue #41): the five ETH/UCY scenes, their people replayed (env.human.policy=replay), the robot
+# invisible to them; each column's test worlds are its recording's start moments, up to --episodes.
+real:
+  - {label: "ETH", scenario: eth, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}}}      # biwi_eth, up to 27 people
+  - {label: "HOTEL", scenario: hotel, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}}}  # biwi_hotel, up to 18
+  - {label: "UNIV", scenario: univ, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}}}    # students001 + 003, up to 75
+  - {label: "ZARA1", scenario: zara1, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}}}  # crowds_zara01, up to 20
+  - {label: "ZARA2", scenario: zara2, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}}}  # crowds_zara02, up to 20

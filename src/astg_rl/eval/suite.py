@@ -23,9 +23,10 @@ from tqdm import tqdm
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from astg_rl.config import CONFIG_DIR, ConfigError, read_yaml, register_schema, typed
+from astg_rl.config import CONFIG_DIR, ConfigError, merge, read_yaml, register_schema, typed
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
+from astg_rl.envs.registry import SCENARIOS
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
 from astg_rl.run_files import KEYS_ADDED
 from astg_rl.eval.rollout import evaluate_policy
@@ -39,9 +40,16 @@ from astg_rl.policies.trained import checkpoint_file, load_policy
 class SuiteScenario:
     label: str  # column name in the tables
     scenario: str  # scenario registry name
-    n_dynamic: int
+    n_dynamic: int | None  # None: the scenario's own (a recording's people)
     n_static: int | None
-    group: str  # "dynamic", "static" (Table I) or "complex" (Table II)
+    group: str  # "dynamic", "static" (Table I), "complex" (Table II) or "real" (recorded people)
+    env: dict = dataclasses.field(default_factory=dict)  # env keys the column sets, nested (a recording: human.policy)
+
+    def episodes(self, cfg: EnvConfig, asked: int) -> int:
+        """The column's test episodes: ``asked``, or fewer when the scenario has fewer distinct worlds (a
+        recording: one per start moment)."""
+        count = getattr(SCENARIOS[self.scenario], "world_count", None)
+        return asked if count is None else min(asked, count(cfg))
 
 
 def load_suite(name: str = "paper") -> tuple[SuiteScenario, ...]:
@@ -61,18 +69,21 @@ def load_suite(name: str = "paper") -> tuple[SuiteScenario, ...]:
 
 
 PAPER_SUITE = load_suite("paper")
-SCENARIO_LABELS = [s.label for s in PAPER_SUITE]
+REAL_SUITE = load_suite("real")  # the ETH/UCY scenes (issue #41)
+SUITES = {"paper": PAPER_SUITE, "real": REAL_SUITE}
+SCENARIO_LABELS = [s.label for suite in SUITES.values() for s in suite]
 
 
 def select_scenarios(labels: list[str] | None, flag: str = "--scenarios") -> list[SuiteScenario]:
-    """The suite's scenarios with these labels (all when none); ConfigError naming ``flag`` for an
-    unknown label."""
+    """The columns with these labels, a suite's name standing for all of its columns (``real``: the five
+    ETH/UCY scenes); the paper's nine when none. ConfigError naming ``flag`` for an unknown label."""
     if not labels:
         return list(PAPER_SUITE)
-    unknown = [label for label in labels if label not in SCENARIO_LABELS]
+    unknown = [label for label in labels if label not in SCENARIO_LABELS and label not in SUITES]
     if unknown:
-        raise ConfigError(f"{flag}: unknown {unknown}; known: {SCENARIO_LABELS}")
-    return [s for s in PAPER_SUITE if s.label in labels]
+        raise ConfigError(f"{flag}: unknown {unknown}; known: {SCENARIO_LABELS} or a suite, {sorted(SUITES)}")
+    wanted = {c.label for label in labels for c in SUITES.get(label, ())} | set(labels)
+    return [s for suite in SUITES.values() for s in suite if s.label in wanted]
 
 
 @dataclass
@@ -129,11 +140,18 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu", quer
                   gamma=policy.planner.gamma)
 
 
-def check_world(method: Method, base: EnvConfig) -> None:
-    """Raises ConfigError if a trained run's world physics differ from the suite's base env."""
+def check_world(method: Method, base: EnvConfig, columns: list[SuiteScenario] = ()) -> None:
+    """Raises ConfigError if a trained run's world physics differ from the suite's base env, but for
+    the keys the suite's ``columns`` set themselves (a recorded scene sets how the humans move)."""
     if method.env_cfg is None:
         return
     have, want = dataclasses.asdict(method.env_cfg), dataclasses.asdict(base)
+    for column in columns:
+        for section, keys in column.env.items():
+            if section in WORLD_ENV_KEYS and isinstance(keys, dict):
+                for key in keys:
+                    have[section].pop(key, None)
+                    want[section].pop(key, None)
     for key in WORLD_ENV_KEYS:
         if have[key] != want[key]:
             raise ConfigError(f"run {method.name!r}: trained with env.{key} {have[key]!r}, the suite uses "
@@ -147,7 +165,7 @@ def scenario_config(method: Method, base: EnvConfig, scenario: SuiteScenario, se
         data.update({k: getattr(method.env_cfg, k) for k in MODEL_ENV_KEYS})
     data.update(scenario=scenario.scenario, n_dynamic=scenario.n_dynamic, n_static=scenario.n_static,
                 seed=seed, action_mode=method.action_mode)
-    return EnvConfig.from_dict(data)
+    return EnvConfig.from_dict(merge(data, scenario.env))
 
 
 def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenario], episodes: int, batch: int,
@@ -165,10 +183,11 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
     again (a killed evaluation resumes where it stopped).
     """
     for method in methods:
-        check_world(method, base)
+        check_world(method, base, scenarios)
     jobs = [(method, scenario) for method in methods for scenario in scenarios]
     discounts = [gamma if m.gamma is None else m.gamma for m, _ in jobs]
-    keys = [job_key(m, base, s, episodes, seed, g) for (m, s), g in zip(jobs, discounts)]
+    counts = [s.episodes(scenario_config(m, base, s, seed), episodes) for m, s in jobs]  # a recording: its worlds
+    keys = [job_key(m, base, s, n, seed, g) for (m, s), g, n in zip(jobs, discounts, counts)]
     metrics: list[dict[str, float] | None] = [None if cache is None else cache.get(m.name, s.label, key)
                                               for (m, s), key in zip(jobs, keys)]
     todo = [i for i, found in enumerate(metrics) if found is None]
@@ -185,7 +204,7 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
         from concurrent.futures import as_completed
 
         with backend.executor() as submit:
-            running = {submit(_evaluate_job, (jobs[i][0].spec, base, jobs[i][1], episodes, batch, seed,
+            running = {submit(_evaluate_job, (jobs[i][0].spec, base, jobs[i][1], counts[i], batch, seed,
                                               discounts[i])): i for i in todo}
             failure: BaseException | None = None
             for future in as_completed(running):
@@ -199,7 +218,7 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
     else:
         for i in todo:
             method, scenario = jobs[i]
-            finished(i, *_evaluate_one(method, base, scenario, episodes, batch, seed, discounts[i], progress))
+            finished(i, *_evaluate_one(method, base, scenario, counts[i], batch, seed, discounts[i], progress))
             bar.update()
     bar.close()
     results: dict[str, dict[str, dict[str, float]]] = {m.name: {} for m in methods}

@@ -159,3 +159,27 @@ def outcomes_table(results: Mapping[str, Mapping[str, Mapping[str, float]]], lab
                  for label in labels]
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+REAL_METRICS = (("t_weighted", "t_w", "{:.2f}"), ("discomfort", "Disc.", "{:.2f}"), ("min_separation", "sep.", "{:.2f}"),
+                ("personal_space", "p.s.", "{:.2f}"))  # beside the outcomes, per recorded scene
+
+
+def real_table(results: Mapping[str, Mapping[str, Mapping[str, float]]], labels: Sequence[str],
+               worlds: Mapping[str, int]) -> str:
+    """The real-crowds layout: one row per method; per scene (``labels``, each with its number of test
+    ``worlds`` in the header) success / collision / timeout in one cell, then t_weighted.nav, Disc.,
+    minimum separation and personal space."""
+    head = "| method | " + " | ".join(
+        f"{label} ({worlds[label]} worlds) S / C / T | " + " | ".join(f"{title} {label}" for _, title, _ in REAL_METRICS)
+        for label in labels) + " |"
+    rule = "|---|" + "---|" * ((1 + len(REAL_METRICS)) * len(labels))
+    lines = [head, rule]
+    for method, by_label in results.items():
+        cells = []
+        for label in labels:
+            metrics = by_label.get(label, {})
+            cells.append(" / ".join(_cell(metrics.get(key), fmt) for key, _, fmt in RATE_METRICS))
+            cells.extend(_cell(metrics.get(key), fmt) for key, _, fmt in REAL_METRICS)
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
