@@ -221,3 +221,29 @@ def test_a_recorded_env_passes_torchrls_spec_check(mini):
 
     check_env_specs(CrowdNavEnv(batch_size=2, scenario="zara1", recording={"data": str(mini)}, **REPLAY))
     check_env_specs(CrowdNavEnv(batch_size=1, scenario="zara1", recording={"data": str(mini), "max_people": 2}, **REPLAY))
+
+
+def test_the_real_suite_is_one_name_and_each_scene_has_the_worlds_its_recording_allows(mini):
+    from astg_rl.envs.config import EnvConfig
+    from astg_rl.eval.suite import REAL_SUITE, baseline_method, evaluate, scenario_config, select_scenarios
+
+    assert [s.label for s in select_scenarios(["real"])] == ["ETH", "HOTEL", "UNIV", "ZARA1", "ZARA2"]
+    assert [s.label for s in select_scenarios(["ZARA1", "5"])] == ["5", "ZARA1"]
+    zara1 = next(s for s in REAL_SUITE if s.label == "ZARA1")
+    base = EnvConfig.from_dict({"recording": {"data": str(mini)}})
+    method = baseline_method("straight")
+    cfg = scenario_config(method, base, zara1, 0)
+    assert cfg.human.policy == "replay" and cfg.scenario == "zara1"
+    worlds = SCENARIOS["zara1"].world_count(cfg)
+    assert zara1.episodes(cfg, 1000) == worlds < 1000 and zara1.episodes(cfg, 3) == 3
+    results = evaluate([method], base, [zara1], 1000, 8, 0)
+    assert 0.0 <= results["straight"]["ZARA1"]["success"] <= 1.0
+
+
+def test_the_real_table_names_each_scenes_world_count():
+    from astg_rl.eval.tables import real_table
+
+    row = {"success": 0.9, "collision": 0.1, "timeout": 0.0, "t_weighted": 12.0, "discomfort": 0.02,
+           "min_separation": 0.8, "personal_space": 0.05}
+    text = real_table({"astg-s0": {"ETH": row}}, ["ETH"], {"ETH": 819})
+    assert "ETH (819 worlds) S / C / T" in text and "| astg-s0 | 0.90 / 0.10 / 0.00 | 12.00 | 0.02 | 0.80 | 0.05 |" in text
