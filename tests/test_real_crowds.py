@@ -247,3 +247,18 @@ def test_the_real_table_names_each_scenes_world_count():
            "min_separation": 0.8, "personal_space": 0.05}
     text = real_table({"astg-s0": {"ETH": row}}, ["ETH"], {"ETH": 819})
     assert "ETH (819 worlds) S / C / T" in text and "| astg-s0 | 0.90 / 0.10 / 0.00 | 12.00 | 0.02 | 0.80 | 0.05 |" in text
+
+
+def test_a_render_of_a_recorded_world_draws_only_who_is_there(mini, tmp_path):
+    from astg_rl.envs.config import EnvConfig
+    from astg_rl.envs.render import Episode, render_png
+    from astg_rl.eval.suite import REAL_SUITE, baseline_method, record_episode, scenario_config
+
+    zara1 = next(s for s in REAL_SUITE if s.label == "ZARA1")
+    base = EnvConfig.from_dict({"recording": {"data": str(mini)}})
+    method = baseline_method("straight")
+    cfg = scenario_config(method, base, zara1, 0)
+    episode = next(i for i in range(100) if sample_world(cfg, "test", i).plan.times[3] < 3.5)  # B enters mid-episode
+    ep = Episode(record_episode(method, base, zara1, episode, 0))
+    assert ep.masks.shape == ep.humans.shape[:2] and ep.masks.sum(1).max() > ep.masks[0].sum()
+    assert Path(render_png(record_episode(method, base, zara1, episode, 0), str(tmp_path / "e.png"))).stat().st_size > 0

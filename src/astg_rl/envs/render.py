@@ -4,7 +4,9 @@ Input is a rollout tensordict of one world, ``[T]`` (``env.rollout(...)`` of a b
 squeezed) or ``[1, T]``: the root holds the state before each step and ``"next"`` the state after
 it; the episode is cut at its first done step. Matplotlib's Agg backend and Pillow do the drawing;
 no ffmpeg is needed. When the rollout carries ``("attention", "social")`` [T, N], humans are
-coloured by their attention weight. For a unicycle robot (``heading=True``) a line from the robot's
+coloured by their attention weight. Each step draws the humans present then (a recorded scene's people
+come and go: its mask and the person each slot shows change), and the view frames the robot's path and
+everyone who was there. For a unicycle robot (``heading=True``) a line from the robot's
 centre to its rim shows its heading θ.
 """
 
@@ -53,7 +55,11 @@ class Episode:
         self.robot = torch.cat([rollout.get(("robot", "state")), rollout.get(("next", "robot", "state"))[-1:]]).numpy()
         self.humans = torch.cat([rollout.get(("humans", "state")), rollout.get(("next", "humans", "state"))[-1:]]).numpy()
         self.static = rollout.get(("humans", "static"))[0].numpy()
-        self.mask = rollout.get(("humans", "mask"))[0].numpy()
+        self.masks = torch.cat([rollout.get(("humans", "mask")), rollout.get(("next", "humans", "mask"))[-1:]]).numpy()
+        self.mask = self.masks.any(axis=0)  # [N]: slots that hold someone at some step
+        person = rollout.get(("humans", "person"), None)  # a recorded scene: who each slot shows
+        self.person = (np.zeros(self.masks.shape, dtype=np.int64) if person is None else
+                       torch.cat([person, rollout.get(("next", "humans", "person"))[-1:]]).numpy())
         self.event = EVENT_NAMES[int(rollout.get(("next", "info", "event"))[-1])]
         attention = rollout.get(("attention", "social"), None)
         self.attention = None if attention is None else attention.reshape(last, -1).numpy()
@@ -84,9 +90,12 @@ def _human_colours(ep: Episode, t: int) -> list:
 
 
 def _setup_axes(ax, ep: Episode, title: str | None) -> None:
-    extent = max(5.0, float(max(np.abs(ep.robot[:, ROBOT.pos]).max(), np.abs(ep.robot[:, ROBOT.goal]).max())) + 1.0)
-    ax.set_xlim(-extent, extent)
-    ax.set_ylim(-extent, extent)
+    points = np.concatenate([ep.robot[:, ROBOT.pos], ep.robot[:1, ROBOT.goal], ep.humans[ep.masks][:, HUMAN.pos]])
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre = np.where(np.abs(low + high) < 1.0, 0.0, (low + high) / 2)  # a world around the origin stays centred there
+    half = max(5.0, float(np.max(np.maximum(np.abs(high - centre), np.abs(low - centre)))) + 1.0)
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -97,12 +106,18 @@ def _setup_axes(ax, ep: Episode, title: str | None) -> None:
 def _draw_trajectories(ax, ep: Episode, mark_every: float) -> None:
     every = max(1, int(round(mark_every / ep.time_step)))
     colours = _human_colours(ep, 0)
-    for i in np.flatnonzero(ep.mask):
-        ax.plot(*ep.humans[:, i, HUMAN.pos].T, "-", color=colours[i], lw=1)
+    for i in np.flatnonzero(ep.mask):  # one line per stretch of a slot showing one person
+        run = ep.masks[:, i] & np.r_[True, ep.person[1:, i] == ep.person[:-1, i]]
+        starts = np.flatnonzero(ep.masks[:, i] & ~np.r_[False, run[1:] & ep.masks[:-1, i]])
+        for start in starts:
+            end = start + 1
+            while end < len(run) and ep.masks[end, i] and ep.person[end, i] == ep.person[start, i]:
+                end += 1
+            ax.plot(*ep.humans[start:end, i, HUMAN.pos].T, "-", color=colours[i], lw=1)
     ax.plot(*ep.robot[:, ROBOT.pos].T, "-", color="gold", lw=2, label="robot")
     for t in range(0, ep.steps + 1, every):
         colours = _human_colours(ep, t)
-        for i in np.flatnonzero(ep.mask):
+        for i in np.flatnonzero(ep.masks[t]):
             if ep.static[i] and t > 0:
                 continue
             ax.add_patch(Circle(ep.humans[t, i, HUMAN.pos], ep.humans[t, i, HUMAN.radius_index], fill=False, color=colours[i], lw=1))
@@ -149,7 +164,7 @@ def render_gif(rollout: TensorDictBase, path: str, time_step: float | None = Non
         for i, patch in enumerate(humans):
             patch.set_center(ep.humans[t, i, HUMAN.pos])
             patch.set_color(colours[i])
-            patch.set_visible(bool(ep.mask[i]))
+            patch.set_visible(bool(ep.masks[t, i]))
         robot.set_center(ep.robot[t, ROBOT.pos])
         trail.set_data(*ep.robot[: t + 1, ROBOT.pos].T)
         if ep.heading:

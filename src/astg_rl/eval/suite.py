@@ -386,7 +386,7 @@ class AttentionRecorder(TensorDictModuleBase):
 
 def record_episode(method: Method, base: EnvConfig, scenario: SuiteScenario, episode: int, seed: int) -> TensorDictBase:
     """One test episode of one method as a rollout [1, T] (with attention weights when available)."""
-    check_world(method, base)
+    check_world(method, base, [scenario])
     cfg = scenario_config(method, base, scenario, seed)
     env = CrowdNavEnv(cfg, batch_size=1, phase="test")
     policy = AttentionRecorder(method.make(env))
