@@ -262,3 +262,16 @@ def test_a_render_of_a_recorded_world_draws_only_who_is_there(mini, tmp_path):
     ep = Episode(record_episode(method, base, zara1, episode, 0))
     assert ep.masks.shape == ep.humans.shape[:2] and ep.masks.sum(1).max() > ep.masks[0].sum()
     assert Path(render_png(record_episode(method, base, zara1, episode, 0), str(tmp_path / "e.png"))).stat().st_size > 0
+
+
+@needs_real
+def test_query_env_reads_the_next_recorded_positions():
+    from astg_rl.envs.crowd_nav import SimulatedHumans
+
+    env = CrowdNavEnv(batch_size=3, scenario="zara2", **REPLAY)
+    td = env.reset()
+    for _ in range(5):
+        td = env.step(td.set("action", torch.zeros(3, dtype=torch.long))).get("next")
+    predicted = SimulatedHumans(env.cfg)(td)  # a crowd of its own, as a collector worker's copy has
+    stepped = env.step(td.clone().set("action", torch.zeros(3, dtype=torch.long))).get("next")
+    assert torch.equal(predicted, stepped.get(("humans", "state")))
