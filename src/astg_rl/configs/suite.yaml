@@ -14,8 +14,8 @@ paper:
 # Real crowds (issue #41): the five ETH/UCY scenes, their people replayed (env.human.policy=replay), the robot
 # invisible to them; each column's test worlds are its recording's start moments, up to --episodes.
 real:
-  - {label: "ETH", scenario: eth, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}}}      # biwi_eth, up to 27 people
-  - {label: "HOTEL", scenario: hotel, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}}}  # biwi_hotel, up to 18
-  - {label: "UNIV", scenario: univ, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}}}    # students001 + 003, up to 75
-  - {label: "ZARA1", scenario: zara1, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}}}  # crowds_zara01, up to 20
-  - {label: "ZARA2", scenario: zara2, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}}}  # crowds_zara02, up to 20
+  - {label: "ETH", scenario: eth, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}, robot: {visible: false}}}      # biwi_eth, up to 27 people
+  - {label: "HOTEL", scenario: hotel, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}, robot: {visible: false}}}  # biwi_hotel, up to 18
+  - {label: "UNIV", scenario: univ, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}, robot: {visible: false}}}    # students001 + 003, up to 75
+  - {label: "ZARA1", scenario: zara1, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}, robot: {visible: false}}}  # crowds_zara01, up to 20
+  - {label: "ZARA2", scenario: zara2, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}, robot: {visible: false}}}  # crowds_zara02, up to 20
