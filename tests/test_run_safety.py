@@ -428,14 +428,34 @@ def test_ctrl_c_is_one_line_saying_how_to_resume(tmp_path):
     assert lines[0].endswith(f"continue exactly with astg-train resume={run_dir}")
 
 
-def test_holding_a_folder_removes_the_half_written_files_of_a_killed_writer(tmp_path):
+def test_holding_a_folder_removes_only_its_own_half_written_files(tmp_path):
+    from astg_rl.io import TEMP_PREFIX
     from astg_rl.learning.run_folder import hold_run_folder
 
-    (tmp_path / ".tmp-abc123.pt").write_bytes(b"half")
+    (tmp_path / f"{TEMP_PREFIX}abc123.pt").write_bytes(b"half")
+    (tmp_path / ".tmp-users-own.txt").write_text("not ours")  # a name another program uses
     (tmp_path / "log.csv").write_text("step,key,value,wall_s\n")
     with hold_run_folder(tmp_path):
-        assert not (tmp_path / ".tmp-abc123.pt").exists()
-    assert [p.name for p in tmp_path.iterdir()] == ["log.csv"]
+        assert not (tmp_path / f"{TEMP_PREFIX}abc123.pt").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".tmp-users-own.txt", "log.csv"]
+
+
+def test_a_refused_run_touches_nothing_in_its_folder(tmp_path):
+    """A fresh run with an invalid value (seed=-1) is refused before the folder is held: the user's files,
+    temporary-looking ones included, are all still there, and no lock or folder is made."""
+    from astg_rl.io import TEMP_PREFIX
+
+    mine = tmp_path / "mydir"
+    mine.mkdir()
+    (mine / f"{TEMP_PREFIX}keep.pt").write_bytes(b"x")
+    (mine / ".tmp-notes.txt").write_text("mine")
+    before = sorted(p.name for p in mine.iterdir())
+    with pytest.raises(ConfigError, match="seed"):
+        train(compose_cfg("experiment=smoke", "seed=-1", f"run_dir={mine}"), mine)
+    assert sorted(p.name for p in mine.iterdir()) == before
+    with pytest.raises(ConfigError, match="seed"):
+        train(compose_cfg("experiment=smoke", "seed=-1", f"run_dir={tmp_path / 'new' / 'run'}"), tmp_path / "new" / "run")
+    assert not (tmp_path / "new").exists()
 
 
 @pytest.mark.slow

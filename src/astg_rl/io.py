@@ -78,12 +78,15 @@ def ensure_writable(folder: str) -> str:
     return folder
 
 
+TEMP_PREFIX = ".astg-tmp-"  # this library's half-written files: the only ones a run folder's holder removes
+
+
 def atomic_write(path: str, write: Callable[[str], None]) -> str:
     """Calls ``write(tmp_path)`` on a temporary file beside ``path``, then renames it onto ``path``."""
     folder = os.path.dirname(os.path.abspath(path))
     try:
         os.makedirs(folder, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.splitext(path)[1])
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=TEMP_PREFIX, suffix=os.path.splitext(path)[1])
         os.close(fd)
     except OSError as err:
         raise write_error(path, err) from None

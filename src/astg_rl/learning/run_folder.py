@@ -28,7 +28,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from astg_rl.checkpoint import load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError
-from astg_rl.io import WriteError, atomic_write, ensure_writable, first_line
+from astg_rl.io import TEMP_PREFIX, WriteError, atomic_write, ensure_writable, first_line
 from astg_rl.learning.config import TrainConfig, defaulted_keys, leaves, train_config
 from astg_rl.learning.run_state import check_resume_state
 from astg_rl.run_files import (
@@ -43,8 +43,8 @@ def hold_run_folder(run_dir: Path) -> Iterator[None]:
     An OS lock (``flock``) on ``run_dir/.astg-train.lock`` is taken before anything is checked or
     written; the kernel releases it when the process ends, however it ends (kill -9 leaves no stale
     lock). A second ``astg-train`` on the same folder, fresh or resumed, raises ConfigError at once and
-    touches nothing. The holder first removes the ``.tmp-*`` files that a writer killed mid-write left
-    (atomic writes go through them). The lock file goes when the holder is done, and so do the folders
+    touches nothing. The holder first removes the ``.astg-tmp-*`` files that a writer of this library
+    killed mid-write left (its atomic writes go through them), and no other file. The lock file goes when the holder is done, and so do the folders
     made for it if nothing else was written into them.
     """
     import fcntl
@@ -70,7 +70,7 @@ def hold_run_folder(run_dir: Path) -> Iterator[None]:
                           f"it to end or use another run_dir") from None
     os.ftruncate(fd, 0)
     os.pwrite(fd, str(os.getpid()).encode(), 0)
-    for stale in run_dir.glob(".tmp-*"):  # half-written files of a writer killed mid-write (only a holder writes)
+    for stale in run_dir.glob(f"{TEMP_PREFIX}*"):  # half-written files of our writer killed mid-write, ours alone
         stale.unlink(missing_ok=True)
     try:
         yield

@@ -26,7 +26,7 @@ from astg_rl.eval.metrics import outcome_rates
 from astg_rl.eval.rollout import evaluate_policy
 from astg_rl.eval.tables import metrics_table
 from astg_rl.io import write_json
-from astg_rl.learning.config import TrainConfig
+from astg_rl.learning.config import TrainConfig, train_config
 from astg_rl.learning.factories import (
     REPLAY_KEYS, check_run_placement, eval_env_config, make_actor, make_buffer, make_collector, make_loss,
     make_value_net, shutting_down, test_env_config, train_env_config,
@@ -294,6 +294,9 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     """Runs (or resumes) one training run in ``run_dir``; returns a summary with the test metrics.
     The run holds its folder: a second one on the same folder fails at once, touching nothing. SIGTERM,
     SIGUSR1 or SIGUSR2 stop it with its state saved (:mod:`astg_rl.learning.preemption`)."""
+    raw = OmegaConf.to_container(config, resolve=True) if isinstance(config, DictConfig) else dict(config)
+    if not raw.get("resume"):  # a config that cannot run is refused before its folder is touched
+        train_config(raw)
     with hold_run_folder(Path(run_dir)), stopping_on_signals() as watch:
         return _train_held(config, Path(run_dir), overrides, watch)
 
