@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -80,3 +82,18 @@ def test_the_sections_schemas_are_in_hydras_config_store_and_a_user_config_exten
         with pytest.raises(Exception, match="n_dynamic"):
             compose("mine", overrides=["n_dynamic=abc"])  # the schema types the user's value
     assert isinstance(cfg, EnvConfig) and cfg.n_dynamic == 7 and cfg.time_step == 0.25
+
+
+@pytest.mark.parametrize("key", ["algorithm.rl_episodes", "algorithm.il_episodes", "algorithm.val_episodes",
+                                 "algorithm.batch_size", "algorithm.updates_per_episode", "eval.episodes"])
+def test_a_count_no_run_could_finish_is_refused_naming_its_key(key):
+    from hydra import compose, initialize_config_dir
+
+    from astg_rl.config import CONFIG_DIR
+    from astg_rl.learning.config import train_config
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        cfg = compose("train", overrides=["experiment=smoke", f"{key}=1000000000000"])
+    with pytest.raises(ConfigError, match=rf"^{re.escape(key)}: must be at most [\d,]+ \(a run that could not finish\), got 1,000,000,000,000$"):
+        train_config({**OmegaConf.to_container(cfg, resolve=True), "resume": None})

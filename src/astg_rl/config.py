@@ -60,6 +60,18 @@ def check_int_at_least(key: str, value: Any, low: int) -> None:
         raise ConfigError(f"{key}: must be an integer >= {low}, got {value!r}")
 
 
+COUNT_LIMIT = 10**7  # episodes, updates, epochs: ten million is more than a year of training here (an RL episode ≥ 1 s)
+BATCH_LIMIT = 10**6  # transitions in one update
+
+
+def check_count(key: str, value: Any, low: int, high: int = COUNT_LIMIT) -> None:
+    """An integer count in [low, high]; ConfigError naming the key otherwise (the upper bound: what a run
+    could finish, :data:`COUNT_LIMIT`)."""
+    check_int_at_least(key, value, low)
+    if value > high:
+        raise ConfigError(f"{key}: must be at most {high:,} (a run that could not finish), got {value:,}")
+
+
 def check_positive_int(key: str, value: Any) -> None:
     if not is_int(value) or value < 1:
         raise ConfigError(f"{key}: must be a positive integer, got {value!r}")

@@ -22,15 +22,8 @@ from typing import Any, Mapping
 from torchrl.objectives import LossModule
 
 from astg_rl.config import (
-    ConfigError,
-    check_in_unit_interval,
-    check_int_at_least,
-    check_non_negative,
-    check_one_of,
-    check_positive,
-    defaults_from_yaml,
-    register_schema,
-    typed,
+    BATCH_LIMIT, ConfigError, check_count, check_in_unit_interval, check_int_at_least, check_non_negative,
+    check_one_of, check_positive, defaults_from_yaml, register_schema, typed,
 )
 from astg_rl.envs.config import RewardConfig
 from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss, TargetLoss
@@ -105,9 +98,11 @@ class DeepVConfig:
             check_non_negative("algorithm.lr_end", self.lr_end)
         check_non_negative("algorithm.il_safety_space", self.il_safety_space)
         for key in ("il_episodes", "il_epochs", "epsilon_decay_episodes"):
-            check_int_at_least(f"algorithm.{key}", getattr(self, key), 0)
-        for key in ("top_k", "rl_episodes", "batch_size", "updates_per_episode", "buffer_size",
-                    "target_update_episodes", "val_every_episodes", "val_episodes"):
+            check_count(f"algorithm.{key}", getattr(self, key), 0)
+        for key in ("rl_episodes", "updates_per_episode", "target_update_episodes", "val_every_episodes", "val_episodes"):
+            check_count(f"algorithm.{key}", getattr(self, key), 1)
+        check_count("algorithm.batch_size", self.batch_size, 1, BATCH_LIMIT)
+        for key in ("top_k", "buffer_size"):  # the buffer's size has the memory check
             check_int_at_least(f"algorithm.{key}", getattr(self, key), 1)
         check_in_unit_interval("algorithm.epsilon_start", self.epsilon_start)
         check_in_unit_interval("algorithm.epsilon_end", self.epsilon_end)

@@ -15,8 +15,8 @@ from typing import Any, Mapping
 from omegaconf import OmegaConf
 
 from astg_rl.config import (
-    ConfigError, check_device, check_installed, check_int_at_least, check_one_of, check_ray_address, is_int,
-    defaults_from_yaml, import_plugins, register_schema, typed,
+    ConfigError, check_count, check_device, check_installed, check_int_at_least, check_one_of,
+    check_ray_address, defaults_from_yaml, import_plugins, is_int, register_schema, typed,
 )
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import observation_bytes
@@ -87,7 +87,7 @@ class EvalConfig:
     seed: int
 
     def validate(self) -> None:
-        check_int_at_least("eval.episodes", self.episodes, 0)
+        check_count("eval.episodes", self.episodes, 0)
         check_int_at_least("eval.batch", self.batch, 1)
         check_int_at_least("eval.seed", self.seed, 0)
 
@@ -137,7 +137,7 @@ class TrainConfig:
         check_int_at_least("seed", self.seed, 0)
         check_int_at_least("env_batch", self.env_batch, 1)
         check_int_at_least("threads", self.threads, 1)
-        check_int_at_least("checkpoint_every_episodes", self.checkpoint_every_episodes, 1)
+        check_count("checkpoint_every_episodes", self.checkpoint_every_episodes, 1)
         if self.run_dir is not None and not self.run_dir.strip():  # '' would be the current directory
             raise ConfigError("run_dir: must name a folder, got ''")
         self.collector.validate()
