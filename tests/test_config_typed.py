@@ -97,3 +97,20 @@ def test_a_count_no_run_could_finish_is_refused_naming_its_key(key):
         cfg = compose("train", overrides=["experiment=smoke", f"{key}=1000000000000"])
     with pytest.raises(ConfigError, match=rf"^{re.escape(key)}: must be at most [\d,]+ \(a run that could not finish\), got 1,000,000,000,000$"):
         train_config({**OmegaConf.to_container(cfg, resolve=True), "resume": None})
+
+
+def test_env_seed_is_the_runs_seed_or_refused():
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from astg_rl.config import CONFIG_DIR
+
+    def typed_with(*overrides):
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+            cfg = compose("train", overrides=["experiment=smoke", *overrides])
+        return train_config({**OmegaConf.to_container(cfg, resolve=True), "resume": None})
+
+    assert typed_with("seed=3").env.seed == 3
+    assert typed_with("seed=3", "env.seed=3").env.seed == 3
+    with pytest.raises(ConfigError, match=r"^env.seed: a run's training worlds are seeded by its seed \(seed=3\); set seed=5 instead"):
+        typed_with("seed=3", "env.seed=5")

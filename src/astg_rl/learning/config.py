@@ -166,6 +166,10 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
     import_plugins(cfg.plugins)  # before the sections are checked: a plugin may register their names
     if not isinstance(sections["env"], Mapping):
         raise ConfigError("env: expected a mapping of env keys")
+    env_seed = sections["env"].get("seed", ENV_DEFAULT_SEED)
+    if env_seed != ENV_DEFAULT_SEED and env_seed != cfg.seed:  # one rule: the run's seed seeds its worlds
+        raise ConfigError(f"env.seed: a run's training worlds are seeded by its seed (seed={cfg.seed}); set "
+                          f"seed={env_seed} instead, got env.seed={env_seed}")
     cfg.env = EnvConfig.from_dict({**sections["env"], "seed": cfg.seed})
     if cfg.env.action_mode != "discrete":
         raise ConfigError(f"env.action_mode: training needs discrete actions (the lookahead actor scores the "
@@ -181,6 +185,7 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
     return cfg
 
 
+ENV_DEFAULT_SEED = 0  # env.seed of configs/env/default.yaml: what a run's config holds unless the user set it
 MAX_SEED = 2**63 - 1  # torch.manual_seed and the episode seeds take 64-bit integers
 
 
