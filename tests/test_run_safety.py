@@ -635,7 +635,9 @@ def test_one_flipped_byte_in_a_checkpoint_is_refused(tmp_path):
     ("env.time_limit=1e9", "env.time_limit: a collection round of 4 worlds × 4000000000 steps needs at least "),
     ("algorithm.buffer_size=1000000000000", "algorithm.buffer_size: a replay buffer of 1000000000000 transitions needs "),
     ("env.n_headings=1000000", "env.n_headings: the lookahead over 5000001 actions in 4 worlds needs at least "),
-    ("env.history=100000000", "env.history: a replay buffer of 2000 transitions with a window of 100000000 frames "),
+    ("env.history=100000000", "env.history: a replay buffer of 2000 transitions with env.history=100000000 needs "),
+    ("env.n_dynamic=100000", "env.n_dynamic: a replay buffer of 2000 transitions with env.n_dynamic=100000 needs "),
+    ("env_batch=100000000", "env_batch: a collection round of 100000000 worlds × 100 steps needs at least "),
     ("seed=99999999999999999999", "seed: must be at most 9223372036854775807 (a 64-bit integer)"),
 ])
 def test_values_that_would_exhaust_memory_are_refused_up_front(override, message, tmp_path):

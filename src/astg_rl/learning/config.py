@@ -185,6 +185,7 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
     return cfg
 
 
+MEMORY_DEFAULTS = {"algorithm.buffer_size": 100000, "env_batch": 16, "eval.batch": 100}  # configs/train.yaml, deep_v.yaml
 ENV_DEFAULT_SEED = 0  # env.seed of configs/env/default.yaml: what a run's config holds unless the user set it
 MAX_SEED = 2**63 - 1  # torch.manual_seed and the episode seeds take 64-bit integers
 
@@ -202,29 +203,51 @@ def check_memory(cfg: TrainConfig, available: int | None = None) -> None:
     if available is None:
         available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     env = cfg.env
-    humans = sum(SCENARIOS[env.scenario].counts(env))
-    target = env.action_count if cfg.algorithm.q_network else 1  # the cached target output per transition
-    worlds = max(cfg.env_batch, cfg.eval.batch)
+    default_env = EnvConfig.from_dict({"scenario": env.scenario, "human": {"policy": env.human.policy},
+                                       "recording": dataclasses.asdict(env.recording)})
+    # the sizes the needs grow with: key -> (this run's value, the default's)
+    sizes = {"algorithm.buffer_size": (cfg.algorithm.buffer_size, MEMORY_DEFAULTS["algorithm.buffer_size"]),
+             "env_batch": (cfg.env_batch, MEMORY_DEFAULTS["env_batch"]),
+             "eval.batch": (cfg.eval.batch, MEMORY_DEFAULTS["eval.batch"]),
+             "env.time_limit": (env.time_limit, default_env.time_limit),
+             "env.n_dynamic": (env.n_dynamic, default_env.n_dynamic), "env.n_static": (env.n_static, default_env.n_static),
+             "env.history": (env.history, default_env.history), "env.n_headings": (env.n_headings, default_env.n_headings),
+             "env.n_speeds": (env.n_speeds, default_env.n_speeds)}
+    target_width = env.action_count if cfg.algorithm.q_network else 1  # the cached target output per transition
 
-    def needs(history: int) -> dict[str, tuple[float, str]]:  # key to blame -> (bytes, what)
-        observation = observation_bytes(dataclasses.replace(env, history=history))  # from the env's spec
-        transition = 2 * observation + 16 + 4 * target  # s, s', action, reward, done, cached target
+    def needs(at: Mapping[str, Any]) -> dict[str, tuple[float, str]]:  # the need's own key -> (bytes, what)
+        world = dataclasses.replace(env, time_limit=at["env.time_limit"], n_dynamic=at["env.n_dynamic"],
+                                    n_static=at["env.n_static"], history=at["env.history"],
+                                    n_headings=at["env.n_headings"], n_speeds=at["env.n_speeds"])
+        humans, actions = sum(SCENARIOS[world.scenario].counts(world)), world.action_count
+        observation = observation_bytes(world)  # from the env's spec
+        transition = 2 * observation + 16 + 4 * (actions if cfg.algorithm.q_network else target_width)
+        worlds = max(at["env_batch"], at["eval.batch"])
         return {
-            "algorithm.buffer_size": (cfg.algorithm.buffer_size * transition,
-                                      f"a replay buffer of {cfg.algorithm.buffer_size} transitions"),
-            "env.time_limit": (cfg.env_batch * env.max_steps * transition,
-                               f"a collection round of {cfg.env_batch} worlds × {env.max_steps} steps"),
-            "env.n_headings": (worlds * env.action_count * (humans * 96 + observation),  # ~a dozen [B, A, N] temporaries
-                               f"the lookahead over {env.action_count} actions in {worlds} worlds"),
+            "algorithm.buffer_size": (at["algorithm.buffer_size"] * transition,
+                                      f"a replay buffer of {at['algorithm.buffer_size']} transitions"),
+            "env.time_limit": (at["env_batch"] * world.max_steps * transition,
+                               f"a collection round of {at['env_batch']} worlds × {world.max_steps} steps"),
+            "env.n_headings": (worlds * actions * (humans * 96 + observation),  # ~a dozen [B, A, N] temporaries
+                               f"the lookahead over {actions} actions in {worlds} worlds"),
         }
 
     budget = available / 2  # the rest of the run (networks, optimizer, ORCA, Python) needs its share
-    key, (size, what) = max(needs(env.history).items(), key=lambda item: item[1][0])
-    if size > budget:
-        if env.history > 4 and max(v[0] for v in needs(4).values()) <= budget:  # the window is the cause
-            key, what = "env.history", f"{what} with a window of {env.history} frames"
-        raise ConfigError(f"{key}: {what} needs at least {size / 2**30:.1f} GiB, more than half of this "
-                          f"machine's {available / 2**30:.1f} GiB")
+    now = {key: value for key, (value, _) in sizes.items()}
+    key, (size, what) = max(needs(now).items(), key=lambda item: item[1][0])
+    if size <= budget:
+        return
+    # blame the size the user set: the first whose default alone would fit, the need's own key among them first
+    for culprit in (key, *sizes):
+        value, default = sizes[culprit]
+        if value != default and max(v[0] for v in needs({**now, culprit: default}).values()) <= budget:
+            break
+    else:
+        culprit = key
+    if culprit != key and f"{sizes[culprit][0]} " not in what:  # the value the message is about, said once
+        what = f"{what} with {culprit}={sizes[culprit][0]}"
+    raise ConfigError(f"{culprit}: {what} needs at least {size / 2**30:.1f} GiB, more than half of this "
+                      f"machine's {available / 2**30:.1f} GiB")
 
 
 def _key_paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
