@@ -708,3 +708,14 @@ def test_the_stop_line_says_where_the_checkpoint_stands(model, il_done, expected
     config = OmegaConf.to_container(compose_cfg(*f"model={model}".split()), resolve=True)
     counters = {"episodes": 0 if expected == "imitation" else 420, "updates": 0, "il_done": il_done}
     assert checkpoint_at({"config": config, "counters": counters}) == expected
+
+
+def test_a_fresh_run_refuses_a_value_read_from_the_environment(tmp_path, monkeypatch):
+    """${oc.env:...} in a fresh run's config would land, resolved, in config.yaml, command.txt and every
+    checkpoint: refused in one line naming the key, before the folder exists."""
+    monkeypatch.setenv("ASTG_TEST_TOKEN", "s3cret")
+    run_dir = tmp_path / "run"
+    with pytest.raises(ConfigError, match=r"^logger.project: \$\{oc.env:ASTG_TEST_TOKEN\} reads the environment") as err:
+        train(compose_cfg("logger.project=${oc.env:ASTG_TEST_TOKEN}", f"run_dir={run_dir}"), run_dir)
+    assert "s3cret" not in str(err.value) and not run_dir.exists()
+

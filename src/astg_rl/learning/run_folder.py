@@ -212,19 +212,34 @@ MAX_CONFIG_BYTES = 1 << 20  # a run's config.yaml is a few kB
 _RESOLVER = re.compile(r"\$\{\s*[\w.]+\s*:")  # ${name:...}, a resolver call (oc.env, oc.decode, ...)
 
 
-def _resolver_call(node: Any, path: str = "") -> tuple[str, str] | None:
-    """(dotted key, the value) of the first string value of a config that calls a resolver, or None."""
+_READS_ENVIRONMENT = re.compile(r"\$\{\s*oc\.env\s*:")  # ${oc.env:NAME}: a value from the environment
+
+
+def check_no_environment_reads(config: Any) -> None:
+    """Refuses, naming the key, a fresh run's config (unresolved) whose value reads the environment
+    (``${oc.env:...}``): it would be resolved and written into config.yaml, command.txt and every
+    checkpoint, which get committed and shared (a token in ``logger.project``, say)."""
+    found = _resolver_call(config, pattern=_READS_ENVIRONMENT)
+    if found is not None:
+        raise ConfigError(f"{found[0]}: {found[1]} reads the environment, and a run writes its config into its "
+                          f"folder (config.yaml, command.txt, last.pt); give the value itself (wandb takes its "
+                          f"key from WANDB_API_KEY)")
+
+
+def _resolver_call(node: Any, path: str = "", pattern: re.Pattern = _RESOLVER) -> tuple[str, str] | None:
+    """(dotted key, the value) of the first string value of a config that calls a resolver (one that
+    ``pattern`` matches), or None."""
     if isinstance(node, Mapping):
         for key, value in node.items():
-            found = _resolver_call(value, f"{path}{key}." if isinstance(value, (Mapping, list)) else f"{path}{key}")
+            found = _resolver_call(value, f"{path}{key}." if isinstance(value, (Mapping, list)) else f"{path}{key}", pattern)
             if found:
                 return found
     elif isinstance(node, list):
         for i, value in enumerate(node):
-            found = _resolver_call(value, f"{path}{i}")
+            found = _resolver_call(value, f"{path}{i}", pattern)
             if found:
                 return found
-    elif isinstance(node, str) and _RESOLVER.search(node):
+    elif isinstance(node, str) and pattern.search(node):
         return path.rstrip("."), node
     return None
 

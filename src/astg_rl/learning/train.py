@@ -37,7 +37,8 @@ from astg_rl.learning.logger import RunLogger
 from astg_rl.learning.preemption import SignalWatch, stopping_on_signals
 from astg_rl.learning.replay_log import RoundLog, rebuild_buffer
 from astg_rl.learning.run_folder import (
-    hold_run_folder, load_best_weights, prepare_run, read_summary, record_provenance, save_if_better, start_run,
+    check_no_environment_reads, hold_run_folder, load_best_weights, prepare_run, read_summary,
+    record_provenance, save_if_better, start_run,
 )
 from astg_rl.learning.run_state import RunState
 from astg_rl.run_files import LAST, SUMMARY, TEST_PREFIX, VAL_PREFIX
@@ -296,6 +297,8 @@ def train(config: DictConfig | dict, run_dir: Path, overrides: list[str] | None 
     SIGUSR1 or SIGUSR2 stop it with its state saved (:mod:`astg_rl.learning.preemption`)."""
     raw = OmegaConf.to_container(config, resolve=True) if isinstance(config, DictConfig) else dict(config)
     if not raw.get("resume"):  # a config that cannot run is refused before its folder is touched
+        if isinstance(config, DictConfig):
+            check_no_environment_reads(OmegaConf.to_container(config, resolve=False))
         train_config(raw)
     with hold_run_folder(Path(run_dir)), stopping_on_signals() as watch:
         return _train_held(config, Path(run_dir), overrides, watch)
