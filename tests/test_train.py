@@ -475,7 +475,8 @@ def test_a_run_records_the_code_it_started_and_resumed_on(tmp_path):
 @pytest.mark.slow
 def test_plugins_make_components_registered_in_python_nameable_from_the_cli(tmp_path):
     """plugins=[module] imports a user module from the current folder before the config is checked, so
-    the graph layer it registers can be named; a module that fails to import is one line naming it."""
+    the graph layer it registers can be named; a module that fails to import is one line naming it. A
+    resume or an evaluation imports it only when the user names it again (issue #44 item 1)."""
     (tmp_path / "my_layers.py").write_text(
         "from astg_rl.models import register_graph_layer\n"
         "from astg_rl.models.layers import RelationGCNLayer\n"
@@ -491,13 +492,21 @@ def test_plugins_make_components_registered_in_python_nameable_from_the_cli(tmp_
     out = subprocess.run(args, env=ENV, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "plugins:\n- my_layers" in (run_dir / "config.yaml").read_text()
-    resumed = subprocess.run([*TRAIN, f"resume={run_dir}"], env=ENV, cwd=tmp_path, capture_output=True, text=True,
+    # a run folder or a checkpoint never makes the program import code: the user names the plugin again
+    refused = subprocess.run([*TRAIN, f"resume={run_dir}"], env=ENV, cwd=tmp_path, capture_output=True, text=True,
                              timeout=300)
+    assert refused.returncode == 2 and refused.stderr.count("\n") == 1, refused.stderr[-2000:]
+    assert "names plugins ['my_layers']" in refused.stderr and "plugins=[my_layers]" in refused.stderr
+    resumed = subprocess.run([*TRAIN, f"resume={run_dir}", "plugins=[my_layers]"], env=ENV, cwd=tmp_path,
+                             capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
-    evaluated = subprocess.run([sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())",
-                                str(run_dir), "--no-baselines", "--scenarios", "5", "--episodes", "2", "--workers", "2",
-                                "--out", str(tmp_path / "eval"), "--no-progress"], env=ENV, cwd=tmp_path,
-                               capture_output=True, text=True, timeout=300)  # astg-eval imports it too, in its workers
+    evaluate = [sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())", str(run_dir),
+                "--no-baselines", "--scenarios", "5", "--episodes", "2", "--workers", "2", "--out", str(tmp_path / "eval"),
+                "--no-progress"]
+    refused = subprocess.run(evaluate, env=ENV, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert refused.returncode == 2 and "astg-eval --plugins my_layers" in refused.stderr, refused.stderr[-2000:]
+    evaluated = subprocess.run([*evaluate, "--plugins", "my_layers"], env=ENV, cwd=tmp_path, capture_output=True,
+                               text=True, timeout=300)  # named by the user, imported in the workers too
     assert evaluated.returncode == 0, evaluated.stderr[-2000:]
     (tmp_path / "broken.py").write_text("raise RuntimeError('boom')\n")
     bad = subprocess.run([*TRAIN, "experiment=smoke", "plugins=[broken]", f"run_dir={tmp_path / 'b'}"], env=ENV,

@@ -463,10 +463,15 @@ def compose_group(group: str, name: str) -> dict[str, Any]:
         return composed()
 
 
+NAMED_PLUGINS: set[str] = set()  # the plugins the user named in this process: the only ones a file may rely on
+
+
 def import_plugins(modules: tuple[str, ...]) -> None:
     """Imports each module of ``plugins`` (a dotted name, found on sys.path or in the current folder),
     so that the models, graph layers, algorithms and scenarios it registers can be named in a config;
-    ConfigError naming the module when it cannot be imported."""
+    ConfigError naming the module when it cannot be imported. Only for modules the user named (on a
+    command line, in a config they passed): a checkpoint or a run folder never imports code
+    (:func:`check_plugins_named`)."""
     for name in modules:
         if not name or not all(part.isidentifier() for part in name.split(".")):
             raise ConfigError(f"plugins: {name!r} is not a module name (e.g. my_layers or mypkg.layers)")
@@ -476,3 +481,14 @@ def import_plugins(modules: tuple[str, ...]) -> None:
             importlib.import_module(name)
         except Exception as err:  # noqa: BLE001 - any failure of a user module is one line naming it
             raise ConfigError(f"plugins: cannot import {name!r} ({type(err).__name__}: {first_line(err)})") from None
+        NAMED_PLUGINS.add(name)
+
+
+def check_plugins_named(modules: tuple[str, ...] | list[str], what: str, how: str) -> None:
+    """ConfigError unless every plugin a file names (``what``: "checkpoint '...'", say) was named by the
+    user (:func:`import_plugins`): a shared checkpoint or run folder must not make this program import
+    code. ``how``: how the user names them (e.g. "astg-eval --plugins m")."""
+    missing = [name for name in modules if name not in NAMED_PLUGINS]
+    if missing:
+        raise ConfigError(f"{what} names plugins {missing} (code it needs); a file never makes this program import "
+                          f"code: import them yourself ({how.format(' '.join(missing))})")

@@ -26,7 +26,9 @@ import torch
 import yaml
 
 from astg_rl.cli import one_line_errors
-from astg_rl.config import ConfigError, check_device, check_installed, check_non_negative, check_ray_address
+from astg_rl.config import (
+    ConfigError, check_device, check_installed, check_non_negative, check_ray_address, import_plugins,
+)
 from astg_rl.envs.config import load_env_config
 from astg_rl.envs.render import render_gif, render_png
 from astg_rl.eval.job_cache import JobCache
@@ -57,6 +59,9 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="astg-eval", description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="*", help="run folders or checkpoint files of trained models")
+    parser.add_argument("--plugins", nargs="+", default=[], metavar="MODULE",
+                        help="modules to import first (the models, layers, scenarios or rewards a checkpoint's "
+                             "config names): a checkpoint never makes astg-eval import code itself")
     parser.add_argument("--baselines", nargs="+", default=None, metavar="NAME",
                         help=f"the untrained baselines to include ({', '.join(sorted(BASELINES))}; default orca "
                              f"straight)")
@@ -139,6 +144,7 @@ def _main(args: argparse.Namespace) -> int:
     scenarios = select_scenarios(args.scenarios)
     base = load_env_config(args.env, parse_overrides(args.set))
     check_device("--device", args.device)
+    import_plugins(tuple(args.plugins))  # the user's; a checkpoint naming others is refused in one line
     methods = [trained_method(run, device=args.device, query_env=args.query_env) for run in args.runs]
     if args.no_baselines and args.baselines is not None:
         raise ConfigError("--no-baselines: drop it or --baselines, not both")

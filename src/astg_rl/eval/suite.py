@@ -23,7 +23,9 @@ from tqdm import tqdm
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from astg_rl.config import CONFIG_DIR, ConfigError, merge, read_yaml, register_schema, typed
+from astg_rl.config import (
+    CONFIG_DIR, NAMED_PLUGINS, ConfigError, import_plugins, merge, read_yaml, register_schema, typed,
+)
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.registry import SCENARIOS
@@ -118,11 +120,14 @@ def baseline_method(name: str, safety_space: float = 0.0) -> Method:
                   "baseline", ("baseline", name, safety_space), f"{name}, safety space {safety_space}")
 
 
-def trained_method(path: str, name: str | None = None, device: str = "cpu", query_env: bool | None = None) -> Method:
+def trained_method(path: str, name: str | None = None, device: str = "cpu", query_env: bool | None = None,
+                   plugins: tuple[str, ...] = ()) -> Method:
     """A run folder (its best.pt, else last.pt) or a checkpoint file; its value network (and the
     lookahead's scoring) on ``device``. ``query_env`` overrides how its lookahead predicts the humans
     (None: as it was trained, ``algorithm.query_env``); a policy acting otherwise than it was trained is
-    named "<run> (query_env)" or "<run> (constant velocity)"."""
+    named "<run> (query_env)" or "<run> (constant velocity)". ``plugins``: modules to import first, named
+    by the user (a worker gets the ones its parent's user named)."""
+    import_plugins(tuple(plugins))
     p = Path(path)
     policy = load_policy(p)
     trained_query_env = policy.planner.query_env  # runs from before the key: constant velocity
@@ -134,7 +139,8 @@ def trained_method(path: str, name: str | None = None, device: str = "cpu", quer
     def make(env: CrowdNavEnv) -> LookaheadActor:  # the planner estimates the reward it was trained on
         return policy.actor(env, device=device, query_env=acts_query_env)
 
-    spec = ("trained", os.path.abspath(path), label, device, query_env)  # a worker may start in another folder (Ray, SLURM)
+    named = tuple(sorted(set(plugins) | NAMED_PLUGINS))  # what this process's user named: a worker imports the same
+    spec = ("trained", os.path.abspath(path), label, device, query_env, named)  # a worker may start elsewhere (Ray, SLURM)
     digest = file_digest(policy.checkpoint) + ("|query_env" if acts_query_env else "")  # constant velocity: the keys of old jobs
     return Method(label, policy.env, "discrete", make, str(policy.checkpoint), spec, digest, device,
                   gamma=policy.planner.gamma)

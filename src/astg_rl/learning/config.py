@@ -15,7 +15,7 @@ from typing import Any, Mapping
 from omegaconf import OmegaConf
 
 from astg_rl.config import (
-    ConfigError, check_count, check_device, check_installed, check_int_at_least, check_one_of,
+    ConfigError, check_count, check_device, check_plugins_named, check_installed, check_int_at_least, check_one_of,
     check_ray_address, defaults_from_yaml, import_plugins, is_int, register_schema, typed,
 )
 from astg_rl.envs.config import EnvConfig
@@ -152,8 +152,9 @@ class TrainConfig:
 SECTIONS = ("env", "model", "algorithm")  # typed by their own registries, after the plugins are imported
 
 
-def train_config(data: Mapping[str, Any]) -> TrainConfig:
-    """A validated :class:`TrainConfig` from the resolved config mapping (e.g. ``config.yaml``)."""
+def train_config(data: Mapping[str, Any], named: bool = True) -> TrainConfig:
+    """A validated :class:`TrainConfig` from the resolved config mapping. ``named``: the user's own config
+    (its plugins are imported); else a run folder's config.yaml, whose plugins the user must have named."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"config: expected a mapping of keys, got {type(data).__name__}")
     data = dict(data)
@@ -163,7 +164,10 @@ def train_config(data: Mapping[str, Any]) -> TrainConfig:
     sections = {key: data.pop(key) for key in SECTIONS}
     cfg = typed(TrainConfig, data, prefix="")
     cfg.validate()
-    import_plugins(cfg.plugins)  # before the sections are checked: a plugin may register their names
+    if named:  # before the sections are checked: a plugin may register their names
+        import_plugins(cfg.plugins)
+    else:
+        check_plugins_named(cfg.plugins, "run folder config", "pass plugins=[{}] with resume=")
     if not isinstance(sections["env"], Mapping):
         raise ConfigError("env: expected a mapping of env keys")
     env_seed = sections["env"].get("seed", ENV_DEFAULT_SEED)

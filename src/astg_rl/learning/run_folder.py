@@ -27,7 +27,7 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from astg_rl.checkpoint import load_checkpoint, save_checkpoint
-from astg_rl.config import ConfigError
+from astg_rl.config import ConfigError, import_plugins
 from astg_rl.io import TEMP_PREFIX, WriteError, atomic_write, ensure_writable, first_line
 from astg_rl.learning.config import TrainConfig, defaulted_keys, leaves, train_config
 from astg_rl.learning.run_state import check_resume_state
@@ -127,10 +127,11 @@ def prepare_run(raw: Mapping[str, Any], run_dir: Path,
             raise ConfigError(f"resume: a resumed run takes its config from its folder (all but "
                               f"{', '.join(f'{key}=' for key in RESUME_MAY_SET)}); drop {extra}")
         resolved = read_config(run_dir)
+        import_plugins(tuple(raw.get("plugins") or ()))  # the user's, named with resume=
         for key in RESUME_MAY_SET:  # e.g. continue on another machine's device
-            if any(o.startswith(f"{key}=") for o in overrides):
+            if any(o.startswith(f"{key}=") for o in overrides) and key != "plugins":
                 resolved = {**resolved, key: raw[key]}
-        cfg = train_config(resolved)
+        cfg = train_config(resolved, named=False)
         newer = defaulted_keys(resolved, cfg)
         if newer:  # today's default would change the run silently (e.g. Adam-era runs and il_optimizer)
             raise ConfigError(f"resume: {str(run_dir / CONFIG)!r} has no {', '.join(newer)} (newer than the run); "
@@ -180,7 +181,8 @@ def read_config(run_dir: Path) -> dict[str, Any]:
 
 # keys a sweep job's folder may hold with another value and still be the job's own run
 NOT_THE_RUN = ("run_dir", "resume", "progress", "keep_last")
-RESUME_MAY_SET = ("device", "keep_last")  # overrides a resume takes beside resume= (the rest is the folder's)
+RESUME_MAY_SET = ("device", "keep_last", "plugins")  # overrides a resume takes beside resume= (plugins: the
+# user names the code the folder's run needs; a folder never imports it)
 
 
 def sweep_job_resume(raw: Mapping[str, Any], run_dir: Path) -> str | None:
@@ -194,7 +196,6 @@ def sweep_job_resume(raw: Mapping[str, Any], run_dir: Path) -> str | None:
         return None
     saved = read_config(run_dir)
     theirs, ours = leaves(saved), leaves(raw)
-    train_config(saved)  # the folder's config must be one a run can take
 
     def theirs_at(key: str) -> Any:  # a key newer than the run: the value the run had
         return theirs[key] if key in theirs or key not in KEYS_ADDED else KEYS_ADDED[key]
@@ -205,6 +206,8 @@ def sweep_job_resume(raw: Mapping[str, Any], run_dir: Path) -> str | None:
         shown = ", ".join(differ[:4]) + (f" and {len(differ) - 4} more" if len(differ) > 4 else "")
         raise ConfigError(f"run_dir: {str(run_dir)!r} holds a run of another config ({shown} differ); move it "
                           f"away or sweep into another hydra.sweep.dir")
+    import_plugins(tuple(raw.get("plugins") or ()))  # the job's own (its config is the user's), equal to the folder's
+    train_config(saved, named=False)  # the folder's config must be one a run can take
     return str(run_dir)
 
 

@@ -17,7 +17,7 @@ from typing import Any, Mapping
 import torch
 
 from astg_rl.checkpoint import CheckpointError, load_checkpoint
-from astg_rl.config import ConfigError, import_plugins
+from astg_rl.config import ConfigError, check_plugins_named
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.io import first_line
@@ -71,14 +71,17 @@ def load_policy(path: str | Path) -> TrainedPolicy:
     """The :class:`TrainedPolicy` of a run folder or checkpoint file. What acting needs of its config
     (env, plugins, model, planner) is typed and range-checked, and its weights are loaded into the
     network its config describes, so a bad file fails here in one line (CheckpointError), not in a
-    worker. Loaded with ``weights_only``; a ``plugins`` entry is imported (see the docs on trust)."""
+    worker. Loaded with ``weights_only``; the plugins its config names must have been imported by the user
+    (:func:`astg_rl.config.check_plugins_named`: a checkpoint never makes this program import code)."""
     ckpt = checkpoint_file(path)
     state = load_checkpoint(ckpt)
     if not isinstance(state.get("config"), Mapping) or not isinstance(state.get("model"), Mapping):
         raise CheckpointError(f"checkpoint {str(ckpt)!r}: no 'config' or 'model' entry; not a trained run's checkpoint")
     cfg = state["config"]
     try:  # what acting needs of the config, typed and range-checked
-        import_plugins(tuple(cfg.get("plugins") or ()))  # first: they may register its reward, scenario, layers, model
+        # first: they may register its reward, scenario, layers, model; the user must have imported them
+        check_plugins_named(tuple(cfg.get("plugins") or ()), f"checkpoint {str(ckpt)!r}",
+                            "astg-eval --plugins {}, or import them before load_policy")
         env = EnvConfig.from_dict(cfg.get("env"))
         model, alg = cfg.get("model"), cfg.get("algorithm")
         model_config(model)
