@@ -719,3 +719,16 @@ def test_a_fresh_run_refuses_a_value_read_from_the_environment(tmp_path, monkeyp
         train(compose_cfg("logger.project=${oc.env:ASTG_TEST_TOKEN}", f"run_dir={run_dir}"), run_dir)
     assert "s3cret" not in str(err.value) and not run_dir.exists()
 
+
+
+@pytest.mark.parametrize("override,message", [
+    ("hydra/launcher=slurm", "astg-train: hydra/launcher: the SlurmLauncher runs the jobs of a sweep, and this is a single run"),
+    ("+hydra.launcher.timeout_min=60", "astg-train: hydra.launcher.timeout_min: the basic launcher (this machine, one job after"),
+])
+def test_a_launcher_choice_that_would_be_ignored_is_refused(override, message, tmp_path):
+    """Issue #44 item 6: without -m Hydra runs the one job here whatever the launcher, and the basic
+    launcher drops keys added to it: both are refused in one line, before any folder is made."""
+    out = subprocess.run([*TRAIN, "experiment=smoke", f"run_dir={tmp_path / 'run'}", override], env=ENV,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and out.stderr.strip().startswith(message) and out.stderr.count("\n") == 1, out.stderr
+    assert not (tmp_path / "run").exists()

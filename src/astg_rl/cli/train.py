@@ -44,6 +44,10 @@ def _hydra_main(cfg: DictConfig) -> None:
 
     hc = HydraConfig.get()
     overrides = list(hc.overrides.task)
+    ignored = ignored_launcher_keys(hc.launcher, hc.mode == RunMode.MULTIRUN)
+    if ignored:
+        print(f"astg-train: {ignored}", file=sys.stderr)
+        sys.exit(2)
     if hc.mode == RunMode.MULTIRUN:  # each job in the folder Hydra made for it; one failed job ends no other
         run_dir = Path(hc.runtime.output_dir)
         prog = f"astg-train: job {hc.job.num} ({' '.join(overrides)})"
@@ -70,6 +74,24 @@ def _hydra_main(cfg: DictConfig) -> None:
     code, _ = _train(cfg, Path(cfg.run_dir), overrides, "astg-train")  # the trainer makes its folder itself
     if code:
         sys.exit(code)  # SystemExit passes through Hydra
+
+
+BASIC_LAUNCHER = "hydra._internal.core_plugins.basic_launcher.BasicLauncher"
+
+
+def ignored_launcher_keys(launcher, multirun: bool) -> str | None:
+    """Why the launcher the user chose would be silently ignored, or None: a launcher other than the basic
+    one without ``-m`` (a single run runs here), or keys added to the basic launcher, which takes none."""
+    target = launcher.get("_target_", BASIC_LAUNCHER)
+    if not multirun and target != BASIC_LAUNCHER:
+        name = target.rsplit(".", 1)[-1]
+        return (f"hydra/launcher: the {name} runs the jobs of a sweep, and this is a single run, which would run "
+                f"here; add -m (a sweep of one job is fine) or drop the launcher")
+    extra = sorted(key for key in launcher if key != "_target_")
+    if target == BASIC_LAUNCHER and extra:
+        return (f"hydra.launcher.{extra[0]}: the basic launcher (this machine, one job after another) takes no "
+                f"keys; {', '.join(extra)} would be ignored (hydra/launcher=slurm takes partition, timeout_min, ...)")
+    return None
 
 
 EXIT_INTERRUPTED = 130  # the shell's code for a run ended by Ctrl-C (SIGINT)
