@@ -732,3 +732,15 @@ def test_a_launcher_choice_that_would_be_ignored_is_refused(override, message, t
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and out.stderr.strip().startswith(message) and out.stderr.count("\n") == 1, out.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_a_foreign_pickle_is_refused_in_one_line_without_torchs_warnings(tmp_path):
+    import pickle
+
+    path = tmp_path / "foreign.pt"
+    pickle.dump({"format": 3, "x": 1}, path.open("wb"))  # protocol 4: torch.load warns about it
+    out = subprocess.run([sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())",
+                          str(path), "--scenarios", "5", "--episodes", "1", "--out", str(tmp_path / "e")],
+                         env=ENV, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    assert out.stderr.startswith(f"astg-eval: checkpoint {str(path)!r} holds objects other than tensors")

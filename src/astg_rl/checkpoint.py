@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import pickle
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -81,7 +82,9 @@ def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -
     if not path.is_file():
         raise CheckpointError(f"checkpoint {str(path)!r}: no such file")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)  # plain containers only: no code runs
+        with warnings.catch_warnings():  # torch's warnings about a foreign file (its pickle protocol, ...) would
+            warnings.simplefilter("ignore")  # come before our one line; what matters is whether it loads
+            state = torch.load(path, map_location="cpu", weights_only=True)  # plain containers only: no code runs
     except pickle.UnpicklingError as err:
         if "weights only" in str(err).lower():
             raise CheckpointError(f"checkpoint {str(path)!r} holds objects other than tensors and plain containers; "
