@@ -62,8 +62,8 @@ def assert_same_tensors(a, b, where=""):
         assert len(a) == len(b), where
         for i, (x, y) in enumerate(zip(a, b)):
             assert_same_tensors(x, y, f"{where}[{i}]")
-    elif where.endswith(("collect_s", "update_s", "csv_bytes", "wall_s")):
-        pass  # timings (and the CSV's byte size, which holds the wall times) differ
+    elif where.endswith(("collect_s", "update_s", "csv_bytes", "csv_sha256", "wall_s")):
+        pass  # timings (and the CSV's size and digest, which hold the wall times) differ
     else:
         assert a == b, where
 

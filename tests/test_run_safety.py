@@ -744,3 +744,23 @@ def test_a_foreign_pickle_is_refused_in_one_line_without_torchs_warnings(tmp_pat
                          env=ENV, capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
     assert out.stderr.startswith(f"astg-eval: checkpoint {str(path)!r} holds objects other than tensors")
+
+
+@pytest.mark.parametrize("damage", ["missing", "replaced"])
+def test_a_resume_refuses_a_log_csv_the_checkpoint_was_not_written_with(damage, tmp_path):
+    """Issue #44 item 3: a deleted log.csv was restarted (the training rows gone) and one replaced by
+    bytes of the same length or longer was taken; the checkpoint now holds the log's length and sha256,
+    and a resume checks the file against both before it writes anything."""
+    run_dir = tmp_path / "run"
+    train(compose_cfg("model=rgl", "algorithm.rl_episodes=4", "keep_last=true", "eval.episodes=0",
+                      f"run_dir={run_dir}"), run_dir)
+    (run_dir / "summary.json").unlink()  # as if stopped after its last checkpoint
+    log = run_dir / "log.csv"
+    if damage == "missing":
+        log.unlink()
+    else:
+        log.write_bytes(b"x" * (log.stat().st_size + 10))
+    before = snapshot(run_dir)
+    with pytest.raises(CheckpointError, match="log.csv' is (missing|not the log the checkpoint was written with)") as err:
+        train(compose_cfg(f"resume={run_dir}"), run_dir)
+    assert "\n" not in str(err.value) and snapshot(run_dir) == before

@@ -10,6 +10,7 @@ reattaches to the same wandb run id. wandb is offline unless ``logger.mode=onlin
 from __future__ import annotations
 
 import csv
+import hashlib
 import math
 import time
 from pathlib import Path
@@ -37,10 +38,17 @@ class RunLogger:
             self.wandb_id = self._wandb.id
         cut = 0 if resume_state is None else int(resume_state["csv_bytes"])
         try:
+            if cut and not self.path.exists():  # the rows the checkpoint covers would be lost
+                raise CheckpointError(f"{str(self.path)!r} is missing, and the checkpoint covers {cut} bytes of it; "
+                                      f"put back the log.csv committed with last.pt")
             if self.path.exists():  # a fresh run starts the file anew; a resumed one cuts it to its checkpoint
                 if self.path.stat().st_size < cut:
                     raise CheckpointError(f"{str(self.path)!r} is older than the checkpoint (it ends before the "
                                           f"{cut} bytes logged by then); commit log.csv with last.pt")
+                digest = None if resume_state is None else resume_state.get("csv_sha256")  # checkpoints since #44
+                if digest is not None and _head_digest(self.path, cut) != digest:
+                    raise CheckpointError(f"{str(self.path)!r} is not the log the checkpoint was written with (its "
+                                          f"first {cut} bytes differ); put back the log.csv committed with last.pt")
                 with open(self.path, "r+b") as f:
                     f.truncate(cut)
             new = not self.path.exists() or self.path.stat().st_size == 0
@@ -70,8 +78,12 @@ class RunLogger:
             self._wandb.log(dict(metrics), step=step)
 
     def state(self) -> dict[str, Any]:
+        """What a resume needs of the log: its length and the sha256 of its content so far (a resume
+        checks the file against both), the wandb run, the wall time."""
         self._file.flush()
-        return {"csv_bytes": self.path.stat().st_size, "wandb_id": self.wandb_id, "wall_s": self.wall_s()}
+        size = self.path.stat().st_size
+        return {"csv_bytes": size, "csv_sha256": _head_digest(self.path, size), "wandb_id": self.wandb_id,
+                "wall_s": self.wall_s()}
 
     def close(self) -> None:
         self._file.close()
@@ -88,3 +100,17 @@ def _start_wandb(logger, run_dir: Path, run_id: str | None, config: Mapping[str,
                           id=run_id, resume="allow", config=dict(config))
     except Exception as err:  # wandb raises its own types (no network, bad settings)
         raise ConfigError(f"logger: wandb could not start ({first_line(err, 160)})") from None
+
+
+def _head_digest(path: Path, size: int) -> str:
+    """sha256 of the first ``size`` bytes of a file."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        left = size
+        while left > 0:
+            chunk = f.read(min(left, 1 << 20))
+            if not chunk:
+                break
+            digest.update(chunk)
+            left -= len(chunk)
+    return digest.hexdigest()
