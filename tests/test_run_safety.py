@@ -764,3 +764,31 @@ def test_a_resume_refuses_a_log_csv_the_checkpoint_was_not_written_with(damage, 
     with pytest.raises(CheckpointError, match="log.csv' is (missing|not the log the checkpoint was written with)") as err:
         train(compose_cfg(f"resume={run_dir}"), run_dir)
     assert "\n" not in str(err.value) and snapshot(run_dir) == before
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_ctrl_c_stops_astg_eval_and_its_workers_in_one_line(workers, tmp_path):
+    """Issue #44 item 9: Ctrl-C (SIGINT to the terminal's whole process group) printed tracebacks and the
+    workers went on with the queued jobs. Now the workers ignore it, the parent stops them, and it says in
+    one line where the finished jobs are, with the shell's code 130."""
+    import signal
+    import time
+
+    out = tmp_path / "eval"
+    proc = subprocess.Popen([sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())",
+                             "--scenarios", "5", "10", "15", "--episodes", "2000", "--workers", workers,
+                             "--no-progress", "--out", str(out)], env=ENV, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    time.sleep(12)  # the workers are busy with their first jobs
+    os.killpg(proc.pid, signal.SIGINT)
+    start = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - start < 15 and proc.returncode == 130, err
+    assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("astg-eval: interrupted; the finished")
+    for _ in range(50):  # no worker outlives it (multiprocessing's resource tracker ends once its pipe closes)
+        left = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True).stdout.split()
+        if not left:
+            break
+        time.sleep(0.1)
+    assert left == [], subprocess.run(["ps", "-o", "pid,cmd", "-g", str(proc.pid)], capture_output=True, text=True).stdout

@@ -26,6 +26,8 @@ import torch
 import yaml
 
 from astg_rl.cli import one_line_errors
+
+EXIT_INTERRUPTED = 130  # the shell's code for a command ended by Ctrl-C
 from astg_rl.config import (
     ConfigError, check_device, check_installed, check_non_negative, check_ray_address, import_plugins,
 )
@@ -110,7 +112,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
-    return _main(build_parser().parse_args(argv))
+    args = build_parser().parse_args(argv)
+    try:
+        return _main(args)
+    except KeyboardInterrupt:  # the workers are stopped; what finished is in the job cache
+        out = args.out or "the --out folder"
+        print(f"astg-eval: interrupted; the finished (method, scenario) jobs are kept in {out}/jobs: run the same "
+              f"command with --resume to continue", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 @one_line_errors("astg-eval")

@@ -264,9 +264,32 @@ class JobBackend:
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
 
-            with ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                     initializer=_init_worker, initargs=(os.getpid(),)) as pool:
-                yield pool.submit
+            pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                       initializer=_init_worker, initargs=(os.getpid(),))
+
+            def submit(fn, args):  # the workers start in here: they inherit Ctrl-C ignored from their first line
+                import signal
+                import threading
+
+                if threading.current_thread() is not threading.main_thread():
+                    return pool.submit(fn, args)
+                previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+                try:
+                    return pool.submit(fn, args)
+                finally:
+                    signal.signal(signal.SIGINT, previous)
+
+            try:
+                yield submit
+            except BaseException:  # Ctrl-C or a failure: no queued job starts, the running ones end now
+                workers = list(getattr(pool, "_processes", {}).values())
+                pool.shutdown(wait=False, cancel_futures=True)
+                for worker in workers:
+                    worker.terminate()
+                for worker in workers:
+                    worker.join(timeout=5)
+                raise
+            pool.shutdown(wait=True)
         elif self.kind == "ray":
             import ray
 
@@ -292,12 +315,15 @@ class JobBackend:
 
 
 def _init_worker(parent: int) -> None:
-    """A worker of the suite: one thread, and it dies with its parent (a kill -9 of ``astg-eval`` would
-    otherwise leave its workers blocked forever). Linux: the kernel sends SIGKILL when the parent ends."""
+    """A worker of the suite: one thread, deaf to Ctrl-C (its parent stops it), and it dies with its
+    parent (a kill -9 of ``astg-eval`` would otherwise leave its workers blocked forever). Linux: the
+    kernel sends SIGKILL when the parent ends."""
+    import signal
+
     torch.set_num_threads(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent alone decides
     if sys.platform.startswith("linux"):
         import ctypes
-        import signal
 
         PR_SET_PDEATHSIG = 1
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
