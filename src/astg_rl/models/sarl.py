@@ -56,11 +56,12 @@ class OccupancyMaps(TensorDictModuleBase):
         others = mask.unsqueeze(-2) & mask.unsqueeze(-1) & ~torch.eye(n, dtype=torch.bool, device=mask.device)
         inside = others & (ix >= 0) & (ix < self.cells) & (iy >= 0) & (iy < self.cells)
         cell = (iy * self.cells + ix).clamp(0, self.cells ** 2 - 1).long()
-        member = nn.functional.one_hot(cell, self.cells ** 2).to(humans.dtype) * inside.unsqueeze(-1)  # [.., N, N, C]
-        count = member.sum(-2)  # [..., N, cells²] humans per cell of each centre's grid
-        if self.channels == 1:
-            td.set(OCCUPANCY, (count > 0).to(humans.dtype))
+        if self.channels == 1:  # whole-number counts, scattered: exact in any order, and no [..., N, N, cells²]
+            count = humans.new_zeros((*cell.shape[:-1], self.cells ** 2)).scatter_add_(-1, cell, inside.to(humans.dtype))
+            td.set(OCCUPANCY, (count > 0).to(humans.dtype))  # one-hot of pairs (it grew as N² × cells² in memory)
             return td
+        member = nn.functional.one_hot(cell, self.cells ** 2).to(humans.dtype) * inside.unsqueeze(-1)  # [.., N, N, C]
+        count = member.sum(-2)  # [..., N, cells²] humans per cell of each centre's grid (the means' own rounding)
         vx = cos * humans[..., None, :, 2] + sin * humans[..., None, :, 3]  # the others' velocity, grid frame
         vy = -sin * humans[..., None, :, 2] + cos * humans[..., None, :, 3]
         mean = [(member * v.unsqueeze(-1)).sum(-2) / count.clamp_min(1.0) for v in (vx, vy)]
