@@ -8,6 +8,12 @@ os.environ.setdefault("WANDB_MODE", "disabled")
 _SHARED_ETH_UCY = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "eth_ucy")
 if "ASTG_RL_ETH_UCY" not in os.environ and os.path.isdir(_SHARED_ETH_UCY):
     os.environ["ASTG_RL_ETH_UCY"] = os.path.abspath(_SHARED_ETH_UCY)
+if "ASTG_RL_ETH_UCY" not in os.environ:  # no recordings here: a small stand-in, so that recorded configs check
+    import tempfile
+
+    from tests.helpers import write_eth_ucy_stand_in
+
+    os.environ["ASTG_RL_ETH_UCY"] = write_eth_ucy_stand_in(tempfile.mkdtemp(prefix="astg-eth-ucy-"))
 torch.set_num_threads(1)
 
 

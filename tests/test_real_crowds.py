@@ -16,7 +16,8 @@ from astg_rl.envs.registry import SCENARIOS
 from astg_rl.envs.scenarios import PlacementError, sample_world
 
 REAL = os.environ.get("ASTG_RL_ETH_UCY")
-needs_real = pytest.mark.skipif(not (REAL and Path(REAL, "crowds_zara01.txt").is_file()),
+_ZARA1 = Path(REAL or ".", "crowds_zara01.txt")
+needs_real = pytest.mark.skipif(not (_ZARA1.is_file() and _ZARA1.stat().st_size > 100_000),  # not the stand-in
                                 reason="the ETH/UCY recordings are not here (set ASTG_RL_ETH_UCY)")
 REPLAY = {"human": {"policy": "replay"}}
 

@@ -34,6 +34,7 @@ import torch
 
 from astg_rl.bench.env import steps_per_second, world_config
 from astg_rl.cli import one_line_errors
+from astg_rl.config import COUNT_LIMIT
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.dynamics import lookahead
 from astg_rl.learning.algorithms import algorithm_config, make_loss
@@ -131,7 +132,7 @@ def _learner_step_ms(name: str, model, batch, repeats: int, cached: bool = False
     """One update of the trainer's own Learner (the real loss, fused Adam, schedule) on ``batch``, ms;
     ``cached``: the batch carries the target's output at s' as the trainer's buffer does."""
     alg = algorithm_config({"name": "double_dqn" if name == "sgdqn" else "deep_v", "updates_per_episode": 1,
-                            "target_update_episodes": 10**9})
+                            "target_update_episodes": COUNT_LIMIT})  # never, within a bench
     loss = make_loss(alg, model, 0.97)
     learner = Learner(alg, loss, CrowdNavEnv(batch_size=1))
     if cached:
