@@ -196,8 +196,7 @@ def test_a_killed_evaluation_resumes_from_its_finished_jobs(tmp_path, monkeypatc
         return real(method, base, scenario, *rest, **kw)
 
     monkeypatch.setattr(suite, "_evaluate_one", dies_on_the_third_job)
-    with pytest.raises(KeyboardInterrupt):
-        eval_main([*args, "--out", str(tmp_path / "broken")])
+    assert eval_main([*args, "--out", str(tmp_path / "broken")]) == 130  # interrupted, in one line
     assert len(list((tmp_path / "broken" / "jobs").rglob("*.json"))) == 2
     calls.clear()
     monkeypatch.setattr(suite, "_evaluate_one", lambda *a, **kw: (calls.append(a[2].label), real(*a, **kw))[1])
