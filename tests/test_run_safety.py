@@ -780,19 +780,47 @@ def test_ctrl_c_stops_astg_eval_and_its_workers_in_one_line(workers, tmp_path):
                              "--scenarios", "5", "10", "15", "--episodes", "2000", "--workers", workers,
                              "--no-progress", "--out", str(out)], env=ENV, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
-    for _ in range(600):  # until the workers are busy with their first jobs (slow to start on a loaded machine)
-        if len(subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True).stdout.split()) > 2:
+    for _ in range(3000):  # until the first job is stored: the evaluation is under way, two jobs are left
+        if list(out.glob("jobs/*/*.json")) or proc.poll() is not None:
             break
         time.sleep(0.1)
-    time.sleep(5)
+    assert proc.poll() is None, proc.communicate()[1]
     os.killpg(proc.pid, signal.SIGINT)
     start = time.monotonic()
     _, err = proc.communicate(timeout=120)
     assert time.monotonic() - start < 60 and proc.returncode == 130, err
     assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("astg-eval: interrupted; the finished")
+    assert 1 <= len(list(out.glob("jobs/*/*.json"))) < 3  # what finished is kept, and it did stop early
     for _ in range(50):  # no worker outlives it (multiprocessing's resource tracker ends once its pipe closes)
         left = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True).stdout.split()
         if not left:
             break
         time.sleep(0.1)
     assert left == [], subprocess.run(["ps", "-o", "pid,cmd", "-g", str(proc.pid)], capture_output=True, text=True).stdout
+
+
+@pytest.mark.slow
+def test_a_killed_worker_ends_astg_eval_in_one_line_and_keeps_the_finished_jobs(tmp_path):
+    """A worker killed from outside (the kernel's out-of-memory killer, a kill -9) broke the pool, and every
+    queued job printed its own traceback of BrokenProcessPool; now one line says what happened, where the
+    finished jobs are and how to continue, and the other worker is stopped."""
+    import signal
+    import time
+
+    out = tmp_path / "eval"
+    proc = subprocess.Popen([sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())",
+                             "--scenarios", "5", "10", "15", "--episodes", "2000", "--workers", "2",
+                             "--no-progress", "--out", str(out)], env=ENV, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    for _ in range(3000):
+        if list(out.glob("jobs/*/*.json")) or proc.poll() is not None:
+            break
+        time.sleep(0.1)
+    assert proc.poll() is None, proc.communicate()[1]
+    children = subprocess.run(["pgrep", "-P", str(proc.pid), "-f", "multiprocessing.spawn"], capture_output=True,
+                              text=True).stdout.split()
+    os.kill(int(children[0]), signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1 and err.count("\n") == 1, err
+    assert err.startswith("astg-eval: a worker process died") and f"{out}/jobs" in err
+    assert list(out.glob("jobs/*/*.json"))

@@ -20,6 +20,7 @@ import csv
 import os
 import sys
 import time
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import torch
@@ -120,6 +121,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"astg-eval: interrupted; the finished (method, scenario) jobs are kept in {out}/jobs: run the same "
               f"command with --resume to continue", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenProcessPool:  # a worker was killed (out of memory, a signal): no traceback per queued job
+        out = args.out or "the --out folder"
+        print(f"astg-eval: a worker process died (killed, or out of memory); the finished (method, scenario) "
+              f"jobs are kept in {out}/jobs: run the same command with --resume to continue", file=sys.stderr)
+        return 1
 
 
 @one_line_errors("astg-eval")

@@ -319,9 +319,11 @@ def _init_worker(parent: int) -> None:
     parent (a kill -9 of ``astg-eval`` would otherwise leave its workers blocked forever). Linux: the
     kernel sends SIGKILL when the parent ends."""
     import signal
+    import threading
 
     torch.set_num_threads(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent alone decides
+    tqdm.set_lock(threading.RLock())  # not tqdm's default process lock: a stopped worker would leak its semaphore
     if sys.platform.startswith("linux"):
         import ctypes
 
