@@ -11,6 +11,7 @@
 # The recordings: $ASTG_RL_ETH_UCY, else ../shared/data/eth_ucy beside the repository.
 set -uo pipefail
 cd "$(dirname "$0")/.."
+source launch/stoppable.sh
 if [ -z "${ASTG_RL_ETH_UCY:-}" ] && [ -d ../shared/data/eth_ucy ]; then
   export ASTG_RL_ETH_UCY="$(cd ../shared/data/eth_ucy && pwd)"
 fi
@@ -21,7 +22,7 @@ common=(experiment=fast env=eth_ucy_loo env.recording.max_people=20 seed=0 progr
         hydra.sweep.dir=checkpoints/real 'hydra.sweep.subdir=${model.name}-loo-${env.recording.held_out}-s${seed}'
         hydra/launcher=two_at_a_time)
 code=0
-.venv/bin/astg-train "${dry[@]}" -m model=astg env.recording.held_out=univ,zara1,eth,hotel,zara2 "${common[@]}" "$@" \
+stoppable .venv/bin/astg-train "${dry[@]}" -m model=astg env.recording.held_out=univ,zara1,eth,hotel,zara2 "${common[@]}" "$@" \
   || code=$?
-.venv/bin/astg-train "${dry[@]}" -m model=sarl env.recording.held_out=zara1 "${common[@]}" "$@" || code=$?
+stoppable .venv/bin/astg-train "${dry[@]}" -m model=sarl env.recording.held_out=zara1 "${common[@]}" "$@" || code=$?
 exit "$code"

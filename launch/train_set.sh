@@ -15,6 +15,7 @@
 #     do (astg-train --dry-run).
 set -uo pipefail
 cd "$(dirname "$0")/.."
+source launch/stoppable.sh
 schedule=${1:-}
 out=${2:-}
 case "$schedule" in
@@ -32,7 +33,7 @@ echo "training 10 runs on the $schedule schedule into $out/<model>-s<seed>/ as t
 code=0
 # longest first (results/paper/training.md, results/fast/training.md), so that two workers finish the sweep
 # together rather than one idling for hours beside SG-DQN's run
-.venv/bin/astg-train "${dry[@]}" -m model=sgdqn,astg,astg_temporal,sarl,astg_spatial,rgl seed=0 "${common[@]}" "$@" \
+stoppable .venv/bin/astg-train "${dry[@]}" -m model=sgdqn,astg,astg_temporal,sarl,astg_spatial,rgl seed=0 "${common[@]}" "$@" \
   || code=$?
-.venv/bin/astg-train "${dry[@]}" -m seed=1,2 model=astg,sarl "${common[@]}" "$@" || code=$?
+stoppable .venv/bin/astg-train "${dry[@]}" -m seed=1,2 model=astg,sarl "${common[@]}" "$@" || code=$?
 exit "$code"

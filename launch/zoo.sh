@@ -8,12 +8,13 @@
 #   bash launch/zoo.sh [OVERRIDE...]   (DRY_RUN=1: each job says what it would do)
 set -uo pipefail
 cd "$(dirname "$0")/.."
+source launch/stoppable.sh
 dry=()
 [ -z "${DRY_RUN:-}" ] || dry=(--dry-run)
 common=(experiment=fast seed=0 progress=false keep_last=false 'hydra.sweep.subdir=${model.name}-s${seed}')
 code=0
-.venv/bin/astg-train "${dry[@]}" -m model=cadrl,lstm_rl,om_sarl hydra.sweep.dir=checkpoints/zoo "${common[@]}" "$@" \
+stoppable .venv/bin/astg-train "${dry[@]}" -m model=cadrl,lstm_rl,om_sarl hydra.sweep.dir=checkpoints/zoo "${common[@]}" "$@" \
   || code=$?
-.venv/bin/astg-train "${dry[@]}" -m model=astg,sarl env.robot.visible=true hydra.sweep.dir=checkpoints/visible \
+stoppable .venv/bin/astg-train "${dry[@]}" -m model=astg,sarl env.robot.visible=true hydra.sweep.dir=checkpoints/visible \
   "${common[@]}" "$@" || code=$?
 exit "$code"

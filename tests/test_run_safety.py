@@ -24,6 +24,7 @@ pytestmark = pytest.mark.fault_injection  # docs/reliability.md's promises: pyte
 
 TRAIN = [sys.executable, "-c", "from astg_rl.cli.train import main; main()"]
 ENV = {**os.environ, "WANDB_MODE": "disabled"}
+REPO = Path(__file__).resolve().parents[1]
 
 
 def compose_cfg(*overrides):
@@ -767,11 +768,12 @@ def test_a_resume_refuses_a_log_csv_the_checkpoint_was_not_written_with(damage, 
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("workers", ["1", "2"])
-def test_ctrl_c_stops_astg_eval_and_its_workers_in_one_line(workers, tmp_path):
-    """Issue #44 item 9: Ctrl-C (SIGINT to the terminal's whole process group) printed tracebacks and the
-    workers went on with the queued jobs. Now the workers ignore it, the parent stops them, and it says in
-    one line where the finished jobs are, with the shell's code 130."""
+@pytest.mark.parametrize("workers, stop", [("1", "ctrl-c"), ("2", "ctrl-c"), ("2", "sigterm")])
+def test_ctrl_c_stops_astg_eval_and_its_workers_in_one_line(workers, stop, tmp_path):
+    """Issue #44 items 9 and 10: Ctrl-C (SIGINT to the terminal's whole process group) printed tracebacks
+    and the workers went on with the queued jobs; after a SIGTERM to the parent alone its workers lived on
+    for seconds. Now the workers ignore Ctrl-C, the parent stops them on either, and it says in one line
+    where the finished jobs are, with the shell's code (130, 143); no worker outlives it."""
     import signal
     import time
 
@@ -785,11 +787,15 @@ def test_ctrl_c_stops_astg_eval_and_its_workers_in_one_line(workers, tmp_path):
             break
         time.sleep(0.1)
     assert proc.poll() is None, proc.communicate()[1]
-    os.killpg(proc.pid, signal.SIGINT)
+    if stop == "ctrl-c":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        os.kill(proc.pid, signal.SIGTERM)
     start = time.monotonic()
     _, err = proc.communicate(timeout=120)
-    assert time.monotonic() - start < 60 and proc.returncode == 130, err
-    assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("astg-eval: interrupted; the finished")
+    code, said = (130, "interrupted") if stop == "ctrl-c" else (143, "stopped by SIGTERM")
+    assert time.monotonic() - start < 60 and proc.returncode == code, err
+    assert "Traceback" not in err and err.strip().splitlines()[-1].startswith(f"astg-eval: {said}; the finished")
     assert 1 <= len(list(out.glob("jobs/*/*.json"))) < 3  # what finished is kept, and it did stop early
     for _ in range(50):  # no worker outlives it (multiprocessing's resource tracker ends once its pipe closes)
         left = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True).stdout.split()
@@ -824,3 +830,48 @@ def test_a_killed_worker_ends_astg_eval_in_one_line_and_keeps_the_finished_jobs(
     assert proc.returncode == 1 and err.count("\n") == 1, err
     assert err.startswith("astg-eval: a worker process died") and f"{out}/jobs" in err
     assert list(out.glob("jobs/*/*.json"))
+
+
+@pytest.mark.slow
+def test_a_sigterm_to_a_sweep_script_stops_its_jobs_with_their_state_saved_and_starts_no_other(tmp_path):
+    """Issue #44 item 9: `kill <launch script>` left the sweep's joblib workers running their jobs for hours.
+    Now the script hands SIGTERM to astg-train, which hands it to its workers: each running job saves its
+    round (last.pt, its one line in train.out), the queued job never starts, the script's next command does
+    not run, it ends with 143, and no process of it is left."""
+    import signal
+    import time
+
+    sweep = tmp_path / "sweep"
+    script = tmp_path / "sweep.sh"
+    script.write_text(f'source {REPO / "launch" / "stoppable.sh"}\n'
+                      f'stoppable {sys.executable} -c "from astg_rl.cli.train import main; main()" -m seed=0,1,2 '
+                      f'experiment=smoke model=rgl algorithm.rl_episodes=100000 algorithm.val_every_episodes=100000 '
+                      f'checkpoint_every_episodes=100000 hydra/launcher=two_at_a_time hydra.sweep.dir={sweep} '
+                      f'"hydra.sweep.subdir=\\${{seed}}"\n'
+                      f'echo the next command ran\n')
+    proc = subprocess.Popen(["bash", str(script)], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    def in_rl(job: str) -> bool:
+        log = sweep / job / "log.csv"
+        return log.exists() and "train/episodes" in log.read_text()
+
+    for _ in range(3000):  # both running jobs are in their RL loop
+        if (in_rl("0") and in_rl("1")) or proc.poll() is not None:
+            break
+        time.sleep(0.1)
+    assert proc.poll() is None, proc.communicate()
+    os.kill(proc.pid, signal.SIGTERM)  # the script alone, as `kill PID` does
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 143 and "the next command ran" not in out, (out, err)
+    assert "sweep stopped by SIGTERM" in err, err
+    for job in ("0", "1"):
+        assert (sweep / job / "last.pt").exists() and not (sweep / job / "summary.json").exists()
+        assert "stopped by SIGTERM; the last checkpoint is at RL episode" in (sweep / job / "train.out").read_text()
+    assert not (sweep / "2").exists()
+    left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    for _ in range(100):
+        if not left:
+            break
+        time.sleep(0.1)
+        left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    assert left == [], subprocess.run(["ps", "-o", "pid,cmd", "-s", str(proc.pid)], capture_output=True, text=True).stdout

@@ -374,6 +374,8 @@ def test_wandb_offline_logs_what_the_csv_logs(tmp_path, monkeypatch):
     summary = train(compose_cfg("model=rgl", "logger=wandb", "logger.mode=offline", "algorithm.rl_episodes=4",
                                 "eval.episodes=0", f"run_dir={run_dir}"), run_dir)
     assert summary["episodes"] == 4
+    service = subprocess.run(["pgrep", "-P", str(os.getpid()), "-f", "wandb-core"], capture_output=True, text=True)
+    assert service.stdout == "", "wandb's service still runs (and may not have written the run) when train returns"
     logs = list((run_dir / "wandb").glob("offline-run-*/run-*.wandb"))
     assert len(logs) == 1, list((run_dir / "wandb").rglob("*"))
     data = logs[0].read_bytes()  # protobuf records: every logged key and config value is in it verbatim

@@ -18,7 +18,9 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+import signal
 import sys
+import threading
 import time
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -111,21 +113,36 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(BaseException):
+    """SIGTERM reached astg-eval (``kill``, a cluster's stop): it ends as Ctrl-C does, its workers with it."""
+
+
+def _terminate(signum: int, frame) -> None:
+    signal.signal(signum, signal.SIG_IGN)  # one stop; the workers are ended by the pool's clean-up
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     args = build_parser().parse_args(argv)
+    kept = f"the finished (method, scenario) jobs are kept in {args.out or 'the --out folder'}/jobs: run the same " \
+           f"command with --resume to continue"
+    main_thread = threading.current_thread() is threading.main_thread()  # where signals can be taken
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
         return _main(args)
     except KeyboardInterrupt:  # the workers are stopped; what finished is in the job cache
-        out = args.out or "the --out folder"
-        print(f"astg-eval: interrupted; the finished (method, scenario) jobs are kept in {out}/jobs: run the same "
-              f"command with --resume to continue", file=sys.stderr)
+        print(f"astg-eval: interrupted; {kept}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Terminated:
+        print(f"astg-eval: stopped by SIGTERM; {kept}", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except BrokenProcessPool:  # a worker was killed (out of memory, a signal): no traceback per queued job
-        out = args.out or "the --out folder"
-        print(f"astg-eval: a worker process died (killed, or out of memory); the finished (method, scenario) "
-              f"jobs are kept in {out}/jobs: run the same command with --resume to continue", file=sys.stderr)
+        print(f"astg-eval: a worker process died (killed, or out of memory); {kept}", file=sys.stderr)
         return 1
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 @one_line_errors("astg-eval")

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -93,3 +95,102 @@ class SweepReport(Callback):
         record.unlink(missing_ok=True)  # a dry run into a new folder: Hydra's record goes, and the folder if empty
         if record.parent.is_dir() and not any(record.parent.iterdir()):
             record.parent.rmdir()
+
+
+JOB_STOP_WAIT_S = 120.0  # how long a stopped sweep waits for its jobs to save their round
+
+
+def stop_marks(launcher: int) -> Path:
+    """The folder where the workers of the sweep launched by process ``launcher`` mark that their job has
+    saved its state after a SIGTERM (one empty file per worker pid; it exists only while the sweep stops)."""
+    return Path(tempfile.gettempdir()) / f"astg-sweep-{launcher}-stopping"
+
+
+def mark_saved() -> None:
+    """Called by a launcher's worker once its job has saved its state on the signal: its parent, the
+    sweep's launching process, is waiting for it (see :func:`stop_jobs_on_sigterm`)."""
+    marks = stop_marks(os.getppid())
+    if marks.is_dir():
+        (marks / str(os.getpid())).touch()
+
+
+def stop_jobs_on_sigterm() -> None:
+    """For the process that launches a sweep: a SIGTERM sent to it alone (``kill PID``, a script's trap)
+    is handed on to its child processes, the launcher's workers; each running job finishes its RL round,
+    writes ``last.pt``, says so in its train.out and marks itself saved (:func:`mark_saved`), and a
+    worker starts no further job. Once every worker has marked or ended (at most
+    :data:`JOB_STOP_WAIT_S`), the workers are ended and this process ends as SIGTERM would (code 143):
+    a rerun of the sweep resumes every job exactly. (The workers cannot simply exit: joblib's loky kills
+    a dead worker's siblings, mid-round.) Before, the workers ran their jobs on for hours after the sweep
+    was killed. Linux (``/proc``); elsewhere SIGTERM keeps its default."""
+    import signal
+
+    if not Path("/proc/self/stat").exists():
+        return
+
+    def stop(signum: int, frame) -> None:
+        signal.signal(signum, signal.SIG_IGN)  # one stop; a second SIGTERM changes nothing
+        marks = stop_marks(os.getpid())
+        marks.mkdir(exist_ok=True)
+        workers = [pid for pid in _child_processes(os.getpid()) if not _is_resource_tracker(pid)]
+        for pid in _child_processes(os.getpid()):  # the trackers too: they clean up once all have ended
+            _signal(pid, signum)
+        _wait_until_saved(workers, marks, JOB_STOP_WAIT_S)
+        for pid in workers:
+            _signal(pid, signal.SIGKILL)  # idle now: their jobs' state is saved
+        shutil.rmtree(marks, ignore_errors=True)
+        print(f"astg-train: sweep stopped by {signal.Signals(signum).name}; its running jobs saved their state: "
+              f"run the same command to resume them", file=sys.stderr, flush=True)
+        os._exit(128 + signum)  # not sys.exit: the launcher would wait for, or start, jobs
+
+    signal.signal(signal.SIGTERM, stop)
+
+
+def _signal(pid: int, signum: int) -> None:
+    try:
+        os.kill(pid, signum)
+    except ProcessLookupError:
+        pass
+
+
+def _child_processes(parent: int) -> list[int]:
+    """The pids whose parent is ``parent`` (from ``/proc``)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:  # ended meanwhile
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == parent:
+                found.append(int(entry.name))
+    return found
+
+
+def _is_resource_tracker(pid: int) -> bool:
+    """multiprocessing's and loky's resource trackers: they outlive a signal to end after the others."""
+    try:
+        return b"resource_tracker" in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
+
+
+def _wait_until_saved(pids: list[int], marks: Path, timeout: float) -> None:
+    """Until each of ``pids`` has ended (or is a zombie) or marked itself in ``marks``, at most
+    ``timeout`` seconds."""
+    import time
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        waiting = []
+        for pid in pids:
+            try:
+                state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+            except OSError:
+                continue
+            if state not in ("Z", "X") and not (marks / str(pid)).exists():
+                waiting.append(pid)
+        if not waiting:
+            return
+        pids = waiting
+        time.sleep(0.2)

@@ -27,7 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from astg_rl.cli import EXIT_BAD_INPUT, KNOWN_ERRORS, one_line
-from astg_rl.cli.sweep import DRY_RUN, dry_run, last_report, record_failure
+from astg_rl.cli.sweep import DRY_RUN, dry_run, last_report, mark_saved, record_failure, stop_jobs_on_sigterm
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.algorithms import starts_with_imitation
 from astg_rl.learning.preemption import Preempted, hand_on
@@ -95,6 +95,8 @@ def ignored_launcher_keys(launcher, multirun: bool) -> str | None:
 
 
 EXIT_INTERRUPTED = 130  # the shell's code for a run ended by Ctrl-C (SIGINT)
+_LAUNCHING_PID = [0]  # the process that ran main(); a job elsewhere runs in a launcher's worker
+_STOPPED_BY = [0]  # in a launcher's worker: the signal that stopped its sweep's job
 
 
 def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str,
@@ -103,6 +105,8 @@ def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str,
     one-line error it printed on stderr). A sweep job (``job_log``: its train.out) continues its folder
     if that holds the job's own run (a requeued job, a sweep run again; ``sweep_job_resume``), with the
     job's ``keep_last``."""
+    if _STOPPED_BY[0] and job_log is not None:  # this worker's sweep was stopped: its queued jobs stay undone
+        return 128 + _STOPPED_BY[0], f"{prog}: not started (the sweep was stopped)"
     try:
         if job_log is not None:
             raw = OmegaConf.to_container(cfg, resolve=True)
@@ -121,7 +125,12 @@ def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str,
         code, line = EXIT_INTERRUPTED, f"{prog}: interrupted; {interrupted_at(run_dir)}"
     except Preempted as err:  # a cluster's signal: the state is saved; then the signal's own handler runs
         print(f"{prog}: {err}; {interrupted_at(run_dir)}", file=sys.stderr, flush=True)
-        sys.exit(hand_on(err))  # submitit's handler requeues the job (and exits); by default 128 + signal
+        code = hand_on(err)  # submitit's handler requeues the job (and exits); by default 128 + signal
+        if job_log is None or os.getpid() == _LAUNCHING_PID[0]:
+            sys.exit(code)
+        _STOPPED_BY[0] = err.signum  # a launcher's worker (joblib's): no further job of the stopped sweep
+        mark_saved()
+        return code, f"{prog}: {err}"
     except (*KNOWN_ERRORS, OSError, OmegaConfBaseException) as err:
         code, line = EXIT_BAD_INPUT, f"{prog}: {one_line(err)}"
     print(line, file=sys.stderr)
@@ -256,6 +265,9 @@ def main() -> None:
     if "--dry-run" in sys.argv[1:]:  # not Hydra's: each job (or the one run) prints its plan and trains nothing
         sys.argv.remove("--dry-run")
         os.environ[DRY_RUN] = "1"  # jobs on other processes (joblib, submitit, Ray) inherit it
+    _LAUNCHING_PID[0] = os.getpid()
+    if {"-m", "--multirun"} & set(sys.argv[1:]):
+        stop_jobs_on_sigterm()
     try:
         _hydra_main()
         report = last_report()

@@ -86,9 +86,16 @@ class RunLogger:
                 "wall_s": self.wall_s()}
 
     def close(self) -> None:
+        """Closes the CSV and finishes the wandb run. ``finish`` returns once wandb's service has the
+        run's last record, not once it has written it: where no other wandb run is open in this process,
+        the service is also shut down and waited for, so the run's files are whole when training returns."""
         self._file.close()
         if self._wandb is not None:
+            import wandb
+
             self._wandb.finish()
+            if wandb.run is None:
+                wandb.teardown()
 
 
 def _start_wandb(logger, run_dir: Path, run_id: str | None, config: Mapping[str, Any]):
