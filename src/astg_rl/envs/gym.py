@@ -19,12 +19,13 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from astg_rl import GYM_ENV_ID
 from astg_rl.config import ConfigError
 from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_NAMES
 from astg_rl.envs.state import HUMAN, ROBOT
 
-ENV_ID = "astg_rl/CrowdNav-v0"
+ENV_ID = GYM_ENV_ID
 
 
 class CrowdNavGymEnv(gymnasium.Env):

@@ -110,6 +110,8 @@ def gru_last_hidden(gru: nn.GRU, x: torch.Tensor) -> torch.Tensor:
     gates_rz = nn.functional.linear(steps, w_ih[:2 * size], b_ih[:2 * size] + b_hh[:2 * size])  # [T, M, 2H]
     gates_n = nn.functional.linear(steps, w_ih[2 * size:], b_ih[2 * size:])  # [T, M, H]
     w_rz, w_n, b_n = w_hh[:2 * size], w_hh[2 * size:], b_hh[2 * size:]
+    if torch.compiler.is_exporting():  # the same steps out of place: an in-place step on a slice is exported
+        return _gru_last_hidden_out_of_place(gates_rz, gates_n, w_rz, w_n, b_n, size)  # as a copy of the whole
     h = None
     for t in range(x.shape[1]):
         if h is None:  # h = 0: the recurrent products are the biases alone
@@ -119,6 +121,24 @@ def gru_last_hidden(gru: nn.GRU, x: torch.Tensor) -> torch.Tensor:
         else:
             rz = gates_rz[t].add_(nn.functional.linear(h, w_rz)).sigmoid_()
             n = gates_n[t].add_(rz[:, :size] * nn.functional.linear(h, w_n, b_n)).tanh_()
+            h = n + rz[:, size:] * (h - n)
+    return h
+
+
+def _gru_last_hidden_out_of_place(gates_rz: torch.Tensor, gates_n: torch.Tensor, w_rz: torch.Tensor,
+                                  w_n: torch.Tensor, b_n: torch.Tensor, size: int) -> torch.Tensor:
+    """:func:`gru_last_hidden`'s steps without writes into the gate tensors (for ``torch.export``: ONNX
+    has no views, and each write became a ScatterElements copy of the whole [T, M, 2H], 57% of an
+    exported ASTG decision). The same operations in the same order: the same bits."""
+    h = None
+    for t in range(gates_rz.shape[0]):
+        if h is None:
+            rz = gates_rz[t].sigmoid()
+            n = (gates_n[t] + rz[:, :size] * b_n).tanh()
+            h = n - rz[:, size:] * n
+        else:
+            rz = (gates_rz[t] + nn.functional.linear(h, w_rz)).sigmoid()
+            n = (gates_n[t] + rz[:, :size] * nn.functional.linear(h, w_n, b_n)).tanh()
             h = n + rz[:, size:] * (h - n)
     return h
 
