@@ -99,7 +99,7 @@ def test_the_readme_shell_commands_run_as_written(tmp_path):
             check_train_config(words[1:])
             checked.append(command)
             continue
-        assert program in {"astg-train", "astg-eval"}, f"README command {command!r}: not covered by this test"
+        assert program in {"astg-train", "astg-eval", "astg-export"}, f"README command {command!r}: not covered by this test"
         exe = Path(sys.executable).parent / program if words[0].startswith(".venv/") else words[0]
         out = subprocess.run([str(exe), *words[1:]], cwd=scratch(tmp_path) if not ran else tmp_path, env=ENV,
                              capture_output=True, text=True, timeout=900)
@@ -108,8 +108,14 @@ def test_the_readme_shell_commands_run_as_written(tmp_path):
     assert len(ran) >= 4 and len(checked) >= 4, (ran, checked)
 
 
-ENTRY_POINTS = {"astg-train", "astg-eval", "astg-progress", "astg-check-worlds", "astg-bench-env", "astg-bench-models",
-                "astg-bench-train"}
+def entry_points() -> set[str]:
+    """The console commands pyproject.toml declares."""
+    import tomllib
+
+    return set(tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"])
+
+
+ENTRY_POINTS = entry_points()
 
 
 @pytest.mark.parametrize("page", [p for p in PAGES if p != "README.md" and blocks(p, "bash")])
@@ -134,5 +140,10 @@ def test_the_shell_commands_of_a_docs_page_name_real_commands_and_valid_configs(
             assert program in ENTRY_POINTS, f"{page}: {command!r}: not an entry point of this package"
             if program == "astg-eval":
                 build_parser().parse_args(words[1:])  # exits (fails the test) on an unknown flag
+            elif program in ("astg-export", "astg-ros2"):
+                from astg_rl.cli.export import build_parser as export_parser
+                from astg_rl.deploy.ros2 import build_parser as ros2_parser
+
+                (export_parser if program == "astg-export" else ros2_parser)().parse_args(words[1:])
             elif program == "astg-train" and not any("<" in w or "..." in w for w in words):
                 check_train_config([w for w in words[1:] if w != "-m"])
