@@ -75,7 +75,7 @@ def test_every_shipped_family_exports_and_picks_the_policys_action_on_ten_thousa
 @pytest.mark.slow
 @pytest.mark.parametrize("model", ["astg", "sarl"])
 def test_a_unicycle_policy_exports_its_v_and_rotation(model, unicycle_runs, tmp_path):
-    report, found = check_export(unicycle_runs[model], tmp_path / "policy.onnx", STATES)
+    report, found = check_export(unicycle_runs[model], tmp_path / "policy.onnx", 3000)  # not shipped: fewer
     assert found.different == 0, found.line()
     actions = np.asarray(report.metadata["actions"])
     assert report.metadata["kinematics"] == "unicycle" and np.abs(actions[:, 1]).max() > 0.5  # rotations, not vy

@@ -875,3 +875,13 @@ def test_a_sigterm_to_a_sweep_script_stops_its_jobs_with_their_state_saved_and_s
         time.sleep(0.1)
         left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True).stdout.split()
     assert left == [], subprocess.run(["ps", "-o", "pid,cmd", "-s", str(proc.pid)], capture_output=True, text=True).stdout
+
+
+@pytest.mark.slow
+def test_a_hydra_callback_that_does_not_import_is_refused_in_one_whole_line(tmp_path):
+    """Issue #44 item 7: the refusal of a callback (or any _target_) that does not import ended mid-sentence
+    ("... (Error loading 'x.Cls':)") and told the user to set HYDRA_FULL_ERROR, which astg-train sets."""
+    out = subprocess.run([*TRAIN, "-m", "experiment=smoke", "+hydra.callbacks.mine._target_=nonexist.Cls",
+                          f"hydra.sweep.dir={tmp_path / 'sweep'}"], env=ENV, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and out.stderr == (
+        "astg-train: _target_ 'nonexist.Cls' cannot be imported (No module named 'nonexist')\n"), out.stderr

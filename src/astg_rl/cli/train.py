@@ -255,6 +255,13 @@ def hydra_error_line(err: BaseException) -> str:
         options = [line for line in listed if not line.startswith("Available")]
         group, _, name = match.group(1).rpartition("/")  # model/sarll, hydra/launcher/slurmm
         return f"{group}={name}: no such config; available: {', '.join(options)}"
+    match = re.match(r"Error locating target '([^']+)'", first)
+    if match:  # a _target_ (a callback, a launcher) that does not import: its own reason, not Hydra's env hint
+        root = cause
+        while root is not None and (root.__cause__ or root.__context__) is not None:
+            root = root.__cause__ or root.__context__
+        reason = next((line.strip() for line in str(root).splitlines() if line.strip()), "") if root else ""
+        return f"_target_ {match.group(1)!r} cannot be imported ({reason or cause_line or 'unknown reason'})"
     return first if cause_line in ("", first) else f"{first} ({cause_line})"
 
 

@@ -44,7 +44,7 @@ class HumansByDistance(TensorDictModuleBase):
         lead, n = humans.shape[:-2], humans.shape[-2]
         # masked humans first (skipped), then the real ones from the farthest to the closest
         key = torch.where(mask, -humans[..., DISTANCE], torch.full_like(humans[..., DISTANCE], -float("inf")))
-        order = key.argsort(dim=-1, stable=True)
+        order = stable_argsort(key)
         humans = humans.gather(-2, order.unsqueeze(-1).expand_as(humans))
         mask = mask.gather(-1, order)
         joint = torch.cat([own.unsqueeze(-2).expand(*lead, n, SELF_STATE_DIM), humans], dim=-1)
@@ -57,6 +57,20 @@ class HumansByDistance(TensorDictModuleBase):
         td.set(SELF_STATE, own)
         td.set(CROWD, h.reshape(*lead, -1))
         return td
+
+
+def stable_argsort(key: torch.Tensor) -> torch.Tensor:
+    """``key.argsort(dim=-1, stable=True)`` [..., N]. Exported (ONNX has no stable sort) as the sort of each
+    entry's rank in the stable order, Σ_j [k_j < k_i] + Σ_{j<i} [k_j = k_i]: ranks are distinct, so any
+    sort of them is that order."""
+    if not torch.compiler.is_exporting():
+        return key.argsort(dim=-1, stable=True)
+    n = key.shape[-1]
+    before = key.unsqueeze(-2) < key.unsqueeze(-1)  # [..., i, j]: k_j < k_i
+    earlier = torch.ones(n, n, dtype=torch.bool, device=key.device).tril(-1)  # j < i
+    tied = (key.unsqueeze(-2) == key.unsqueeze(-1)) & earlier
+    rank = before.sum(-1) + tied.sum(-1)
+    return rank.argsort(dim=-1)
 
 
 @dataclass

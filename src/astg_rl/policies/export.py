@@ -188,10 +188,21 @@ def _trace(module: DecisionModule, inputs: tuple[torch.Tensor, ...], dynamic: tu
                                      dynamic_shapes=dynamic, dynamo=True, optimize=True, verbose=False)
     except Exception as err:  # torch.export's and onnxscript's own types
         raise ExportError(f"model {policy.model.get('name')!r} of {str(policy.checkpoint)!r}: its decision could "
-                          f"not be traced to ONNX ({first_line(err, 200)})") from None
+                          f"not be traced to ONNX ({export_failure(err)})") from None
     finally:
         for logger, level in zip(loggers, levels):
             logger.setLevel(level)
+
+
+def export_failure(err: BaseException) -> str:
+    """The line of an exporter's report that names what failed (an operator with no ONNX form, a shape
+    that had to be constant), rather than its first line, which is boilerplate."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    for line in lines:
+        for marker in ("No ONNX function found for", "Constraints violated", "data-dependent", "Unsupported"):
+            if marker in line:
+                return line[line.index(marker):][:200]
+    return first_line(err, 200)
 
 
 def export_metadata(policy: TrainedPolicy, env: CrowdNavEnv, max_humans: int, command: str | None) -> dict[str, Any]:
