@@ -52,9 +52,9 @@ def unicycle_runs(tmp_path_factory):
     return runs
 
 
-def check_export(run: Path, out: Path, states: int, max_humans: int | None = None):
+def check_export(run: Path, out: Path, states: int, max_humans: int | None = None, dynamic_batch: bool = False):
     policy = load_policy(run)
-    report = export_onnx(policy, out, max_humans=max_humans)
+    report = export_onnx(policy, out, max_humans=max_humans, dynamic_batch=dynamic_batch)
     observations, scores = record_states(policy, states)
     found = agreement(onnx_session(out), observations, scores, report.metadata["max_humans"])
     print(f"{run.name}: {found.line()}")  # the ties are counted and shown (pytest -s), not hidden
@@ -83,9 +83,25 @@ def test_a_unicycle_policy_exports_its_v_and_rotation(model, unicycle_runs, tmp_
 
 @pytest.mark.slow
 def test_fewer_humans_than_the_export_takes_are_padded_and_masked_to_the_same_action(tmp_path):
-    """An export for 12 humans acts on the 7-slot worlds it was trained in as the policy does there."""
-    _, found = check_export(shipped("paper/astg-s0"), tmp_path / "policy.onnx", 2000, max_humans=12)
+    """An export for 12 humans (and any number of worlds at once) acts on the 7-slot worlds it was trained
+    in as the policy does there."""
+    report, found = check_export(shipped("paper/astg-s0"), tmp_path / "policy.onnx", 2000, max_humans=12,
+                                 dynamic_batch=True)
     assert found.different == 0, found.line()
+    assert report.metadata["batch"] is None and not isinstance(onnx_session(report.path).get_inputs()[0].shape[0], int)
+
+
+def test_the_exported_stable_sort_is_torchs():
+    """LSTM-RL's order of the humans by distance, as exported (ONNX has no stable sort), is torch's."""
+    from unittest import mock
+
+    from astg_rl.models.lstm_rl import stable_argsort
+
+    key = torch.randint(0, 4, (500, 9), generator=torch.Generator().manual_seed(0)).float()
+    key[key == 0] = -float("inf")  # masked humans: all tied
+    with mock.patch("torch.compiler.is_exporting", return_value=True):
+        exported = stable_argsort(key)
+    assert torch.equal(exported, key.argsort(dim=-1, stable=True))
 
 
 def one_world(observation, index: int = 0) -> dict[str, np.ndarray]:
@@ -190,7 +206,7 @@ def test_a_file_that_is_not_an_export_is_refused_in_one_line(tmp_path):
                               [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1])],
                               [helper.make_tensor_value_info("y", TensorProto.FLOAT, [1])])
     foreign = tmp_path / "foreign.onnx"
-    onnx.save_model(helper.make_model(graph), foreign)
+    onnx.save_model(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)], ir_version=8), foreign)
     with pytest.raises(PolicyFileError, match=r"foreign.onnx: not written by astg-export"):
         Policy(foreign)
 

@@ -36,6 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--check", type=int, default=1000, metavar="STATES",
                         help="states on which the file must act as the policy before it is written (default "
                              "1000; 0: no check)")
+    parser.add_argument("--dynamic-batch", action="store_true",
+                        help="a file for any number of worlds at once (default: one world, about 10%% faster)")
     parser.add_argument("--plugins", nargs="+", default=[], metavar="MODULE",
                         help="modules to import first, as the run was trained with (a checkpoint never imports code)")
     return parser
@@ -55,7 +57,7 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     policy = load_policy(args.run)
     try:
         report = export_onnx(policy, args.out, args.max_humans, command=shlex.join(["astg-export", *argv]),
-                             check_states=args.check)
+                             check_states=args.check, dynamic_batch=args.dynamic_batch)
     except ExportError as err:
         if "differs from the policy's" in str(err):
             print(f"astg-export: {err}", file=sys.stderr)
