@@ -158,6 +158,17 @@ class PlacementConfig:
 
 @register_schema
 @dataclass
+@defaults_from_yaml("env/default.yaml", "density")
+class DensityConfig:
+    """The crowd sizes of scenario ``density_mix``: each world draws its dynamic and static humans
+    uniformly from these inclusive ranges; the env holds the ranges' maxima as slots and masks the rest."""
+
+    dynamic: tuple[int, int]
+    static: tuple[int, int]
+
+
+@register_schema
+@dataclass
 @defaults_from_yaml("env/default.yaml")
 class EnvConfig:
     """Everything that defines a crowd world and its dynamics.
@@ -184,6 +195,7 @@ class EnvConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
     placement: PlacementConfig = field(default_factory=PlacementConfig)
     recording: RecordingConfig = field(default_factory=RecordingConfig)
+    density: DensityConfig = field(default_factory=DensityConfig)
 
     # ---------------------------------------------------------------- derived values
     @property
@@ -298,6 +310,16 @@ class EnvConfig:
             raise ConfigError(f"env.recording.path_angle: must lie in [0, π/2] rad, got {r.path_angle!r}")
         if r.max_people is not None:
             check_int_at_least("env.recording.max_people", r.max_people, 1)
+        for name in ("dynamic", "static"):
+            value = getattr(self.density, name)
+            key = f"env.density.{name}"
+            if (not isinstance(value, (list, tuple)) or len(value) != 2
+                    or any(isinstance(v, bool) or not isinstance(v, int) for v in value)):
+                raise ConfigError(f"{key}: must be [lowest, highest], two whole numbers, got {value!r}")
+            if not 0 <= value[0] <= value[1]:
+                raise ConfigError(f"{key}: must be [lowest, highest] with 0 <= lowest <= highest, got {list(value)}")
+        if self.density.dynamic[1] + self.density.static[1] == 0:
+            raise ConfigError("env.density: both ranges are [0, 0]: no world would hold a human")
         replayed = getattr(SCENARIOS[self.scenario], "replayed", False)
         if replayed and self.human.policy != "replay":
             raise ConfigError(f"env.human.policy: scenario {self.scenario!r} replays recorded pedestrians; set "

@@ -140,7 +140,11 @@ class SimulatedHumans:
 
 
 def check_placement(cfg: EnvConfig, phases: Sequence[str]) -> None:
-    """Places the first PLACEMENT_CHECK_EPISODES worlds of each phase: PlacementError if one does not fit."""
+    """Places the first PLACEMENT_CHECK_EPISODES worlds of each phase (and a scenario's largest crowd, where
+    its crowd size is drawn): PlacementError if one does not fit."""
+    largest = getattr(SCENARIOS[cfg.scenario], "check_largest", None)
+    if largest is not None:
+        largest(cfg)
     for phase in phases:
         for episode in range(PLACEMENT_CHECK_EPISODES):
             sample_world(cfg, phase, episode)
@@ -338,8 +342,9 @@ class CrowdNavEnv(EnvBase):
             state[V_PREF][idx] = 0.0
             state[V_PREF][idx, :nd] = np.stack([w.dynamic_v_pref for w in layouts])
         new_mask = np.ones((k, n), dtype=bool)
-        if replayed:  # who is there, how they move, and their recorded past
+        if layouts[0].mask is not None:  # who is there (a recording, a world of a drawn crowd size)
             new_mask = np.stack([w.mask for w in layouts])
+        if replayed:  # how they move, and their recorded past
             new_humans[..., HUMAN.vel] = np.stack([w.velocity for w in layouts])
             past = np.zeros((k, n, h, HUMAN.width), dtype=np.float32)
             past[..., HUMAN.motion] = np.stack([w.history for w in layouts])

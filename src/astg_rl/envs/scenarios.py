@@ -13,6 +13,7 @@ Add a scenario with a subclass of :class:`Scenario` and :func:`register_scenario
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -328,7 +329,63 @@ class TrainMix(Distributed):
     default_static = 2
 
 
-for _cls in (Scenario, SquareCrossing, Distributed, Row3And2, Concave5, TrainMix):
+class DensityMix(Distributed):
+    """`density_mix`: each world draws its crowd size, ``env.density.dynamic`` circle crossers and
+    ``env.density.static`` distributed static humans (inclusive ranges, uniform, from the episode's own
+    stream), in the slots of the ranges' maxima (dynamic first); the slots a world leaves empty are
+    masked. One batch thus mixes every density, as one tensor."""
+
+    name = "density_mix"
+
+    def counts(self, cfg: EnvConfig) -> tuple[int, int]:
+        return cfg.density.dynamic[1], cfg.density.static[1]
+
+    def check_counts(self, cfg: EnvConfig) -> None:
+        for key, value in (("env.n_dynamic", cfg.n_dynamic), ("env.n_static", cfg.n_static)):
+            if value is not None:
+                raise ConfigError(f"{key}: scenario 'density_mix' draws its crowd sizes from env.density.dynamic "
+                                  f"and env.density.static; leave {key} unset, got {value}")
+
+    def check_largest(self, cfg: EnvConfig) -> None:
+        """PlacementError naming the keys when the ranges' largest crowd does not fit (a few worlds of
+        it, each with its whole-world redraws), before any run starts."""
+        largest = dataclasses.replace(cfg, density=dataclasses.replace(
+            cfg.density, dynamic=(cfg.density.dynamic[1],) * 2, static=(cfg.density.static[1],) * 2))
+        for episode in range(3):
+            rng = np.random.default_rng([cfg.seed, 99, episode])
+            for attempt in range(cfg.placement.max_world_tries):
+                try:
+                    self.sample(rng, largest)
+                    break
+                except PlacementError as err:
+                    if attempt == cfg.placement.max_world_tries - 1:
+                        raise PlacementError(
+                            f"env.density: the largest crowd, {cfg.density.dynamic[1]} dynamic and "
+                            f"{cfg.density.static[1]} static humans, cannot be placed ({err}); lower "
+                            f"env.density.dynamic or env.density.static, or widen env.circle_radius") from None
+
+    def sample(self, rng: np.random.Generator, cfg: EnvConfig) -> World:
+        (low_n, high_n), (low_m, high_m) = cfg.density.dynamic, cfg.density.static
+        n, m = int(rng.integers(low_n, high_n + 1)), int(rng.integers(low_m, high_m + 1))
+        occupied = _Occupied()
+        occupied.add(np.array([cfg.robot_start, cfg.robot_goal]), cfg.robot.radius)
+        radius, v_pref = human_attributes(rng, cfg, n)
+        start, goal = _circle_crossing(rng, cfg, n, occupied, self.name, radius, v_pref)
+        static = self.place_static(rng, cfg, m, occupied)
+
+        def slots(values: np.ndarray, count: int, fill: float = 0.0) -> np.ndarray:
+            out = np.full((count, *values.shape[1:]), fill, dtype=values.dtype)
+            out[:len(values)] = values
+            return out
+
+        mask = np.zeros(high_n + high_m, dtype=bool)
+        mask[:n], mask[high_n:high_n + m] = True, True
+        world = _world(cfg, slots(start, high_n), slots(goal, high_n), slots(static, high_m), slots(radius, high_n,
+                       cfg.human.radius), slots(v_pref, high_n, cfg.human.v_pref))
+        return dataclasses.replace(world, mask=mask)
+
+
+for _cls in (Scenario, SquareCrossing, Distributed, Row3And2, Concave5, TrainMix, DensityMix):
     register_scenario(_cls)
 
 PHASES: dict[str, int] = {"train": 0, "val": 1, "test": 2, "imitation": 3}  # disjoint seed streams

@@ -59,3 +59,6 @@ recording:                 # recorded pedestrians: the eth, hotel, univ, zara1, 
   path_angle: 0.3490658503988659  # the path turns by at most this away from square to the main flow (rad; 20°)
   held_out: null           # scenario eth_ucy_loo: the scene left out of training (eth, hotel, univ, zara1, zara2)
   max_people: null         # null: every recorded person; K: only the K nearest the robot, in K slots (a cut: cheaper, changes results)
+density:                   # scenario density_mix: each world draws its crowd from these ranges (the rest of the slots masked)
+  dynamic: [5, 20]         # dynamic (circle-crossing) humans per world, lowest and highest, inclusive
+  static: [0, 8]           # static (distributed) humans per world, lowest and highest, inclusive
