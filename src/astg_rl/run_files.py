@@ -39,6 +39,7 @@ KEYS_ADDED: dict[str, object] = {
     "env.recording.data": None, "env.recording.seconds_per_frame": 0.04, "env.recording.robot_distance": 8.0,
     "env.recording.path_jitter": 1.0, "env.recording.path_angle": 0.3490658503988659, "env.recording.held_out": None,
     "env.recording.max_people": None, "env.density.dynamic": [5, 20], "env.density.static": [0, 8],
+    "algorithm.val_scenarios": [], "algorithm.best_by": "training_world",
 }
 
 

@@ -19,3 +19,6 @@ real:
   - {label: "UNIV", scenario: univ, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}, robot: {visible: false}}}    # students001 + 003, up to 75
   - {label: "ZARA1", scenario: zara1, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}, robot: {visible: false}}}  # crowds_zara01, up to 20
   - {label: "ZARA2", scenario: zara2, n_dynamic: null, n_static: null, group: real, env: {human: {policy: replay}, robot: {visible: false}}}  # crowds_zara02, up to 20
+# Dense crowds (issue #42): beyond the paper's 15, the 4 m circle's 20 crossers.
+dense:
+  - {label: "20", scenario: circle_crossing, n_dynamic: 20, n_static: null, group: dynamic}  # 20 dynamic humans

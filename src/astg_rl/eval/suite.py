@@ -72,7 +72,8 @@ def load_suite(name: str = "paper") -> tuple[SuiteScenario, ...]:
 
 PAPER_SUITE = load_suite("paper")
 REAL_SUITE = load_suite("real")  # the ETH/UCY scenes (issue #41)
-SUITES = {"paper": PAPER_SUITE, "real": REAL_SUITE}
+DENSE_SUITE = load_suite("dense")  # beyond the paper's densities (issue #42)
+SUITES = {"paper": PAPER_SUITE, "real": REAL_SUITE, "dense": DENSE_SUITE}
 SCENARIO_LABELS = [s.label for suite in SUITES.values() for s in suite]
 
 
@@ -162,6 +163,22 @@ def check_world(method: Method, base: EnvConfig, columns: list[SuiteScenario] = 
         if have[key] != want[key]:
             raise ConfigError(f"run {method.name!r}: trained with env.{key} {have[key]!r}, the suite uses "
                               f"{want[key]!r}; pass --env/--set so that every method meets the same worlds")
+
+
+def suite_column(label: str) -> SuiteScenario:
+    """The suite column of this label (ConfigError for none)."""
+    for suite in SUITES.values():
+        for column in suite:
+            if column.label == label:
+                return column
+    raise ConfigError(f"suite column {label!r}: none; known: {SCENARIO_LABELS}")
+
+
+def column_env(base: EnvConfig, scenario: SuiteScenario) -> EnvConfig:
+    """``base`` in one suite column's world (its scenario, humans and the env keys it sets), base's seed."""
+    data = dataclasses.asdict(base)
+    data.update(scenario=scenario.scenario, n_dynamic=scenario.n_dynamic, n_static=scenario.n_static)
+    return EnvConfig.from_dict(merge(data, scenario.env))
 
 
 def scenario_config(method: Method, base: EnvConfig, scenario: SuiteScenario, seed: int) -> EnvConfig:

@@ -38,6 +38,21 @@ def starts_with_imitation(imitation: bool, il_episodes: int) -> bool:
     return bool(imitation) and il_episodes > 0
 
 
+BEST_RULES = ("training_world", "worst_success")  # how validations pick best.pt (learning.train.validation_score)
+
+
+def check_validation_scenarios(labels) -> None:
+    """ConfigError naming ``algorithm.val_scenarios`` for an entry that is no suite column, or a repeat."""
+    from astg_rl.eval.suite import SCENARIO_LABELS
+
+    labels = [str(label) for label in labels]
+    unknown = [label for label in labels if label not in SCENARIO_LABELS]
+    if unknown:
+        raise ConfigError(f"algorithm.val_scenarios: unknown {unknown}; known suite columns: {SCENARIO_LABELS}")
+    if len(set(labels)) != len(labels):
+        raise ConfigError(f"algorithm.val_scenarios: a column listed twice in {list(labels)}")
+
+
 @dataclass
 @defaults_from_yaml("algorithm/deep_v.yaml")
 class DeepVConfig:
@@ -73,6 +88,8 @@ class DeepVConfig:
     epsilon_decay_episodes: int
     val_every_episodes: int
     val_episodes: int
+    val_scenarios: tuple[str | int, ...]  # suite labels; a number (15) is the label "15"
+    best_by: str
 
     def validate(self) -> None:
         check_one_of("algorithm.planner", self.planner, PLANNERS, "planner")
@@ -104,6 +121,8 @@ class DeepVConfig:
         check_count("algorithm.batch_size", self.batch_size, 1, BATCH_LIMIT)
         for key in ("top_k", "buffer_size"):  # the buffer's size has the memory check
             check_int_at_least(f"algorithm.{key}", getattr(self, key), 1)
+        check_one_of("algorithm.best_by", self.best_by, BEST_RULES, "rule")
+        check_validation_scenarios(self.val_scenarios)
         check_in_unit_interval("algorithm.epsilon_start", self.epsilon_start)
         check_in_unit_interval("algorithm.epsilon_end", self.epsilon_end)
 

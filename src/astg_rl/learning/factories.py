@@ -128,7 +128,8 @@ def check_run_placement(cfg: TrainConfig) -> None:
     validation and test with the eval seed), so that a crowd that does not fit fails before the run
     starts, not in the middle."""
     check_placement(cfg.env, ("imitation",))
-    check_placement(eval_env_config(cfg), ("val",))
+    for _, env in validation_env_configs(cfg):
+        check_placement(env, ("val",))
     check_placement(test_env_config(cfg), ("test",))
 
 
@@ -144,6 +145,16 @@ def eval_env_config(cfg: TrainConfig) -> EnvConfig:
     the fixed ``eval.seed``, so that runs of any training seed are validated and tested on the same
     worlds and every method's metrics mean the same."""
     return dataclasses.replace(cfg.env, seed=cfg.eval.seed)
+
+
+def validation_env_configs(cfg: TrainConfig) -> list[tuple[str, EnvConfig]]:
+    """The worlds a validation runs on, as (label, env): the training world ("", :func:`eval_env_config`),
+    then each suite column of ``algorithm.val_scenarios`` in the run's env (its robot, reward, seed)."""
+    from astg_rl.eval.suite import column_env, suite_column
+
+    base = eval_env_config(cfg)
+    labels = [str(label) for label in cfg.algorithm.val_scenarios]  # 15 is the column "15"
+    return [("", base)] + [(label, column_env(base, suite_column(label))) for label in labels]
 
 
 def test_env_config(cfg: TrainConfig) -> EnvConfig:

@@ -28,7 +28,7 @@ from astg_rl.eval.tables import metrics_table
 from astg_rl.io import write_json
 from astg_rl.learning.config import TrainConfig, train_config
 from astg_rl.learning.factories import (
-    REPLAY_KEYS, check_run_placement, eval_env_config, make_actor, make_buffer, make_collector, make_loss,
+    REPLAY_KEYS, check_run_placement, eval_env_config, make_actor, validation_env_configs, make_buffer, make_collector, make_loss,
     make_value_net, shutting_down, test_env_config, train_env_config,
 )
 from astg_rl.learning.imitation import collect_demonstrations, demonstration_rows, fit_imitation, mark_collected
@@ -232,12 +232,30 @@ def update(run: Run, data) -> int:
 
 
 def validate(run: Run) -> None:
-    """The deterministic actor on the fixed validation worlds; best.pt by (success, return)."""
+    """The deterministic actor on the fixed validation worlds (the training world's, then those of
+    ``algorithm.val_scenarios``, logged as val/<column>/...); best.pt by ``algorithm.best_by``."""
     cfg = run.cfg
-    metrics = evaluate_policy(eval_env_config(cfg), lambda env: run.actor, cfg.algorithm.val_episodes, "val",
-                              cfg.eval.batch, cfg.algorithm.gamma)
-    run.emit({f"{VAL_PREFIX}{k}": v for k, v in metrics.items()}, step=run.counters["episodes"])
-    run.best = save_if_better(run.dir, run.resolved, run.weights, metrics, run.best, run.counters["episodes"])
+    per_world = {}
+    for label, env in validation_env_configs(cfg):
+        metrics = evaluate_policy(env, lambda env: run.actor, cfg.algorithm.val_episodes, "val", cfg.eval.batch,
+                                  cfg.algorithm.gamma)
+        prefix = f"{VAL_PREFIX}{label}/" if label else VAL_PREFIX
+        run.emit({f"{prefix}{k}": v for k, v in metrics.items()}, step=run.counters["episodes"])
+        per_world[label] = metrics
+    score = validation_score(per_world, cfg.algorithm.best_by)
+    run.best = save_if_better(run.dir, run.resolved, run.weights, score, run.best, run.counters["episodes"])
+
+
+def validation_score(per_world: dict[str, dict[str, float]], rule: str) -> dict[str, float]:
+    """What best.pt is chosen by (success, then discounted return): the training world's metrics
+    (``training_world``, the SPEC's rule), or (``worst_success``) the lowest success over every validated
+    world and the mean discounted return, beside each world's own success (success/<column>)."""
+    if rule == "training_world":
+        return per_world[""]
+    score = {**per_world[""], "success": min(m["success"] for m in per_world.values()),
+             "discounted_return": sum(m["discounted_return"] for m in per_world.values()) / len(per_world)}
+    score.update({f"success/{label}": m["success"] for label, m in per_world.items() if label})
+    return score
 
 
 def learn(run: Run, watch: SignalWatch) -> None:

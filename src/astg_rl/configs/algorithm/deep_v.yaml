@@ -29,3 +29,5 @@ epsilon_end: 0.1                  # ... and from epsilon_decay_episodes on
 epsilon_decay_episodes: 4000      # linear decay length (episodes)
 val_every_episodes: 1000          # validate on the fixed validation episodes this often
 val_episodes: 100                 # validation episodes
+val_scenarios: []                 # suite columns validated on too, each on val_episodes worlds (e.g. ["15", "20"]); []: the training world only
+best_by: training_world           # best.pt: training_world, the SPEC's (success, then return, there); worst_success: the highest success in the worst of all validated worlds, then the mean return
