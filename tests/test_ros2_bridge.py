@@ -136,9 +136,13 @@ def test_the_node_answers_a_recorded_episode_over_dds_with_the_policys_actions(a
         robot.wait_for_node(node)
         same = ties = 0
         for k, (state, humans, mask, scores) in enumerate(steps):
+            robot.cmd.take(100)  # the watchdog's stops before the first state
             robot.send_state(state, humans, mask)
             twist = robot.commands()
-            assert len(twist) == 1, f"step {k}: {len(twist)} commands"
+            time.sleep(0.05)
+            twist += robot.cmd.take(16)
+            assert len(twist) <= 2, f"step {k}: {len(twist)} commands"  # the decision (after a stop, at step 0)
+            twist = twist[-1:]
             yaw = float(state[8])
             c, s = math.cos(yaw), math.sin(yaw)
             world = np.array([c * twist[0].linear.x - s * twist[0].linear.y, s * twist[0].linear.x + c * twist[0].linear.y])
@@ -151,6 +155,9 @@ def test_the_node_answers_a_recorded_episode_over_dds_with_the_policys_actions(a
                 ties += 1
         print(f"the node's commands: the policy's action on {same} of {len(steps)} steps, a tie on {ties}")
         assert same + ties == len(steps) >= 10
+        time.sleep(0.8)  # the tracker goes quiet: the watchdog stops the robot between people messages
+        quiet = robot.commands(count=2, timeout=5)
+        assert quiet and all(t.linear.x == t.linear.y == t.angular.z == 0.0 for t in quiet)
     finally:
         node.send_signal(signal.SIGTERM)
         _, err = node.communicate(timeout=60)
@@ -168,7 +175,10 @@ def test_the_node_stops_the_robot_on_stale_nan_or_mismatched_input_and_says_why(
     state, humans, mask, _ = recorded_episode(policy, env)[3]
     node = subprocess.Popen([*NODE, str(astg_file), "--transport", "dds", "--rate", "20", "--stale-s", "0.4"],
                             env=env_vars, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    moving = lambda twists: any(t.linear.x or t.linear.y for t in twists)  # noqa: E731
+    def moving(twists) -> bool:
+        assert len(twists) >= 4, f"{len(twists)} commands at 20 Hz"  # the node keeps publishing, stops included
+        return any(t.linear.x or t.linear.y or t.angular.z for t in twists)
+
     try:
         robot = Robot(domain)
         robot.wait_for_node(node)
@@ -206,3 +216,30 @@ def test_a_file_that_is_not_a_policy_is_refused_in_one_line(tmp_path):
     junk.write_bytes(b"\x00" * 10)
     out = subprocess.run([*NODE, str(junk), "--transport", "dds"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "not a model ONNX Runtime can open" in out.stderr
+
+
+def test_the_bridge_keeps_history_per_track_one_step_apart_and_forgets_it_across_a_stop(astg_file):
+    from astg_rl.deploy import Policy
+    from astg_rl.deploy.bridge import Bridge, BridgeConfig, Goal, Odometry, PersonSeen
+
+    said = []
+    bridge = Bridge(Policy(astg_file), BridgeConfig(stale_s=1.0), log=said.append)
+    step = bridge.policy.time_step
+    odom, goal = Odometry("odom", 0.0, -4.0, math.pi / 2, 0.0, 0.0), Goal("odom", 0.0, 4.0)
+    for i in range(3):  # decisions 4 times a step: the history still takes one frame per step
+        for j in range(4):
+            now = i * step + j * step / 4
+            bridge.odometry(odom, now)
+            bridge.goal(goal, now)
+            bridge.people([PersonSeen("a", float(i), 0.0, 1.0, 0.0), PersonSeen("b", 3.0, 1.0, 0.0, 0.0)], "odom", now)
+            observation = bridge.observation(now)
+    assert observation["humans/history"][0, :, 0].tolist() == [0.0, 0.0, 1.0, 2.0]  # steps 0, 0, 1, then now
+    bridge.people([PersonSeen("", 0.0, 0.0, 0.0, 0.0), PersonSeen("", 1.0, 0.0, 0.0, 0.0)], "odom", 10.0)
+    bridge.odometry(odom, 10.0)
+    command = bridge.decide(10.0)
+    assert command.stopped.startswith("people: each person needs a name of its own") and not bridge._history
+    crowd = [PersonSeen(f"p{k}", 0.5 + k, 2.0, 0.0, 0.0) for k in range(12)]  # more than the export's 7 slots
+    bridge.people(crowd, "odom", 10.0)
+    assert bridge.decide(10.0).stopped is None
+    kept = bridge.observation(10.0)["humans/state"]
+    assert kept.shape[0] == bridge.policy.max_humans and kept[:, 0].max() < 0.5 + bridge.policy.max_humans

@@ -885,3 +885,35 @@ def test_a_hydra_callback_that_does_not_import_is_refused_in_one_whole_line(tmp_
                           f"hydra.sweep.dir={tmp_path / 'sweep'}"], env=ENV, capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and out.stderr == (
         "astg-train: _target_ 'nonexist.Cls' cannot be imported (No module named 'nonexist')\n"), out.stderr
+
+
+@pytest.mark.slow
+def test_a_sigterm_to_a_sweep_with_an_idle_worker_still_lets_the_busy_one_save(tmp_path):
+    """The review of item 9: a worker idle between jobs (its jobs done, its sibling still busy) died of the
+    SIGTERM, and joblib's loky then killed the busy sibling mid-round. Now an idle worker only says it
+    has nothing to save, and the busy job saves its round."""
+    import signal
+    import time
+
+    sweep = tmp_path / "sweep"
+    script = tmp_path / "sweep.sh"
+    script.write_text(f'source {REPO / "launch" / "stoppable.sh"}\n'
+                      f'stoppable {sys.executable} -c "from astg_rl.cli.train import main; main()" -m '
+                      f'algorithm.rl_episodes=4,100000,4 experiment=smoke model=rgl eval.episodes=0 '
+                      f'algorithm.val_every_episodes=4 checkpoint_every_episodes=4 hydra/launcher=two_at_a_time '
+                      f'hydra.sweep.dir={sweep} "hydra.sweep.subdir=\\${{hydra.job.num}}"\n')
+    proc = subprocess.Popen(["bash", str(script)], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    for _ in range(6000):  # the short jobs done (one worker idle), the long one in its RL loop
+        done = all((sweep / job / "summary.json").exists() for job in ("0", "2"))
+        log = sweep / "1" / "log.csv"
+        if (done and log.exists() and "train/episodes" in log.read_text()) or proc.poll() is not None:
+            break
+        time.sleep(0.1)
+    assert proc.poll() is None, proc.communicate()
+    time.sleep(1)
+    os.kill(proc.pid, signal.SIGTERM)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 143 and "its running jobs saved their state" in err, (out, err)
+    assert "stopped by SIGTERM; the last checkpoint is at RL episode" in (sweep / "1" / "train.out").read_text()
+    assert (sweep / "1" / "last.pt").exists() and not (sweep / "1" / "summary.json").exists()

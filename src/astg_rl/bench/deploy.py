@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"one world's decision, one thread, torch {torch.__version__}, onnxruntime {onnxruntime.__version__}; "
           f"decisions/s (ms): eager actor | ONNX Runtime session | deploy.Policy.decide\n")
-    print("| model | " + " | ".join(f"n = {n}: eager | ORT | Policy" for n in args.humans) + " |\n|---|"
+    print("| model | " + " | ".join(f"n = {n}: eager · ORT · Policy" for n in args.humans) + " |\n|---|"
           + "---|" * len(args.humans))
     with tempfile.TemporaryDirectory() as folder:
         for name in args.models:

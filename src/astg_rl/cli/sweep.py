@@ -135,12 +135,15 @@ def stop_jobs_on_sigterm() -> None:
         workers = [pid for pid in _child_processes(os.getpid()) if not _is_resource_tracker(pid)]
         for pid in _child_processes(os.getpid()):  # the trackers too: they clean up once all have ended
             _signal(pid, signum)
-        _wait_until_saved(workers, marks, JOB_STOP_WAIT_S)
+        unsaved = _wait_until_saved(workers, marks, JOB_STOP_WAIT_S)
         for pid in workers:
             _signal(pid, signal.SIGKILL)  # idle now: their jobs' state is saved
         shutil.rmtree(marks, ignore_errors=True)
-        print(f"astg-train: sweep stopped by {signal.Signals(signum).name}; its running jobs saved their state: "
-              f"run the same command to resume them", file=sys.stderr, flush=True)
+        said = ("its running jobs saved their state" if not unsaved else
+                f"{len(unsaved)} worker(s) did not say within {JOB_STOP_WAIT_S:g} s that their job was saved and were "
+                f"killed (pids {unsaved}: those jobs resume from their last checkpoint)")
+        print(f"astg-train: sweep stopped by {signal.Signals(signum).name}; {said}: run the same command to resume",
+              file=sys.stderr, flush=True)
         os._exit(128 + signum)  # not sys.exit: the launcher would wait for, or start, jobs
 
     signal.signal(signal.SIGTERM, stop)
@@ -175,9 +178,29 @@ def _is_resource_tracker(pid: int) -> bool:
         return False
 
 
-def _wait_until_saved(pids: list[int], marks: Path, timeout: float) -> None:
+def idle_worker_stops_on_sigterm() -> None:
+    """In a launcher's worker, once it has run a job of ours: a SIGTERM that comes between jobs (the
+    worker idles until the launcher ends it) marks the worker saved and starts no further job, instead
+    of killing it (loky would then kill its busy siblings mid-round). A job's run replaces the handler
+    with its own while it trains (:mod:`astg_rl.learning.preemption`) and puts this one back."""
+    import signal
+
+    from astg_rl.cli import train as cli_train
+
+    def idle(signum: int, frame) -> None:
+        cli_train._STOPPED_BY[0] = signum
+        mark_saved()
+
+    import multiprocessing
+
+    loky = multiprocessing.current_process().name.startswith("LokyProcess")  # joblib's: Ray and submitit stop theirs
+    if loky and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, idle)
+
+
+def _wait_until_saved(pids: list[int], marks: Path, timeout: float) -> list[int]:
     """Until each of ``pids`` has ended (or is a zombie) or marked itself in ``marks``, at most
-    ``timeout`` seconds."""
+    ``timeout`` seconds; the pids still waited for then."""
     import time
 
     end = time.monotonic() + timeout
@@ -191,6 +214,7 @@ def _wait_until_saved(pids: list[int], marks: Path, timeout: float) -> None:
             if state not in ("Z", "X") and not (marks / str(pid)).exists():
                 waiting.append(pid)
         if not waiting:
-            return
+            return []
         pids = waiting
         time.sleep(0.2)
+    return pids

@@ -27,7 +27,9 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from astg_rl.cli import EXIT_BAD_INPUT, KNOWN_ERRORS, one_line
-from astg_rl.cli.sweep import DRY_RUN, dry_run, last_report, mark_saved, record_failure, stop_jobs_on_sigterm
+from astg_rl.cli.sweep import (
+    DRY_RUN, dry_run, idle_worker_stops_on_sigterm, last_report, mark_saved, record_failure, stop_jobs_on_sigterm,
+)
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.algorithms import starts_with_imitation
 from astg_rl.learning.preemption import Preempted, hand_on
@@ -105,6 +107,8 @@ def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str,
     one-line error it printed on stderr). A sweep job (``job_log``: its train.out) continues its folder
     if that holds the job's own run (a requeued job, a sweep run again; ``sweep_job_resume``), with the
     job's ``keep_last``."""
+    if job_log is not None and os.getpid() != _LAUNCHING_PID[0]:
+        idle_worker_stops_on_sigterm()  # a launcher's worker: a SIGTERM between its jobs saves nothing, kills nothing
     if _STOPPED_BY[0] and job_log is not None:  # this worker's sweep was stopped: its queued jobs stay undone
         return 128 + _STOPPED_BY[0], f"{prog}: not started (the sweep was stopped)"
     try:

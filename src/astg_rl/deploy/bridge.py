@@ -92,6 +92,7 @@ class Bridge:
     policy: Policy
     config: BridgeConfig = field(default_factory=BridgeConfig)
     log: object = print
+    frames_per_message: bool = False  # True: each people message is one step of the history (--on-people)
 
     def __post_init__(self) -> None:
         self._odom: Odometry | None = None
@@ -100,7 +101,8 @@ class Bridge:
         self._seen: dict[str, float] = {}  # input -> receipt time of its last good message
         self._bad: dict[str, str] = {}  # input -> why its last message was refused
         self._frame_of_people = ""
-        self._history: dict[str, deque] = {}
+        self._history: dict[str, deque] = {}  # name -> its last H frames (time, row), one step apart
+        self._last_frame: float | None = None  # when the history last took a frame
         self._said: str | None = None
 
     # ------------------------------------------------------------------ inputs
@@ -133,16 +135,27 @@ class Bridge:
     # ------------------------------------------------------------------ the decision
     def decide(self, now: float) -> Command:
         """The command for now: the policy's action on the latest data, or a stop that says why."""
-        problem = self._problem(now)
-        if problem is not None:
-            return self._stop(problem)
-        odom, goal = self._odom, self._goal
-        tolerance = self.config.goal_tolerance if self.config.goal_tolerance is not None else self._robot_radius
-        if math.hypot(goal.x - odom.x, goal.y - odom.y) < tolerance:
-            return self._stop("goal reached")
-        action = self.policy.act(self.observation())
+        stop = self.watchdog(now)
+        if stop is not None:
+            return stop
+        try:
+            action = self.policy.act(self.observation(now))
+        except ValueError as err:  # an observation the policy refuses (ObservationError): stop, say it
+            return self._stop(str(err))
         self._say(None)
-        return self.command(action, odom.yaw)
+        return self.command(action, self._odom.yaw)
+
+    def watchdog(self, now: float) -> Command | None:
+        """A stop, and why, if the robot must not move now (missing, stale or bad input, the goal
+        reached); None if :meth:`decide` may act. Between people messages (``--on-people``) the node calls
+        this at its rate, so a tracker that goes quiet stops the robot too."""
+        problem = self._problem(now)
+        if problem is None:
+            odom, goal = self._odom, self._goal
+            tolerance = self.config.goal_tolerance if self.config.goal_tolerance is not None else self._robot_radius
+            if math.hypot(goal.x - odom.x, goal.y - odom.y) < tolerance:
+                problem = "goal reached"
+        return None if problem is None else self._stop(problem)
 
     def _problem(self, now: float) -> str | None:
         for what in ("odometry", "goal", "people"):
@@ -152,14 +165,20 @@ class Bridge:
                 return f"no {what} yet"
             if what != "goal" and now - self._seen[what] > self.config.stale_s:
                 return f"no {what} for {now - self._seen[what]:.1f} s (stale after {self.config.stale_s:g} s)"
-        frames = {self._odom.frame, self._goal.frame, self._frame_of_people} - {""}
+        frames = {self._odom.frame, self._goal.frame, self._frame_of_people} - {""}  # "": the odometry's
         if len(frames) > 1:
             return (f"the odometry ({self._odom.frame!r}), goal ({self._goal.frame!r}) and people "
                     f"({self._frame_of_people!r}) are in different frames; publish them in one")
+        if "humans/history" in self.policy.reads:
+            names = [p.name for p in self._people]
+            if "" in names or len(set(names)) != len(names):
+                return "people: each person needs a name of its own (the track id: the history is kept per name)"
         return None
 
     def _stop(self, why: str) -> Command:
         self._say(f"stopped: {why}")
+        self._history.clear()  # frames from before a stop are not one step before the next
+        self._last_frame = None
         return Command(stopped=why)
 
     def _say(self, line: str | None) -> None:
@@ -172,29 +191,34 @@ class Bridge:
     def _robot_radius(self) -> float:
         return float(self.policy.metadata["robot_radius"])
 
-    def observation(self) -> dict[str, np.ndarray]:
-        """One world's observation from the latest data (the robot in the odometry's frame; the people
-        nearest it, at most the export's slots, each with its last H frames: a newcomer's past is its
-        present, as a world's first step has it). Advances the people's history by one frame."""
+    def observation(self, now: float) -> dict[str, np.ndarray]:
+        """One world's observation from the latest data: the robot in the odometry's frame; the people
+        nearest it (at most the export's slots, in the message's order), each with its last H frames one
+        step apart, the newest its present (a newcomer's past is its present, as a world's first step has
+        it). The history takes a frame once a step (``time_step``) has passed since its last, or at every
+        people message with ``frames_per_message``."""
         odom, goal, meta = self._odom, self._goal, self.policy.metadata
         c, s = math.cos(odom.yaw), math.sin(odom.yaw)
         vx, vy = c * odom.vx - s * odom.vy, s * odom.vx + c * odom.vy  # body -> world
         robot = np.array([odom.x, odom.y, vx, vy, meta["robot_radius"], goal.x, goal.y, meta["v_pref"], odom.yaw],
                          dtype=np.float32)
-        people = sorted(self._people, key=lambda p: math.hypot(p.x - odom.x, p.y - odom.y))[:self.policy.max_humans]
-        people = [p for p in self._people if p in people]  # the message's order among the nearest
-        frames = self.policy.history
+        distance = [math.hypot(p.x - odom.x, p.y - odom.y) for p in self._people]
+        nearest = sorted(np.argsort(distance, kind="stable")[:self.policy.max_humans].tolist())
+        people = [self._people[i] for i in nearest]
         humans = np.array([[p.x, p.y, p.vx, p.vy, self.config.human_radius] for p in people],
                           dtype=np.float32).reshape(-1, 5)
+        frames, step = self.policy.history, self.policy.time_step * (1 - 1e-3)
         history = np.empty((len(people), frames, 5), dtype=np.float32)
         for i, (person, row) in enumerate(zip(people, humans)):
-            past = self._history.get(person.name)
-            if past is None:
-                past = deque([row] * frames, maxlen=frames)
-            else:
-                past.append(row)
-            self._history[person.name] = past
-            history[i] = np.stack(past)
+            past = self._history.setdefault(person.name, deque(maxlen=frames))  # (time, frame), oldest first
+            older = [frame for t, frame in past if self.frames_per_message or t <= now - step]
+            older = older[-(frames - 1):] if frames > 1 else []
+            pad = older[0] if older else row  # a newcomer's past is its present
+            history[i] = np.stack([pad] * (frames - 1 - len(older)) + older + [row])
+        if self.frames_per_message or self._last_frame is None or now - self._last_frame >= step:
+            for person, row in zip(people, humans):  # this frame becomes the past of the next steps
+                self._history[person.name].append((now, row))
+            self._last_frame = now
         for name in set(self._history) - {p.name for p in people}:  # gone from view: forgotten
             del self._history[name]
         return {"robot/state": robot, "humans/state": humans, "humans/history": history}

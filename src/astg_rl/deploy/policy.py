@@ -76,13 +76,17 @@ class Policy:
         if self.metadata.get("format") not in FORMATS:
             raise PolicyFileError(f"{self.path}: not written by astg-export (no '{METADATA_KEY}' metadata of "
                                   f"format {', '.join(map(str, FORMATS))})")
-        self.inputs = {spec["name"]: spec for spec in self.metadata["inputs"]}
-        self.max_humans = int(self.metadata["max_humans"])
-        self.history = int(self.metadata["history"])
-        self.kinematics = str(self.metadata["kinematics"])
-        self.actions = np.asarray(self.metadata["actions"], dtype=np.float32)
-        self.time_step = float(self.metadata["time_step"])
-        self.reads = tuple(self.metadata.get("reads", self.inputs))
+        try:
+            self.inputs = {spec["name"]: spec for spec in self.metadata["inputs"]}
+            self.max_humans = int(self.metadata["max_humans"])
+            self.history = int(self.metadata["history"])
+            self.kinematics = str(self.metadata["kinematics"])
+            self.actions = np.asarray(self.metadata["actions"], dtype=np.float32).reshape(-1, 2)
+            self.time_step = float(self.metadata["time_step"])
+            self.reads = tuple(self.metadata.get("reads", self.inputs))
+            float(self.metadata["robot_radius"]), float(self.metadata["v_pref"])
+        except (KeyError, TypeError, ValueError) as err:
+            raise PolicyFileError(f"{self.path}: its '{METADATA_KEY}' metadata is incomplete ({_first_line(err)})") from None
 
     def act(self, observation: Mapping[str, Any]) -> np.ndarray:
         """The chosen action [2] for one world's observation."""
@@ -95,7 +99,7 @@ class Policy:
 
     def feeds(self, observation: Mapping[str, Any]) -> dict[str, np.ndarray]:
         """The session's inputs [1, ...] for one observation: checked, defaulted, padded to max_humans."""
-        unknown = sorted(set(observation) - set(self.inputs))
+        unknown = sorted(set(observation) - set(self.inputs), key=str)
         if unknown:
             raise ObservationError(f"{unknown[0]}: not an input of this policy (its inputs: {', '.join(self.inputs)})")
         humans = self._array(observation, "humans/state", np.float32)

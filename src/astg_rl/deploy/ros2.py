@@ -6,8 +6,10 @@
 Subscribes to the robot's odometry (nav_msgs/Odometry), its goal (geometry_msgs/PoseStamped) and the
 tracked people (people_msgs/People), all in one frame (the odometry's, e.g. "odom"); publishes
 geometry_msgs/Twist on the command topic at the control rate (default: the policy's step, 1 / time_step),
-or once per people message with ``--on-people``. Inputs are read best-effort (they match reliable and
-best-effort publishers alike, as sensor drivers use), the command is published reliably, history depth 10.
+or once per people message with ``--on-people`` (a watchdog at the rate still stops the robot when input goes
+stale). Odometry and people are read best-effort (they match reliable and best-effort publishers alike, as
+sensor drivers use), the goal reliably (a one-shot goal must not be lost: a goal publisher must be reliable
+too), the command is published reliably; history depth 10.
 
 With ``--transport dds`` (the default where ``import rclpy`` fails) the node is a plain Cyclone DDS
 participant on ROS 2's topic and type names (``rt/cmd_vel``, ``geometry_msgs::msg::dds_::Twist_``):
@@ -57,8 +59,11 @@ class DdsNode:
         output = Qos(QosPolicy.Reliability.Reliable(duration(seconds=1)), QosPolicy.History.KeepLast(10))
         self._reader = lambda name, kind: DataReader(self.participant, Topic(self.participant, msg.dds_topic(name), kind),
                                                       qos=inputs)
+        reliable_input = Qos(QosPolicy.Reliability.Reliable(duration(seconds=1)), QosPolicy.History.KeepLast(10))
         self.readers = {key: self._reader(topics[key], kind) for key, kind in
-                        (("odom", msg.Odometry), ("goal", msg.PoseStamped), ("people", msg.People))}
+                        (("odom", msg.Odometry), ("people", msg.People))}
+        self.readers["goal"] = DataReader(self.participant, Topic(self.participant, msg.dds_topic(topics["goal"]),
+                                                                  msg.PoseStamped), qos=reliable_input)
         self.writer = DataWriter(self.participant, Topic(self.participant, msg.dds_topic(topics["cmd_vel"]), msg.Twist),
                                  qos=output)
 
@@ -70,8 +75,14 @@ class DdsNode:
         self.writer.write(m.Twist(m.Vector3(command.linear_x, command.linear_y, 0.0),
                                   m.Vector3(0.0, 0.0, command.angular_z)))
 
-    def close(self) -> None:
-        pass  # the participant and its entities end with the process
+    def flush(self, timeout_s: float = 1.0) -> None:
+        """Waits (at most ``timeout_s``) until the matched readers have the commands written (the last stop)."""
+        from cyclonedds.util import duration
+
+        try:
+            self.writer.wait_for_acknowledgments(duration(seconds=timeout_s))
+        except Exception:  # no reader, or one that never acknowledges: the stop was sent all the same
+            pass
 
 
 def from_odometry(message) -> Odometry:
@@ -113,14 +124,17 @@ def run_dds(bridge: Bridge, topics: dict[str, str], rate: float, on_people: bool
                 bridge.people(from_people(message), message.header.frame_id, now)
                 if on_people:
                     publish(bridge.decide(now))
-            if not on_people and now >= next_tick:
-                publish(bridge.decide(now))
+            if now >= next_tick:  # the control rate; with --on-people, the watchdog's (stale input stops)
+                command = bridge.watchdog(now) if on_people else bridge.decide(now)
+                if command is not None:
+                    publish(command)
                 next_tick += period
                 if next_tick < now:  # fell behind: no burst of late ticks
                     next_tick = now + period
             stop.wait(0.002 if on_people else max(0.0, min(next_tick - time.monotonic(), 0.01)))
     finally:
         publish(Command(stopped="the node ended"))
+        node.flush()
 
 
 def run_rclpy(bridge: Bridge, topics: dict[str, str], rate: float, on_people: bool, stop: threading.Event) -> None:
@@ -129,11 +143,18 @@ def run_rclpy(bridge: Bridge, topics: dict[str, str], rate: float, on_people: bo
     from geometry_msgs.msg import PoseStamped, Twist
     from nav_msgs.msg import Odometry as OdometryMsg
     from people_msgs.msg import People
-    from rclpy.qos import qos_profile_sensor_data
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    rclpy.init()
+    try:  # our own SIGINT/SIGTERM handlers end the loop, so the last stop is published before rclpy shuts down
+        from rclpy.signals import SignalHandlerOptions
+
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    except ImportError:  # distributions before Humble
+        rclpy.init()
     node = rclpy.create_node("astg_policy")
     publisher = node.create_publisher(Twist, topics["cmd_vel"], 10)
+    sensors = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    goal_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # a one-shot goal must not be lost
     clock = time.monotonic
 
     def publish(command: Command) -> None:
@@ -146,20 +167,25 @@ def run_rclpy(bridge: Bridge, topics: dict[str, str], rate: float, on_people: bo
         if on_people:
             publish(bridge.decide(clock()))
 
-    node.create_subscription(OdometryMsg, topics["odom"], lambda m: bridge.odometry(from_odometry(m), clock()),
-                             qos_profile_sensor_data)
-    node.create_subscription(PoseStamped, topics["goal"], lambda m: bridge.goal(from_goal(m), clock()),
-                             qos_profile_sensor_data)
-    node.create_subscription(People, topics["people"], people, qos_profile_sensor_data)
-    if not on_people:
-        node.create_timer(1.0 / rate, lambda: publish(bridge.decide(clock())))
+    def tick() -> None:
+        command = bridge.watchdog(clock()) if on_people else bridge.decide(clock())
+        if command is not None:
+            publish(command)
+
+    node.create_subscription(OdometryMsg, topics["odom"], lambda m: bridge.odometry(from_odometry(m), clock()), sensors)
+    node.create_subscription(PoseStamped, topics["goal"], lambda m: bridge.goal(from_goal(m), clock()), goal_qos)
+    node.create_subscription(People, topics["people"], people, sensors)
+    node.create_timer(1.0 / rate, tick)
     try:
         while rclpy.ok() and not stop.is_set():
             rclpy.spin_once(node, timeout_sec=0.05)
     finally:
-        publish(Command(stopped="the node ended"))
-        node.destroy_node()
-        rclpy.shutdown()
+        try:
+            publish(Command(stopped="the node ended"))
+        finally:
+            node.destroy_node()
+            if rclpy.ok():
+                rclpy.shutdown()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -176,8 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="decide once per people message instead of at the rate (a tracker that runs at the step)")
     parser.add_argument("--stale-s", type=float, default=0.5, help="the oldest odometry or people acted on (s)")
     parser.add_argument("--human-radius", type=float, default=0.3, help="the radius given to every person (m)")
-    parser.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0),
-                        help="DDS domain (default: ROS_DOMAIN_ID, else 0)")
+    parser.add_argument("--domain-id", type=int, default=None, help="DDS domain (default: ROS_DOMAIN_ID, else 0)")
     return parser
 
 
@@ -200,13 +225,20 @@ def main(argv: list[str] | None = None) -> int:
         rate = args.rate if args.rate is not None else 1.0 / policy.time_step
         if not (math.isfinite(rate) and rate > 0):
             raise ValueError(f"--rate: must be a positive number, got {args.rate!r}")
+        if args.domain_id is None:
+            raw = os.environ.get("ROS_DOMAIN_ID", "") or "0"
+            if not raw.isdigit():
+                raise ValueError(f"ROS_DOMAIN_ID: must be a whole number, got {raw!r}")
+            args.domain_id = int(raw)
+        if not 0 <= args.domain_id <= 232:
+            raise ValueError(f"--domain-id: must lie in [0, 232], got {args.domain_id}")
         transport = pick_transport(args.transport)
         if transport == "dds":
             import cyclonedds  # noqa: F401  (a clear line if the [deploy] extra is missing)
     except (PolicyFileError, ValueError, ImportError) as err:
         say(f"astg-ros2: {err}")
         return 2
-    bridge = Bridge(policy, config, log=say)
+    bridge = Bridge(policy, config, log=say, frames_per_message=args.on_people)
     topics = {"odom": args.odom, "goal": args.goal, "people": args.people, "cmd_vel": args.cmd_vel}
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
