@@ -96,3 +96,20 @@ def test_a_model_trains_on_mixed_densities(tmp_path):
         cfg = compose("train", overrides=["experiment=smoke", "model=astg", "env=density_mix", f"run_dir={run_dir}"])
     summary = train(cfg, run_dir)
     assert summary["episodes"] == 8 and 0.0 <= summary["test"]["success"] <= 1.0
+
+
+@pytest.mark.slow
+def test_the_dense_script_trains_astg_three_seeds_and_sarl_on_every_density(tmp_path):
+    import os
+    import subprocess
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    out = subprocess.run(["bash", "launch/dense.sh", f"hydra.sweep.dir={tmp_path / 'dense'}"], cwd=repo,
+                         env={**os.environ, "DRY_RUN": "1", "WANDB_MODE": "disabled"}, capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    planned = sorted(line.split(": ")[0].rsplit("/", 1)[1] for line in out.stdout.splitlines()
+                     if "would start a fresh run" in line)
+    assert planned == ["astg-s0", "astg-s1", "astg-s2", "sarl-s0"], out.stdout
+    assert not any((tmp_path / "dense").glob("*/config.yaml"))  # a dry run writes no run
