@@ -1,5 +1,7 @@
 """Placing humans by hand in a reset tensordict (the simulator follows the tensordict)."""
 
+from pathlib import Path
+
 import torch
 
 
@@ -55,3 +57,67 @@ def write_eth_ucy_stand_in(folder) -> str:
         for name in files:
             (folder / name).write_text(text)
     return str(folder)
+
+
+def wandb_history(path) -> list[dict[str, str]]:
+    """The history rows of an offline wandb run file (``run-*.wandb``), wandb's own fields left out: the
+    file is LevelDB's log format (32 KiB blocks of records, each with a 7-byte header, split records
+    FIRST/MIDDLE/LAST) after a 7-byte wandb header, each record a ``wandb_internal_pb2.Record``."""
+    import struct
+
+    from wandb.proto import wandb_internal_pb2 as pb
+
+    data, pos, block, pending, rows = Path(path).read_bytes(), 7, 32768, b"", []
+    while pos + 7 <= len(data):
+        left = block - pos % block
+        if left < 7:  # a block's tail too short for a header is padding
+            pos += left
+            continue
+        _, length, kind = struct.unpack("<IHB", data[pos:pos + 7])
+        if length == 0 and kind == 0:
+            pos += left
+            continue
+        chunk, pos = data[pos + 7:pos + 7 + length], pos + 7 + length
+        if kind in (1, 4):  # FULL, LAST
+            record = pb.Record()
+            record.ParseFromString(pending + chunk if kind == 4 else chunk)
+            pending = b""
+            if record.WhichOneof("record_type") == "history":
+                named = {item.key or "/".join(item.nested_key): item.value_json for item in record.history.item}
+                rows.append({key: value for key, value in named.items() if not key.startswith("_")})
+        else:  # FIRST, MIDDLE
+            pending += chunk
+    return rows
+
+
+def log_csv_rows(run_dir) -> list[tuple[int, str, float]]:
+    """(step, key, value) of every row of a run's log.csv."""
+    import csv
+
+    with open(Path(run_dir) / "log.csv", newline="") as f:
+        return [(int(r["step"]), r["key"], float(r["value"])) for r in csv.DictReader(f)]
+
+
+def wandb_rows(path) -> list[tuple[int, str, float]]:
+    """(step, key, value) of every metric in an offline wandb run, in the order logged."""
+    return [(int(row["step"]), key, float(value)) for row in wandb_history(path) for key, value in row.items()
+            if key != "step"]
+
+
+def same_record(logged: list[tuple[int, str, float]], csv_rows: list[tuple[int, str, float]]) -> bool:
+    """Whether two (step, key, value) records hold the same rows: the same count per (step, key) and
+    the same values to log.csv's 6 significant digits (wandb keeps a row's keys in an order of its own)."""
+    import math
+    from collections import defaultdict
+
+    groups: dict = defaultdict(lambda: ([], []))
+    for side, rows in ((0, logged), (1, csv_rows)):
+        for step, key, value in rows:
+            groups[step, key][side].append(value)
+    for a, b in groups.values():
+        if len(a) != len(b):
+            return False
+        for x, y in zip(sorted(a), sorted(b)):
+            if not (math.isclose(x, y, rel_tol=1e-5, abs_tol=1e-9) or (math.isnan(x) and math.isnan(y))):
+                return False
+    return True

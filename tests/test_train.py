@@ -366,8 +366,10 @@ def test_bf16_autocast_changes_the_forward_passes_and_keeps_fp32_weights(tmp_pat
 
 @pytest.mark.slow
 def test_wandb_offline_logs_what_the_csv_logs(tmp_path, monkeypatch):
-    """logger=wandb in offline mode (no network) writes the run's wandb folder with the same keys as
-    log.csv and the config; read back from its transaction log."""
+    """logger=wandb in offline mode (no network): read back from wandb's own run file, wandb holds every
+    row of log.csv at log.csv's step, imitation's epochs (all at step 0) included, and the config."""
+    from tests.helpers import log_csv_rows, same_record, wandb_rows
+
     monkeypatch.setenv("WANDB_MODE", "offline")
     monkeypatch.setenv("WANDB_SILENT", "true")
     run_dir = tmp_path / "wb"
@@ -378,10 +380,42 @@ def test_wandb_offline_logs_what_the_csv_logs(tmp_path, monkeypatch):
     assert service.stdout == "", "wandb's service still runs (and may not have written the run) when train returns"
     logs = list((run_dir / "wandb").glob("offline-run-*/run-*.wandb"))
     assert len(logs) == 1, list((run_dir / "wandb").rglob("*"))
-    data = logs[0].read_bytes()  # protobuf records: every logged key and config value is in it verbatim
-    for key in logged_keys(run_dir):
-        assert key.encode() in data, key
+    csv_rows, logged = log_csv_rows(run_dir), wandb_rows(logs[0])
+    assert len(logged) == len(csv_rows) and same_record(logged, csv_rows)
+    assert sum(key == "train/il_loss" for _, key, _ in logged) > 1  # every imitation epoch, not the last
+    data = logs[0].read_bytes()
     assert b"train_mix" in data and b"rgl" in data  # the resolved config
+
+
+@pytest.mark.slow
+def test_a_killed_then_resumed_run_leaves_the_whole_record_in_its_wandb_run(tmp_path):
+    """kill -9 mid-run, then resume: the resumed wandb run (a new run of the folder's group) holds every
+    row of log.csv, what the killed process had logged but not written included."""
+    from tests.helpers import log_csv_rows, same_record, wandb_rows
+
+    run_dir = tmp_path / "wb"
+    env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true"}
+    args = ["experiment=smoke", "model=rgl", "logger=wandb", "logger.mode=offline", "algorithm.rl_episodes=40",
+            "checkpoint_every_episodes=4", "eval.episodes=0"]
+    proc = subprocess.Popen([sys.executable, "-c", "from astg_rl.cli.train import main; main()", *args,
+                             f"run_dir={run_dir}"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 600
+    while time.time() < deadline and proc.poll() is None:
+        log = run_dir / "log.csv"
+        if (run_dir / "last.pt").exists() and log.exists() and log.read_text().count("train/episodes") >= 3:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    assert not (run_dir / "summary.json").exists()
+    done = subprocess.run([sys.executable, "-c", "from astg_rl.cli.train import main; main()", f"resume={run_dir}"],
+                          env=env, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-2000:]
+    runs = sorted((run_dir / "wandb").glob("offline-run-*/run-*.wandb"), key=lambda p: p.stat().st_mtime)
+    assert len(runs) == 2
+    csv_rows, logged = log_csv_rows(run_dir), wandb_rows(runs[-1])
+    assert len(logged) == len(csv_rows) and same_record(logged, csv_rows)
+    assert max(step for step, _, _ in csv_rows) == 40
 
 
 @pytest.mark.slow

@@ -2,8 +2,14 @@
 
 Rows are long-format ``step,key,value,wall_s``; keys follow ``train/…``, ``eval/…``, ``time/…``;
 ``wall_s`` is the run's wall time across resumes (for time-to-quality curves).
-A resumed run truncates the CSV to where its checkpoint was taken, so no row is counted twice, and
-reattaches to the same wandb run id. wandb is offline unless ``logger.mode=online``; with
+A resumed run truncates the CSV to where its checkpoint was taken, so no row is counted twice.
+
+wandb holds every row log.csv holds, at the step log.csv gives it: each logged dict is one wandb history
+row carrying ``step`` (log.csv's step: the RL episode, 0 during imitation), the x-axis of every chart, so
+rows that share a step (imitation's epochs) are all kept. A resumed run starts a new wandb run in the
+same group (the run folder's name) and first logs log.csv's rows up to the checkpoint into it: whatever
+a killed process had not written, the resumed wandb run holds the whole record (the earlier wandb runs
+of the group hold what they had flushed). wandb is offline unless ``logger.mode=online``; with
 ``mode=disabled`` (tests, CI) it is a no-op that touches neither disk nor network.
 """
 
@@ -34,7 +40,7 @@ class RunLogger:
         self.wandb_id = None if resume_state is None else resume_state.get("wandb_id")
         self._wandb = None
         if logger.backend == "wandb":  # first: a wandb that cannot start leaves the CSV as it was
-            self._wandb = _start_wandb(logger, run_dir, self.wandb_id, config)
+            self._wandb = _start_wandb(logger, run_dir, config)  # a resume: a new run of the group
             self.wandb_id = self._wandb.id
         cut = 0 if resume_state is None else int(resume_state["csv_bytes"])
         try:
@@ -52,6 +58,8 @@ class RunLogger:
                 with open(self.path, "r+b") as f:
                     f.truncate(cut)
             new = not self.path.exists() or self.path.stat().st_size == 0
+            if self._wandb is not None and not new:  # the record so far, whatever the killed run had written
+                self._replay(self.path)
             self._file = open(self.path, "a", newline="")
             self._csv = csv.writer(self._file)
             if new:
@@ -75,7 +83,23 @@ class RunLogger:
         except OSError as err:
             raise write_error(str(self.path), err) from None
         if self._wandb is not None:
-            self._wandb.log(dict(metrics), step=step)
+            self._wandb.log({**_finite_or_nan(metrics), WANDB_STEP: step})
+
+    def _replay(self, path: Path) -> None:
+        """Logs log.csv's rows to wandb as they were logged: consecutive rows of one step and wall time
+        form one history row (until a key repeats)."""
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        group: dict[str, float] = {}
+        mark = None
+        for row in rows:
+            here = (row["step"], row["wall_s"])
+            if group and (here != mark or row["key"] in group):
+                self._wandb.log({**group, WANDB_STEP: int(mark[0])})
+                group = {}
+            group[row["key"]], mark = float(row["value"]), here
+        if group:
+            self._wandb.log({**group, WANDB_STEP: int(mark[0])})
 
     def state(self) -> dict[str, Any]:
         """What a resume needs of the log: its length and the sha256 of its content so far (a resume
@@ -98,13 +122,24 @@ class RunLogger:
                 wandb.teardown()
 
 
-def _start_wandb(logger, run_dir: Path, run_id: str | None, config: Mapping[str, Any]):
-    """wandb.init for this run (mode "disabled" gives wandb's no-op run: tests, CI), or ConfigError."""
+WANDB_STEP = "step"  # the key of log.csv's step in every wandb history row: the charts' x-axis
+
+
+def _finite_or_nan(metrics: Mapping[str, Any]) -> dict[str, float]:
+    return {key: float(value) if value is not None else math.nan for key, value in metrics.items()}
+
+
+def _start_wandb(logger, run_dir: Path, config: Mapping[str, Any]):
+    """wandb.init for this run, in the group of its folder's name, with log.csv's step as every chart's
+    x-axis (mode "disabled" gives wandb's no-op run: tests, CI), or ConfigError."""
     try:
         import wandb
 
-        return wandb.init(project=logger.project, mode=logger.mode, dir=str(run_dir), name=Path(run_dir).name,
-                          id=run_id, resume="allow", config=dict(config))
+        run = wandb.init(project=logger.project, mode=logger.mode, dir=str(run_dir), name=Path(run_dir).name,
+                         group=Path(run_dir).name, config=dict(config))
+        run.define_metric(WANDB_STEP)
+        run.define_metric("*", step_metric=WANDB_STEP)
+        return run
     except Exception as err:  # wandb raises its own types (no network, bad settings)
         raise ConfigError(f"logger: wandb could not start ({first_line(err, 160)})") from None
 
