@@ -364,6 +364,11 @@ ENV_KEYS_INERT = {("human", "v_pref_range"): ("randomize_attributes", False),
                   ("robot", "rotation_constraint"): ("kinematics", "holonomic")}
 
 
+def _plain(value):
+    """A dataclass field as YAML holds it (a tuple as a list), to compare with KEYS_ADDED's values."""
+    return list(value) if isinstance(value, tuple) else value
+
+
 def env_key(cfg: EnvConfig) -> dict:
     """An env config as a job's key: its fields, less :data:`ENV_KEYS_INERT` while their switch is off and
     the env keys of :data:`astg_rl.run_files.KEYS_ADDED` at their old value (so jobs stored before those
@@ -375,7 +380,7 @@ def env_key(cfg: EnvConfig) -> dict:
     for dotted, old in KEYS_ADDED.items():
         scope, _, rest = dotted.partition(".")
         section, _, key = rest.partition(".")
-        if scope == "env" and key and (section, key) not in ENV_KEYS_INERT and data[section][key] == old:
+        if scope == "env" and key and (section, key) not in ENV_KEYS_INERT and _plain(data[section][key]) == old:
             del data[section][key]
     data["recording"].pop("data", None)  # where the recordings lie, not what they are
     return {name: value for name, value in data.items() if value != {}}  # a section added whole, at its old values
