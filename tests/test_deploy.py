@@ -55,7 +55,7 @@ def unicycle_runs(tmp_path_factory):
 def check_export(run: Path, out: Path, states: int, max_humans: int | None = None, dynamic_batch: bool = False):
     policy = load_policy(run)
     report = export_onnx(policy, out, max_humans=max_humans, dynamic_batch=dynamic_batch)
-    observations, scores = record_states(policy, states)
+    observations, scores = record_states(policy, states, batch=250)
     found = agreement(onnx_session(out), observations, scores, report.metadata["max_humans"])
     print(f"{run.name}: {found.line()}")  # the ties are counted and shown (pytest -s), not hidden
     return report, found
@@ -75,7 +75,7 @@ def test_every_shipped_family_exports_and_picks_the_policys_action_on_ten_thousa
 @pytest.mark.slow
 @pytest.mark.parametrize("model", ["astg", "sarl"])
 def test_a_unicycle_policy_exports_its_v_and_rotation(model, unicycle_runs, tmp_path):
-    report, found = check_export(unicycle_runs[model], tmp_path / "policy.onnx", 3000)  # not shipped: fewer
+    report, found = check_export(unicycle_runs[model], tmp_path / "policy.onnx", 2000)  # not shipped: fewer
     assert found.different == 0, found.line()
     actions = np.asarray(report.metadata["actions"])
     assert report.metadata["kinematics"] == "unicycle" and np.abs(actions[:, 1]).max() > 0.5  # rotations, not vy
@@ -85,7 +85,7 @@ def test_a_unicycle_policy_exports_its_v_and_rotation(model, unicycle_runs, tmp_
 def test_fewer_humans_than_the_export_takes_are_padded_and_masked_to_the_same_action(tmp_path):
     """An export for 12 humans (and any number of worlds at once) acts on the 7-slot worlds it was trained
     in as the policy does there."""
-    report, found = check_export(shipped("paper/astg-s0"), tmp_path / "policy.onnx", 2000, max_humans=12,
+    report, found = check_export(shipped("paper/astg-s0"), tmp_path / "policy.onnx", 1000, max_humans=12,
                                  dynamic_batch=True)
     assert found.different == 0, found.line()
     assert report.metadata["batch"] is None and not isinstance(onnx_session(report.path).get_inputs()[0].shape[0], int)

@@ -294,12 +294,12 @@ def agreement(session, observations: TensorDict, scores: torch.Tensor, max_human
     picked, values = [], []
     fixed = session.get_inputs()[0].shape[0]
     batch = fixed if isinstance(fixed, int) else batch  # a file for one world takes one at a time
+    arrays = {name: observations.get(input_key(name)) for name in INPUTS}
+    if max_humans is not None:
+        arrays = {name: pad_humans(value, name, max_humans) for name, value in arrays.items()}
+    arrays = {name: value.contiguous().numpy() for name, value in arrays.items()}  # sliced as views below
     for start in range(0, observations.shape[0], batch):
-        chunk = observations[start:start + batch]
-        feeds = {name: chunk.get(input_key(name)) for name in INPUTS}
-        if max_humans is not None:
-            feeds = {name: pad_humans(value, name, max_humans) for name, value in feeds.items()}
-        value, index = session.run(["value", "index"], {name: v.numpy() for name, v in feeds.items()})
+        value, index = session.run(["value", "index"], {name: v[start:start + batch] for name, v in arrays.items()})
         picked.append(torch.as_tensor(index))
         values.append(torch.as_tensor(value))
     index, value = torch.cat(picked).long(), torch.cat(values)
