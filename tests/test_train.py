@@ -560,6 +560,10 @@ def test_training_says_where_it_stands_and_a_finished_run_is_left_alone(tmp_path
                            env=ENV, capture_output=True, text=True, timeout=300)
     assert fresh.returncode == 0, fresh.stderr[-2000:]
     assert fresh.stdout.splitlines()[0] == f"run folder {run_dir}: a fresh run"
+    closing = fresh.stdout.splitlines()[-5:]  # issue #45: where the run is and what to do with it
+    assert closing[0] == f"run folder {run_dir}: finished. Next:"
+    assert [line.split()[0] for line in closing[1:]] == ["astg-eval", "astg-eval", "astg-progress", "astg-export"]
+    assert "\x1b[" not in fresh.stdout + fresh.stderr and "[torchrl][INFO]" not in fresh.stdout + fresh.stderr
     before = {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()}
     again = subprocess.run([*TRAIN, f"resume={run_dir}"], env=ENV, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr[-2000:]

@@ -54,3 +54,11 @@ def one_line(err: BaseException) -> str:
     if isinstance(err, OSError) and err.strerror:
         return f"{err.filename}: {err.strerror}" if err.filename else err.strerror
     return " ".join(line.strip() for line in str(err).splitlines() if line.strip()) or type(err).__name__
+
+
+def quiet_torchrl() -> None:
+    """TorchRL's INFO lines ("Initialized LazyTensorStorage ...", with raw colour codes in captured
+    output) are left out of the commands' output; its warnings stay."""
+    import logging
+
+    logging.getLogger("torchrl").setLevel(logging.WARNING)

@@ -28,7 +28,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from astg_rl.cli import one_line_errors
+from astg_rl.cli import one_line_errors, quiet_torchrl
 
 EXIT_INTERRUPTED = 130  # the shell's code for a command ended by Ctrl-C
 from astg_rl.config import (
@@ -124,6 +124,7 @@ def _terminate(signum: int, frame) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
+    quiet_torchrl()
     args = build_parser().parse_args(argv)
     kept = f"the finished (method, scenario) jobs are kept in {args.out or 'the --out folder'}/jobs: run the same " \
            f"command with --resume to continue"

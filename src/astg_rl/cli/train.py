@@ -26,7 +26,7 @@ from hydra.errors import HydraException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from astg_rl.cli import EXIT_BAD_INPUT, KNOWN_ERRORS, one_line
+from astg_rl.cli import EXIT_BAD_INPUT, KNOWN_ERRORS, one_line, quiet_torchrl
 from astg_rl.cli.sweep import (
     DRY_RUN, dry_run, idle_worker_stops_on_sigterm, last_report, mark_saved, record_failure, stop_jobs_on_sigterm,
 )
@@ -272,6 +272,7 @@ def hydra_error_line(err: BaseException) -> str:
 def main() -> None:
     """Console entry point (``astg-train``)."""
     torch.set_num_threads(1)
+    quiet_torchrl()
     os.environ["HYDRA_FULL_ERROR"] = "1"  # let Hydra's own errors reach us, to report them in one line
     if "--dry-run" in sys.argv[1:]:  # not Hydra's: each job (or the one run) prints its plan and trains nothing
         sys.argv.remove("--dry-run")

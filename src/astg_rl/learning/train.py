@@ -363,7 +363,18 @@ def _train_held(config: DictConfig | dict, run_dir: Path, overrides: list[str] |
     run.log.close()
     if not cfg.keep_last:
         drop_last(run_dir)
+    print(next_steps(run_dir), flush=True)
     return summary
+
+
+def next_steps(run_dir: Path) -> str:
+    """The closing lines of a finished run: where it is, and the commands that use it."""
+    folder = shlex.quote(str(run_dir))
+    return (f"run folder {run_dir}: finished. Next:\n"
+            f"  astg-eval {folder} --scenarios 5 15 --episodes 100 --out results/{Path(run_dir).name}  # the suite\n"
+            f"  astg-eval {folder} --render 0 --render-only --out renders/{Path(run_dir).name}  # an episode, drawn\n"
+            f"  astg-progress {folder} --curves {folder}/curves.png  # its training curves\n"
+            f"  astg-export {folder} --out {Path(run_dir).name}.onnx  # for a robot (docs/deploy.md)")
 
 
 def drop_last(run_dir: Path) -> None:
