@@ -176,3 +176,18 @@ def test_the_seeds_of_a_method_share_a_colour_and_differ_in_line():
     assert styles["astg-s0"][1] == "-" and styles["astg-s2"][1] == "--" and styles["astg-s0"][0] == styles["astg-s2"][0]
     colours = {styles[label][0] for label in ("astg-s0", "astg_spatial-s0 (in progress)", "sarl-s0", "rgl-s0")}
     assert len(colours) == 4
+
+
+def test_a_sweep_folder_stands_for_its_runs_and_its_own_files_are_passed_over(tmp_path, capsys):
+    """Issue #45: `astg-progress runs/sweep/*` failed on the sweep's multirun.yaml; a sweep's folder is
+    now its run folders, and the files a sweep keeps beside them are passed over."""
+    sweep = tmp_path / "sweep"
+    write_log(sweep / "astg-s0")
+    write_log(sweep / "sarl-s0")
+    (sweep / "multirun.yaml").write_text("hydra: {}\n")
+    (sweep / ".failed").mkdir()
+    for args in ([str(sweep)], [str(p) for p in sorted(sweep.iterdir())]):
+        assert progress_main([*args, "--summary"]) == 0
+        rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ")][1:]  # past the header
+        assert [row.split(" | ")[0] for row in rows] == ["| astg-s0", "| sarl-s0"]
+    assert progress_main([str(tmp_path / "elsewhere.yaml")]) == 2  # a file outside a sweep is no run

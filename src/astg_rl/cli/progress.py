@@ -26,11 +26,13 @@ from astg_rl.eval.progress import (
     read_loads, read_validations, summary_table,
 )
 from astg_rl.io import atomic_write, ensure_writable
+from astg_rl.run_files import LOG
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="astg-progress", description=__doc__.split("\n\n")[0])
-    parser.add_argument("runs", nargs="+", help="run folders (each with its log.csv)")
+    parser.add_argument("runs", nargs="+",
+                        help="run folders (each with its log.csv), or a sweep's folder (its run folders)")
     parser.add_argument("--labels", nargs="+", default=None, help="one label per run (default: folder names)")
     parser.add_argument("--minutes", type=float, default=None, help="show the first N minutes only")
     parser.add_argument("--success", type=float, default=0.99, help="target validation success")
@@ -46,9 +48,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+SWEEP_FILES = ("multirun.yaml", ".failed")  # what a sweep keeps beside its run folders (cli/sweep.py)
+
+
+def expand_runs(paths: list[str]) -> list[str]:
+    """The run folders the paths name: a sweep's folder (no log.csv of its own, run folders inside) stands
+    for its runs, and a sweep's own files beside them (multirun.yaml, .failed: ``checkpoints/paper/*``)
+    are passed over; anything else is taken as a run (and refused in one line if it is none)."""
+    runs = []
+    for path in map(Path, paths):
+        if path.name in SWEEP_FILES and path.parent.joinpath(SWEEP_FILES[0]).exists():
+            continue
+        inside = sorted(p for p in path.iterdir() if (p / LOG).is_file()) if path.is_dir() and not (path / LOG).exists() else []
+        runs += [str(p) for p in inside] if inside else [str(path)]
+    return runs
+
+
 @one_line_errors("astg-progress")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.runs = expand_runs(args.runs)
     labels = args.labels or [Path(r).name for r in args.runs]
     if len(labels) != len(args.runs):
         raise ConfigError(f"--labels: {len(labels)} labels for {len(args.runs)} runs")
