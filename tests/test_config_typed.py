@@ -114,3 +114,24 @@ def test_env_seed_is_the_runs_seed_or_refused():
     assert typed_with("seed=3", "env.seed=3").env.seed == 3
     with pytest.raises(ConfigError, match=r"^env.seed: a run's training worlds are seeded by its seed \(seed=3\); set seed=5 instead"):
         typed_with("seed=3", "env.seed=5")
+
+
+@pytest.mark.slow
+def test_every_config_name_astg_train_lists_is_usable():
+    """Issue #45: a group option that `astg-train --help` lists (then algorithm=fast_scaling) failed as
+    "unknown algorithm None"; every option of every group now composes and passes train_config."""
+    from pathlib import Path
+
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from astg_rl.config import CONFIG_DIR
+    from astg_rl.learning.config import train_config
+
+    options = [(group, path.stem) for group in ("algorithm", "env", "experiment", "logger", "model")
+               for path in sorted((Path(CONFIG_DIR) / group).glob("*.yaml"))]
+    assert len(options) > 30
+    for group, name in options:
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+            cfg = compose("train", overrides=[f"{group}={name}"])
+        train_config({**OmegaConf.to_container(cfg, resolve=True), "resume": None})
