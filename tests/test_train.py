@@ -647,3 +647,16 @@ def test_a_sweep_reports_only_its_own_failures_and_a_dry_run_leaves_the_sweep_fo
                              capture_output=True, text=True, timeout=300)
     assert planned.returncode == 0 and "would start a fresh run" in planned.stdout, planned.stderr[-2000:]
     assert not new.exists()
+
+
+@pytest.mark.slow
+def test_astg_train_help_is_a_short_usage_with_examples_first(tmp_path):
+    """Issue #45 item 4: --help was Hydra's 156-line config dump; now usage and examples first, every
+    config group's options, and the whole config behind --cfg job."""
+    out = subprocess.run([*TRAIN, "--help"], env=ENV, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0].startswith("astg-train: train a crowd-navigation policy") and len(lines) < 60
+    assert lines.index("== Examples ==") < lines.index("== Config groups (group=option) ==")
+    assert any(line.startswith("model: astg, astg_spatial") for line in lines)
+    assert "astg-train --cfg job" in out.stdout and "_target_" not in out.stdout  # no config dump

@@ -7,6 +7,7 @@ defaults:
   - _self_                        # this file's keys, over the groups above
   - experiment: null              # presets such as experiment=quickstart (applied over this file); an unknown one fails
   - override hydra/job_logging: stdout  # log to the terminal, no empty train.log in the run folder
+  - override hydra/help: astg     # astg-train --help: usage and examples first, the whole config behind --cfg job
 
 seed: 0                           # seeds the worlds, the networks, exploration and sampling
 env_batch: 16                     # worlds collected in parallel per collector worker (same updates per episode)
