@@ -832,6 +832,18 @@ def test_a_killed_worker_ends_astg_eval_in_one_line_and_keeps_the_finished_jobs(
     assert list(out.glob("jobs/*/*.json"))
 
 
+def start_sweep_script(tmp_path, overrides: str, subdir: str, then: str = "") -> subprocess.Popen:
+    """A script that runs `astg-train -m OVERRIDES` on two joblib workers through launch/stoppable.sh into
+    tmp_path/sweep/<${subdir}>/, then the command ``then``; started in a session of its own."""
+    script = tmp_path / "sweep.sh"
+    script.write_text(f'source {REPO / "launch" / "stoppable.sh"}\n'
+                      f'stoppable {sys.executable} -c "from astg_rl.cli.train import main; main()" -m {overrides} '
+                      f'hydra/launcher=two_at_a_time hydra.sweep.dir={tmp_path / "sweep"} '
+                      f'"hydra.sweep.subdir=\\${{{subdir}}}"\n{then}\n')
+    return subprocess.Popen(["bash", str(script)], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+
+
 @pytest.mark.slow
 def test_a_sigterm_to_a_sweep_script_stops_its_jobs_with_their_state_saved_and_starts_no_other(tmp_path):
     """Issue #44 item 9: `kill <launch script>` left the sweep's joblib workers running their jobs for hours.
@@ -842,15 +854,9 @@ def test_a_sigterm_to_a_sweep_script_stops_its_jobs_with_their_state_saved_and_s
     import time
 
     sweep = tmp_path / "sweep"
-    script = tmp_path / "sweep.sh"
-    script.write_text(f'source {REPO / "launch" / "stoppable.sh"}\n'
-                      f'stoppable {sys.executable} -c "from astg_rl.cli.train import main; main()" -m seed=0,1,2 '
-                      f'experiment=smoke model=rgl algorithm.rl_episodes=100000 algorithm.val_every_episodes=100000 '
-                      f'checkpoint_every_episodes=100000 hydra/launcher=two_at_a_time hydra.sweep.dir={sweep} '
-                      f'"hydra.sweep.subdir=\\${{seed}}"\n'
-                      f'echo the next command ran\n')
-    proc = subprocess.Popen(["bash", str(script)], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = start_sweep_script(tmp_path, "seed=0,1,2 experiment=smoke model=rgl algorithm.rl_episodes=100000 "
+                              "algorithm.val_every_episodes=100000 checkpoint_every_episodes=100000", "seed",
+                              then="echo the next command ran")
     def in_rl(job: str) -> bool:
         log = sweep / job / "log.csv"
         return log.exists() and "train/episodes" in log.read_text()
@@ -896,14 +902,8 @@ def test_a_sigterm_to_a_sweep_with_an_idle_worker_still_lets_the_busy_one_save(t
     import time
 
     sweep = tmp_path / "sweep"
-    script = tmp_path / "sweep.sh"
-    script.write_text(f'source {REPO / "launch" / "stoppable.sh"}\n'
-                      f'stoppable {sys.executable} -c "from astg_rl.cli.train import main; main()" -m '
-                      f'algorithm.rl_episodes=4,100000,4 experiment=smoke model=rgl eval.episodes=0 '
-                      f'algorithm.val_every_episodes=4 checkpoint_every_episodes=4 hydra/launcher=two_at_a_time '
-                      f'hydra.sweep.dir={sweep} "hydra.sweep.subdir=\\${{hydra.job.num}}"\n')
-    proc = subprocess.Popen(["bash", str(script)], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = start_sweep_script(tmp_path, "algorithm.rl_episodes=4,100000,4 experiment=smoke model=rgl eval.episodes=0 "
+                              "algorithm.val_every_episodes=4 checkpoint_every_episodes=4", "hydra.job.num")
     for _ in range(6000):  # the short jobs done (one worker idle), the long one in its RL loop
         done = all((sweep / job / "summary.json").exists() for job in ("0", "2"))
         log = sweep / "1" / "log.csv"
