@@ -6,7 +6,9 @@
 # session. Replacing it drops a commit and gives the code commits above it new hashes: a run's
 # provenance.log that names one of them as the commit it started or resumed on is mended to name the
 # commit that now holds the same code (for the old state commit, the commit below it), so every commit
-# a run records exists in the history that is pushed. Only small files go in: config.yaml, command.txt,
+# a run records exists in the history that is pushed: in the work tree and in the rebuilt commits, for the
+# runs under OUT_DIR and those of another folder's state commit above it (checkpoints/dense beside
+# checkpoints/real). Only small files go in: config.yaml, command.txt,
 # provenance.log, last.pt, best.pt, log.csv, summary.json, train.out of each folder (a file of 5 MB or
 # more is refused, and so is a replay buffer); a file a run has since deleted (last.pt, once the run has
 # finished) leaves the commit too.
@@ -71,6 +73,20 @@ done < <(git log --format='%H %s' "$base"..HEAD)
 # "old new" for each commit this replaces: a run that started or resumed on the old one (provenance.log's
 # commit=) is mended to name the new one, whose tree is the same outside OUT_DIR
 renamed=()
+mend() {  # stdin to stdout: each commit= of a replaced commit names its replacement
+  local script=() pair
+  for pair in "${renamed[@]}"; do script+=(-e "s/commit=${pair% *}/commit=${pair#* }/"); done
+  sed "${script[@]}"
+}
+mend_committed_logs() {  # in a rebuilt commit's index ($1): the provenance.log of another folder's runs
+  local log blob new  # (checkpoints/dense's state commit above checkpoints/real's) may name a commit renamed below it
+  [ "${#renamed[@]}" -gt 0 ] || return 0
+  while IFS= read -r -d '' log; do
+    blob=$(GIT_INDEX_FILE=$1 git rev-parse ":$log")
+    new=$(git cat-file blob "$blob" | mend | git hash-object -w --stdin)
+    [ "$new" = "$blob" ] || GIT_INDEX_FILE=$1 git update-index --cacheinfo "100644,$new,$log"
+  done < <(GIT_INDEX_FILE=$1 git ls-files -z -- '*provenance.log')
+}
 [ -z "$previous" ] || renamed+=("$previous $(git rev-parse "$previous^")")  # the state commit: the code below it
 if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
   # drop the old state commit without touching the work tree (the runs are writing there): rebuild the
@@ -84,6 +100,7 @@ if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
     if git cat-file -e "$previous^:$out" 2>/dev/null; then
       GIT_INDEX_FILE=$index git read-tree --prefix="$out/" "$previous^:$out"
     fi
+    mend_committed_logs "$index"
     tree=$(GIT_INDEX_FILE=$index git write-tree)
     tip=$(GIT_AUTHOR_NAME="$(git log -1 --format=%an "$commit")" GIT_AUTHOR_EMAIL="$(git log -1 --format=%ae "$commit")" \
           GIT_AUTHOR_DATE="$(git log -1 --format=%aI "$commit")" \
@@ -95,13 +112,15 @@ if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
   previous=""
 fi
 if [ "${#renamed[@]}" -gt 0 ]; then
-  for log in "$out"/*/provenance.log; do  # written by a run only when it starts or resumes
+  # written by a run only when it starts or resumes: this folder's runs, and those of the other state
+  # commits' folders (their rebuilt commits hold the same mended text)
+  while IFS= read -r -d '' log; do
     [ -f "$log" ] || continue
     mended=$(mktemp "$log.XXXXXX")
     cp -p "$log" "$mended"
-    for pair in "${renamed[@]}"; do sed -i "s/commit=${pair% *}/commit=${pair#* }/" "$mended"; done
+    mend < "$log" > "$mended"
     if cmp -s "$log" "$mended"; then rm -f "$mended"; else mv -f "$mended" "$log"; echo "$log: replaced commits renamed"; fi
-  done
+  done < <({ printf '%s\0' "$out"/*/provenance.log; git ls-files -z -- '*provenance.log'; } | sort -zu)
 fi
 git ls-files -z -- "$out" | xargs -0 -r git update-index --no-skip-worktree --
 git ls-files -z -- "$out" | while IFS= read -r -d '' f; do  # a file the run deleted leaves the commit

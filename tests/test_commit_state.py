@@ -194,6 +194,45 @@ def test_a_run_started_on_a_rebuilt_commit_names_the_rebuilt_commit(tmp_path):
     assert sorted(p.name for p in second.iterdir()) == ["provenance.log"]  # no temporary file left
 
 
+def test_a_run_of_another_folders_state_commit_names_the_rebuilt_commit_too(tmp_path):
+    """Two run folders, two state commits (checkpoints/real, then checkpoints/dense above it): replacing
+    real's drops it and rebuilds the code commit a dense run started on and dense's state commit. The
+    dense run's provenance.log, in the work tree and in the rebuilt dense state commit, names the rebuilt
+    code commit (the CI of session 23 found a dense log naming a commit real's replacement had renamed)."""
+    repo = landed_repo(tmp_path)
+    (repo / ".gitignore").write_text("checkpoints/real/\ncheckpoints/dense/\n")
+    git(repo, "commit", "-qam", "two run folders")
+    real = repo / "checkpoints" / "real" / "astg-loo-eth-s0"
+    real.mkdir(parents=True)
+    (real / "last.pt").write_bytes(b"real 1")
+    assert commit_state(repo, "checkpoints/real").returncode == 0
+    (repo / "code.py").write_text("x = 1\n")
+    git(repo, "add", "code.py")
+    git(repo, "commit", "-qm", "code the dense run starts on")
+    code = git(repo, "rev-parse", "HEAD")
+    dense = repo / "checkpoints" / "dense" / "astg-s0"
+    dense.mkdir(parents=True)
+    start = f"2026-01-01T00:00:00Z start episode=0 commit={code} src=abc load=1/2\n"
+    (dense / "provenance.log").write_text(start)
+    (dense / "last.pt").write_bytes(b"dense 1")
+    assert commit_state(repo, "checkpoints/dense").returncode == 0
+    (real / "last.pt").write_bytes(b"real 2")
+
+    result = commit_state(repo, "checkpoints/real")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert git(repo, "log", "--format=%s").splitlines() == [
+        "state: run folders of checkpoints/real", "state: run folders of checkpoints/dense",
+        "code the dense run starts on", "two run folders", "landed"]
+    rebuilt = git(repo, "rev-parse", "HEAD~2")
+    assert rebuilt != code and git(repo, "show", f"{rebuilt}:code.py") == "x = 1"
+    mended = start.replace(code, rebuilt)
+    assert (dense / "provenance.log").read_text() == mended
+    assert git(repo, "show", "HEAD~1:checkpoints/dense/astg-s0/provenance.log") + "\n" == mended
+    assert git(repo, "show", "HEAD~1:checkpoints/dense/astg-s0/last.pt") == "dense 1"  # the rest as it was
+    assert git(repo, "show", "HEAD:checkpoints/real/astg-loo-eth-s0/last.pt") == "real 2"
+    assert git(repo, "status", "--porcelain") == ""  # the work tree matches its state commits
+
+
 def test_every_commit_a_shipped_run_names_is_in_the_history():
     """provenance.log's commit= of every shipped run folder (finished or in flight) names a commit of
     this checkout's history, which holds the code the run started or resumed on (a replaced state commit,
