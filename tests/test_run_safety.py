@@ -781,7 +781,9 @@ def test_ctrl_c_stops_astg_eval_and_its_workers_in_one_line(workers, stop, tmp_p
     proc = subprocess.Popen([sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())",
                              "--scenarios", "5", "10", "15", "--episodes", "2000", "--workers", workers,
                              "--no-progress", "--out", str(out)], env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            # as from a terminal: under `pytest &` SIGINT is ignored, and so inherited
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     for _ in range(3000):  # until the first job is stored: the evaluation is under way, two jobs are left
         if list(out.glob("jobs/*/*.json")) or proc.poll() is not None:
             break
