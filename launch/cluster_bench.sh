@@ -21,7 +21,7 @@ for launcher in basic submitit_local ray; do
 done
 for backend in local ray; do
   wall[eval-$backend]=$(seconds .venv/bin/astg-eval checkpoints/sarl-s0 --baselines orca --scenarios 5 10 \
-    --episodes 100 --workers 2 --backend "$backend" --no-progress --out "$out/eval-$backend")
+    --episodes 100 --workers 2 --backend "$backend" --no-progress --replace --out "$out/eval-$backend")
 done
 
 .venv/bin/python - "$out" "${wall[basic]}" "${wall[submitit_local]}" "${wall[ray]}" "${wall[eval-local]}" \

@@ -501,3 +501,31 @@ def test_the_crowdnav_tables_are_those_of_the_shipped_zoo_checkpoints(setting, r
     ours = {name: {k: math.nan if v is None else v for k, v in rows["5"].items()} for name, rows in report.items()}
     table = metrics_table(beside_paper(ours, crowdnav_published(setting)), CROWDNAV_COLUMNS)
     assert (folder / "crowdnav.md").read_text() == table + "\n"
+
+
+def test_an_evaluation_into_a_used_folder_is_refused_continued_or_replaced_as_a_whole(tmp_path, capsys):
+    """Issue #45 item 2: astg-eval into a used --out left the earlier evaluation's files (all_metrics_RO.md)
+    beside the new ones without a word. Now it refuses in one line, touching nothing; --resume continues
+    it (the tables of scenarios it did not run go); --replace deletes the earlier results first."""
+    out = tmp_path / "eval"
+    args = ["--baselines", "straight", "--episodes", "2", "--workers", "1", "--no-progress", "--out", str(out)]
+    assert eval_main([*args, "--scenarios", "5"]) == 0
+    (out / "notes.txt").write_text("mine")  # a file of the user's own: no evaluation's result
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    assert eval_main([*args, "--scenarios", "10"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "holds an earlier evaluation (all_metrics_5.md" in err, err
+    assert "--resume continues it, --replace deletes its results first" in err
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    assert eval_main([*args, "--scenarios", "10", "--resume"]) == 0
+    assert sorted(p.name for p in out.glob("all_metrics_*.md")) == ["all_metrics_10.md"]
+    assert sorted(p.name for p in (out / "jobs" / "straight").iterdir()) == ["10.json", "5.json"]  # kept: reusable
+    assert eval_main([*args, "--scenarios", "5", "--replace"]) == 0
+    assert sorted(p.name for p in out.glob("all_metrics_*.md")) == ["all_metrics_5.md"]
+    assert sorted(p.name for p in (out / "jobs" / "straight").iterdir()) == ["5.json"]
+    assert json.loads((out / "metrics.json").read_text())["scenarios"] == ["5"]
+    assert (out / "notes.txt").read_text() == "mine"
+    capsys.readouterr()
+    assert eval_main([*args, "--replace", "--resume"]) == 2
+    assert "--replace: drop it or --resume, not both" in capsys.readouterr().err

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+import shutil
 import signal
 import sys
 import threading
@@ -92,6 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--resume", action="store_true",
                         help="reuse the finished (method, scenario) jobs kept in <out>/jobs by an earlier, killed "
                              "evaluation with the same checkpoints, scenarios, episodes and seed")
+    parser.add_argument("--replace", action="store_true",
+                        help="--out holds an earlier evaluation: delete its results (tables, metrics, plots, "
+                             "renders, stored jobs) first, so the folder holds this one alone")
     parser.add_argument("--query-env", action=argparse.BooleanOptionalAction, default=None,
                         help="every trained run's lookahead takes the humans' next states from the simulator "
                              "(CrowdNav's query_env); --no-query-env: at constant velocity (SPEC §2); default: as "
@@ -190,7 +194,16 @@ def _main(args: argparse.Namespace) -> int:
         raise ConfigError(f"methods: two methods share a name in {names}; rename a run folder")
     render_label = None if args.render is None else select_scenarios([args.render_scenario], "--render-scenario")[0]
     out = Path(args.out or f"results/eval-{time.strftime('%Y%m%d-%H%M%S')}")
+    earlier = earlier_results(out)
+    if args.replace and args.resume:
+        raise ConfigError("--replace: drop it or --resume, not both (--resume reuses the stored jobs --replace deletes)")
+    if earlier and not (args.resume or args.replace or args.render_only):
+        shown = ", ".join(earlier[:3]) + (", ..." if len(earlier) > 3 else "")
+        raise ConfigError(f"--out: {out} holds an earlier evaluation ({shown}); --resume continues it, --replace "
+                          f"deletes its results first, or name another --out")
     ensure_writable(str(out))  # before the evaluation, not after it
+    if args.replace:
+        remove_results(out, earlier)
     if not args.render_only:
         start = time.perf_counter()
         backend = None if args.backend == "local" and args.workers == 1 else JobBackend(
@@ -247,6 +260,8 @@ def write_report(out: Path, methods, base, scenarios, results, args: argparse.Na
             (out / name).unlink(missing_ok=True)
     atomic_write(str(out / "outcomes.md"),
                  lambda p: Path(p).write_text(outcomes_table(ours, labels) + "\n"))
+    for stale in set(out.glob("all_metrics_*.md")) - {out / f"all_metrics_{label.replace('+', 'p')}.md" for label in labels}:
+        stale.unlink()  # a scenario of an earlier evaluation resumed into this folder that this one did not run
     for label in labels:
         atomic_write(str(out / f"all_metrics_{label.replace('+', 'p')}.md"),
                      lambda p, label=label: Path(p).write_text(
@@ -257,6 +272,28 @@ def write_report(out: Path, methods, base, scenarios, results, args: argparse.Na
     atomic_write(str(out / "cost.md"), lambda p: Path(p).write_text(cost_table(seconds)))
     plot_outcomes(ours, labels, str(out / "outcomes.png"))
     plot_curves(shown, str(out / "curves.png"))
+
+
+RESULTS = ("metrics.json", "metrics.csv", "table1.md", "table2.md", "real.md", "outcomes.md", "cost.md",
+           "outcomes.png", "curves.png", "all_metrics_*.md", "episode*.png", "episode*_*.gif", "jobs", "submitit")
+
+
+def earlier_results(out: Path) -> list[str]:
+    """The names in ``out`` that an evaluation writes (:data:`RESULTS`), sorted; [] for a new or unused folder."""
+    if not out.is_dir():
+        return []
+    return sorted({path.name for pattern in RESULTS for path in out.glob(pattern)})
+
+
+def remove_results(out: Path, names: list[str]) -> None:
+    """Deletes an earlier evaluation's results (``names`` in ``out``, from :func:`earlier_results`);
+    the folder's other files stay."""
+    for name in names:
+        path = out / name
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        else:
+            path.unlink(missing_ok=True)
 
 
 def cost_table(seconds: dict[str, list[float | None]]) -> str:
