@@ -2,6 +2,7 @@
 and untrusted checkpoints reported in one line (issue: keys, folders, file system, checkpoints)."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -327,13 +328,12 @@ with hold_run_folder(Path(sys.argv[1])):
 
 
 @pytest.mark.slow
-def test_a_second_process_on_a_held_run_folder_fails_at_once_and_touches_nothing(tmp_path):
+def test_a_second_process_on_a_held_run_folder_fails_at_once_and_touches_nothing(smoke_run, tmp_path):
     """Issue #19: two astg-train on one folder. The holder's OS lock makes the second fail in one line
     (fresh or resumed), leaving the folder as it was; kill -9 of the holder leaves no stale lock."""
     import signal
 
-    folder = tmp_path / "run"
-    train(compose_cfg("experiment=smoke", "eval.episodes=0", f"run_dir={folder}"), folder)
+    folder = _finished_smoke_run(smoke_run, tmp_path)
     before = {p.name: p.read_bytes() for p in folder.iterdir()}
     holder = subprocess.Popen([sys.executable, "-c", HOLD, str(folder)], env=ENV, stdout=subprocess.PIPE, text=True)
     try:
@@ -477,11 +477,10 @@ def test_a_diverging_run_stops_in_one_line_and_keeps_its_last_good_checkpoint(ar
 
 
 @pytest.mark.slow
-def test_a_checkpoint_with_non_finite_weights_is_refused(tmp_path, capsys):
+def test_a_checkpoint_with_non_finite_weights_is_refused(smoke_run, tmp_path, capsys):
     from astg_rl.checkpoint import NonFiniteError
 
-    run_dir = tmp_path / "run"
-    train(compose_cfg("eval.episodes=0", f"run_dir={run_dir}"), run_dir)
+    run_dir = _finished_smoke_run(smoke_run, tmp_path)
     state = torch.load(run_dir / "best.pt", weights_only=True)
     name = next(iter(state["model"]))
     with pytest.raises(NonFiniteError, match="training diverged: weights"):
@@ -496,18 +495,25 @@ def test_a_checkpoint_with_non_finite_weights_is_refused(tmp_path, capsys):
     assert "are not finite (a diverged run); refused" in capsys.readouterr().err
 
 
-def _finished_smoke_run(tmp_path):
-    folder = tmp_path / "run"
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    """An ASTG smoke run, trained once for the tests that each damage their own copy of it."""
+    folder = tmp_path_factory.mktemp("smoke") / "run"
     train(compose_cfg("eval.episodes=0", f"run_dir={folder}"), folder)
     return folder
 
 
+def _finished_smoke_run(smoke_run: Path, tmp_path: Path) -> Path:
+    """This test's own copy of :func:`smoke_run` in tmp_path/run."""
+    return Path(shutil.copytree(smoke_run, tmp_path / "run"))
+
+
 @pytest.mark.slow
-def test_a_resume_refuses_environment_resolvers_and_yaml_aliases(tmp_path):
+def test_a_resume_refuses_environment_resolvers_and_yaml_aliases(smoke_run, tmp_path):
     """Issue #19 items 11 and 13: ${oc.env:NAME} in a config.yaml was resolved on resume (and the secret
     stored in last.pt); nested YAML aliases (an alias bomb) hung a resume at > 1 GB. Both are one line,
     and the folder stays as it was."""
-    folder = _finished_smoke_run(tmp_path)
+    folder = _finished_smoke_run(smoke_run, tmp_path)
     config = folder / "config.yaml"
     text = config.read_text()
     config.write_text(text.replace("project: astg-rl", "project: ${oc.env:HOME}"))
@@ -533,11 +539,10 @@ def test_a_resume_refuses_environment_resolvers_and_yaml_aliases(tmp_path):
     (lambda s: s["counters"].pop("il_done"), "no counters['il_done']; it cannot be resumed"),
     (lambda s: s.update(actor_rng=[1, 2]), "actor_rng must be Tensor, got list"),
 ])
-def test_a_last_pt_that_cannot_be_resumed_is_refused_before_anything_is_written(edit, message, tmp_path):
+def test_a_last_pt_that_cannot_be_resumed_is_refused_before_anything_is_written(edit, message, smoke_run, tmp_path):
     """Issue #19 item 2: a last.pt without its logger entry restarted log.csv (losing every row); wrong
     counter types failed with a traceback after log.csv had changed. The whole state is checked first."""
-    folder = tmp_path / "run"
-    train(compose_cfg("eval.episodes=0", f"run_dir={folder}"), folder)
+    folder = _finished_smoke_run(smoke_run, tmp_path)
     state = torch.load(folder / "last.pt", weights_only=True)
     edit(state)
     state.pop("digest")  # a file of older code (no digest), or one whose digest was forged with it
@@ -555,10 +560,10 @@ def test_a_last_pt_that_cannot_be_resumed_is_refused_before_anything_is_written(
     (lambda s: s["config"]["algorithm"].update(gamma="abc"), "its config is not valid (algorithm.gamma: must lie in (0, 1]"),
     (lambda s: s["model"].update({k: v[:1] for k, v in list(s["model"].items())[:1]}), "its weights do not fit its model ("),
 ])
-def test_eval_refuses_a_checkpoint_it_cannot_act_with_in_one_line(edit, message, tmp_path, capsys):
+def test_eval_refuses_a_checkpoint_it_cannot_act_with_in_one_line(edit, message, smoke_run, tmp_path, capsys):
     """Issue #19 item 8: astg-eval on a checkpoint without config, with gamma 'abc' or with wrong tensor
     shapes crashed with a traceback."""
-    folder = _finished_smoke_run(tmp_path)
+    folder = _finished_smoke_run(smoke_run, tmp_path)
     state = torch.load(folder / "best.pt", weights_only=True)
     edit(state)
     state.pop("digest", None)  # a file of older code (no digest)
@@ -604,13 +609,13 @@ def test_eval_workers_die_with_their_parent(tmp_path):
 
 
 @pytest.mark.slow
-def test_one_flipped_byte_in_a_checkpoint_is_refused(tmp_path):
+def test_one_flipped_byte_in_a_checkpoint_is_refused(smoke_run, tmp_path):
     """Issue #19 item 4: checkpoints carry a digest of their content, checked on load. A byte flipped in
     a weight is refused; a flip anywhere else is refused too, or lands in the zip container's padding
     and loads the very same content."""
     from astg_rl.checkpoint import state_digest
 
-    folder = _finished_smoke_run(tmp_path)
+    folder = _finished_smoke_run(smoke_run, tmp_path)
     data = bytearray((folder / "best.pt").read_bytes())
     original = load_checkpoint(folder / "best.pt")
     weight = next(t for t in original["model"].values() if t.numel() >= 64).numpy().tobytes()
@@ -779,7 +784,7 @@ def test_ctrl_c_stops_astg_eval_and_its_workers_in_one_line(workers, stop, tmp_p
 
     out = tmp_path / "eval"
     proc = subprocess.Popen([sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())",
-                             "--scenarios", "5", "10", "15", "--episodes", "2000", "--workers", workers,
+                             "--scenarios", "5", "10", "15", "--episodes", "400", "--workers", workers,
                              "--no-progress", "--out", str(out)], env=ENV, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True,
                             # as from a terminal: under `pytest &` SIGINT is ignored, and so inherited
@@ -817,7 +822,7 @@ def test_a_killed_worker_ends_astg_eval_in_one_line_and_keeps_the_finished_jobs(
 
     out = tmp_path / "eval"
     proc = subprocess.Popen([sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())",
-                             "--scenarios", "5", "10", "15", "--episodes", "2000", "--workers", "2",
+                             "--scenarios", "5", "10", "15", "--episodes", "400", "--workers", "2",
                              "--no-progress", "--out", str(out)], env=ENV, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     for _ in range(3000):
