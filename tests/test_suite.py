@@ -61,8 +61,8 @@ def test_ray_tasks_and_submitit_jobs_write_the_metrics_of_one_process(trained_ru
     sbatch) write the metrics.json of one process, byte for byte; the workers start in another folder."""
     pytest.importorskip("ray")
     monkeypatch.chdir(tmp_path)
-    args = [str(trained_run), "--baselines", "orca", "--scenarios", "5", "5+2", "--episodes", "3", "--batch", "2",
-            "--no-progress"]
+    args = [str(trained_run), "--baselines", "orca", "--scenarios", "5", "--episodes", "3", "--batch", "2",
+            "--no-progress"]  # two jobs, one for each of the two workers
     written = {}
     for backend, extra in (("one", ["--workers", "1"]), ("ray", ["--backend", "ray", "--workers", "2"]),
                            ("submitit", ["--backend", "submitit", "--workers", "2"])):

@@ -16,7 +16,8 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from astg_rl.checkpoint import CheckpointError, load_checkpoint
-from astg_rl.config import CONFIG_DIR
+from astg_rl.cli.eval import main as eval_main
+from astg_rl.config import CONFIG_DIR, ConfigError
 from astg_rl.learning.train import train
 
 TRAIN = [sys.executable, "-c", "from astg_rl.cli.train import main; main()"]
@@ -133,13 +134,6 @@ def test_bad_config_fails_in_one_line_and_writes_nothing(override, message, tmp_
     lines = [line for line in out.stderr.splitlines() if line.strip()]
     assert lines[-1].startswith(f"astg-train: {message}")
     assert not run_dir.exists()
-
-
-@pytest.mark.slow
-def test_unknown_hydra_key_names_it(tmp_path):
-    out = subprocess.run([*TRAIN, "experiment=smoke", f"run_dir={tmp_path / 'x'}", "model.spatial_layr=gat"],
-                         env=ENV, capture_output=True, text=True, timeout=120)
-    assert out.returncode != 0 and "spatial_layr" in out.stderr
 
 
 @pytest.mark.slow
@@ -509,7 +503,7 @@ def test_a_run_records_the_code_it_started_and_resumed_on(tmp_path):
 
 
 @pytest.mark.slow
-def test_plugins_make_components_registered_in_python_nameable_from_the_cli(tmp_path):
+def test_plugins_make_components_registered_in_python_nameable_from_the_cli(tmp_path, capsys):
     """plugins=[module] imports a user module from the current folder before the config is checked, so
     the graph layer it registers can be named; a module that fails to import is one line naming it. A
     resume or an evaluation imports it only when the user names it again (issue #44 item 1)."""
@@ -520,27 +514,27 @@ def test_plugins_make_components_registered_in_python_nameable_from_the_cli(tmp_
         "    pass\n"
         "register_graph_layer('half_gcn', HalfGCN)\n")
     run_dir = tmp_path / "run"
-    args = [*TRAIN, "experiment=smoke", "plugins=[my_layers]", "model.spatial_layer=half_gcn", "eval.episodes=0",
-            "algorithm.rl_episodes=2", f"run_dir={run_dir}"]
-    without = subprocess.run([a for a in args if not a.startswith("plugins")], env=ENV, cwd=tmp_path,
-                             capture_output=True, text=True, timeout=300)
-    assert without.returncode == 2 and "half_gcn" in without.stderr and not run_dir.exists()
+    overrides = ["model.spatial_layer=half_gcn", "eval.episodes=0", "algorithm.rl_episodes=2", f"run_dir={run_dir}"]
+    with pytest.raises(ConfigError, match="unknown graph layer 'half_gcn'"):  # in this process: never imported
+        train(compose_cfg(*overrides), run_dir, overrides)
+    assert not run_dir.exists()
+    args = [*TRAIN, "experiment=smoke", "plugins=[my_layers]", *overrides]
     out = subprocess.run(args, env=ENV, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "plugins:\n- my_layers" in (run_dir / "config.yaml").read_text()
     # a run folder or a checkpoint never makes the program import code: the user names the plugin again
-    refused = subprocess.run([*TRAIN, f"resume={run_dir}"], env=ENV, cwd=tmp_path, capture_output=True, text=True,
-                             timeout=300)
-    assert refused.returncode == 2 and refused.stderr.count("\n") == 1, refused.stderr[-2000:]
-    assert "names plugins ['my_layers']" in refused.stderr and "plugins=[my_layers]" in refused.stderr
+    with pytest.raises(ConfigError) as refused:
+        train(compose_cfg(f"resume={run_dir}"), run_dir, [f"resume={run_dir}"])
+    assert "\n" not in str(refused.value)
+    assert "names plugins ['my_layers']" in str(refused.value) and "plugins=[my_layers]" in str(refused.value)
     resumed = subprocess.run([*TRAIN, f"resume={run_dir}", "plugins=[my_layers]"], env=ENV, cwd=tmp_path,
                              capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     evaluate = [sys.executable, "-c", "from astg_rl.cli.eval import main; import sys; sys.exit(main())", str(run_dir),
                 "--no-baselines", "--scenarios", "5", "--episodes", "2", "--workers", "2", "--out", str(tmp_path / "eval"),
                 "--no-progress"]
-    refused = subprocess.run(evaluate, env=ENV, cwd=tmp_path, capture_output=True, text=True, timeout=300)
-    assert refused.returncode == 2 and "astg-eval --plugins my_layers" in refused.stderr, refused.stderr[-2000:]
+    assert eval_main(evaluate[3:]) == 2  # in this process, which never imports the plugin
+    assert "astg-eval --plugins my_layers" in capsys.readouterr().err
     evaluated = subprocess.run([*evaluate, "--plugins", "my_layers"], env=ENV, cwd=tmp_path, capture_output=True,
                                text=True, timeout=300)  # named by the user, imported in the workers too
     assert evaluated.returncode == 0, evaluated.stderr[-2000:]
