@@ -529,3 +529,23 @@ def test_an_evaluation_into_a_used_folder_is_refused_continued_or_replaced_as_a_
     capsys.readouterr()
     assert eval_main([*args, "--replace", "--resume"]) == 2
     assert "--replace: drop it or --resume, not both" in capsys.readouterr().err
+
+
+def test_astg_eval_help_is_a_short_usage_with_examples_that_parse(capsys):
+    """Issue #45 item 4: astg-eval --help leads with a short usage and examples, the options after them;
+    every example is a command astg-eval's parser takes."""
+    import shlex
+
+    from astg_rl.cli.eval import build_parser
+
+    with pytest.raises(SystemExit) as done:
+        eval_main(["--help"])
+    assert done.value.code == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("usage: astg-eval [RUN ...]") and len(lines[0]) <= 120
+    examples = lines[lines.index("Examples:") + 1:lines.index("positional arguments:") - 1]
+    assert len(examples) >= 5 and lines.index("Examples:") < 5
+    for line in examples:
+        words = shlex.split(line.split("#")[0])
+        assert words[0] == "astg-eval"
+        build_parser().parse_args(words[1:])  # an unknown option would exit 2

@@ -1,10 +1,11 @@
 """``astg-eval``: trained runs and baselines on the paper's evaluation suite, same test worlds for all.
 
-    astg-eval runs/astg-... runs/sarl-...              # trained runs (best.pt) + ORCA + straight, 9 scenarios
-    astg-eval --scenarios 5 RO --episodes 200          # a subset, fewer episodes
-    astg-eval runs/astg-... --no-baselines --published # no baselines; the paper's numbers alongside
-    astg-eval runs/astg-... --render 3 --render-scenario CO --scenarios CO   # CO only, and its test episode 3 drawn
-    astg-eval --render 3 --render-scenario CO --render-only   # only the render (here: the two baselines)
+    astg-eval checkpoints/astg-s0 checkpoints/sarl-s0   # trained runs (best.pt) + ORCA + straight, every scenario
+    astg-eval --scenarios 5 RO --episodes 200           # the baselines on a subset, fewer episodes
+    astg-eval checkpoints/astg-s0 --no-baselines --published   # no baselines; the paper's numbers alongside
+    astg-eval checkpoints/astg-s0 --render 3 --render-scenario CO --scenarios CO   # CO only, its episode 3 drawn
+    astg-eval --render 3 --render-scenario CO --render-only    # only the render (here: the two baselines)
+    astg-eval checkpoints/astg-s0 --out results/mine --resume  # continue a killed evaluation (--replace: redo it)
 
 Writes into ``--out`` (default results/eval-<time>): table1.md and table2.md (the layout of the paper's
 Tables I and II), outcomes.md (success / collision / timeout), metrics.csv and metrics.json (every
@@ -63,7 +64,13 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="astg-eval", description=__doc__.split("\n\n")[0])
+    summary, examples = __doc__.split("\n\n")[:2]
+    parser = argparse.ArgumentParser(
+        prog="astg-eval", formatter_class=argparse.RawDescriptionHelpFormatter,
+        usage="astg-eval [RUN ...] [--baselines NAME ...] [--scenarios LABEL ...] [--episodes N] [--out FOLDER] "
+              "[options]",
+        description=f"{summary.replace('``', '')}\n\nExamples:\n{examples}",
+        epilog="Bad input ends in one line naming the problem (exit code 2). docs/evaluation.md has the rest.")
     parser.add_argument("runs", nargs="*", help="run folders or checkpoint files of trained models")
     parser.add_argument("--plugins", nargs="+", default=[], metavar="MODULE",
                         help="modules to import first (the models, layers, scenarios or rewards a checkpoint's "
