@@ -27,12 +27,23 @@ def test_the_worst_success_rule_reads_every_world_and_the_default_only_the_train
 
 
 @pytest.mark.slow
-def test_a_run_validates_on_the_listed_columns_and_keeps_the_checkpoint_best_in_the_worst(tmp_path):
+def test_a_run_validates_on_the_listed_columns_and_keeps_the_checkpoint_best_in_the_worst(tmp_path, capsys):
     run_dir = tmp_path / "run"
     train(compose_cfg("algorithm.val_scenarios=[15,20]", "algorithm.best_by=worst_success", f"run_dir={run_dir}",
                       "eval.episodes=0"), run_dir)
     with open(run_dir / "log.csv") as f:
         rows = list(csv.DictReader(f))
+    # issue #45 item 3: each validation is printed as it happens, with the numbers log.csv holds
+    printed = [line for line in capsys.readouterr().out.splitlines() if line.startswith("validation at RL episode")]
+    steps = sorted({int(r["step"]) for r in rows if r["key"] == f"{VAL_PREFIX}success"})
+    assert [int(line.split()[4].rstrip(":")) for line in printed] == steps and steps
+    logged = {(int(r["step"]), r["key"]): float(r["value"]) for r in rows}
+    for line, step in zip(printed, steps):
+        expected = "; ".join(f"{f'[{c}] ' if c else ''}success {logged[step, f'{VAL_PREFIX}{c}{sep}success']:.2f}, "
+                             f"t_weighted {logged[step, f'{VAL_PREFIX}{c}{sep}t_weighted']:.1f} s"
+                             for c, sep in (("", ""), ("15", "/"), ("20", "/")))
+        assert line.startswith(f"validation at RL episode {step}: {expected}; "), line
+    assert printed[0].endswith("; best.pt")  # the first validation always makes best.pt
     keys = {r["key"] for r in rows}
     assert {f"{VAL_PREFIX}success", f"{VAL_PREFIX}15/success", f"{VAL_PREFIX}20/success"} <= keys
     best = load_checkpoint(run_dir / "best.pt")["best"]

@@ -244,6 +244,17 @@ def validate(run: Run) -> None:
         per_world[label] = metrics
     score = validation_score(per_world, cfg.algorithm.best_by)
     run.best = save_if_better(run.dir, run.resolved, run.weights, score, run.best, run.counters["episodes"])
+    tqdm.write(validation_line(run.counters["episodes"], per_world, run.best))  # above the progress bar
+
+
+def validation_line(episode: int, per_world: dict[str, dict[str, float]], best: dict | None) -> str:
+    """One line per validation: each validated world's success and t_weighted, and whether it made
+    best.pt, e.g. ``validation at RL episode 300: success 0.93, t_weighted 12.1 s; best.pt``."""
+    worlds = [f"{f'[{label}] ' if label else ''}success {m['success']:.2f}, t_weighted {m['t_weighted']:.1f} s"
+              for label, m in per_world.items()]
+    kept = "best.pt" if best is not None and best.get("episode") == episode else \
+        f"best.pt stays at RL episode {best['episode']}" if best is not None else "no best.pt yet"
+    return f"validation at RL episode {episode}: {'; '.join(worlds)}; {kept}"
 
 
 def validation_score(per_world: dict[str, dict[str, float]], rule: str) -> dict[str, float]:
