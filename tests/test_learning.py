@@ -213,8 +213,10 @@ def test_demonstrations_have_monte_carlo_values_and_do_not_depend_on_the_batch()
 
     cfg = load_env_config("train_mix")
     data = collect_demonstrations(cfg, 6, GAMMA_BAR, batch_size=4)
-    again = collect_demonstrations(cfg, 6, GAMMA_BAR, batch_size=3)
+    added = []  # the progress bar's updates: the episodes each batch kept, 6 in all
+    again = collect_demonstrations(cfg, 6, GAMMA_BAR, batch_size=3, on_episodes=added.append)
     assert (data == again).all()
+    assert sum(added) == 6 and all(0 <= n <= 3 for n in added) and len(added) >= 2
     episodes = data.get("episode").unique().tolist()
     assert len(episodes) == 6
     # replay the same worlds with the same demonstrator: value of the first state = discounted return

@@ -4,6 +4,7 @@ all of them (keys; the SPEC's rule stays the default)."""
 from __future__ import annotations
 
 import csv
+import math
 
 import pytest
 from hydra import compose, initialize_config_dir
@@ -34,13 +35,19 @@ def test_a_run_validates_on_the_listed_columns_and_keeps_the_checkpoint_best_in_
     with open(run_dir / "log.csv") as f:
         rows = list(csv.DictReader(f))
     # issue #45 item 3: each validation is printed as it happens, with the numbers log.csv holds
-    printed = [line for line in capsys.readouterr().out.splitlines() if line.startswith("validation at RL episode")]
+    out = capsys.readouterr().out
+    assert "imitation: 4 ORCA demonstrations collected in " in out  # experiment=smoke's il_episodes
+    printed = [line for line in out.splitlines() if line.startswith("validation at RL episode")]
     steps = sorted({int(r["step"]) for r in rows if r["key"] == f"{VAL_PREFIX}success"})
     assert [int(line.split()[4].rstrip(":")) for line in printed] == steps and steps
     logged = {(int(r["step"]), r["key"]): float(r["value"]) for r in rows}
+
+    def seconds(t: float) -> str:
+        return "–" if math.isnan(t) else f"{t:.1f} s"
+
     for line, step in zip(printed, steps):
         expected = "; ".join(f"{f'[{c}] ' if c else ''}success {logged[step, f'{VAL_PREFIX}{c}{sep}success']:.2f}, "
-                             f"t_weighted {logged[step, f'{VAL_PREFIX}{c}{sep}t_weighted']:.1f} s"
+                             f"t_weighted {seconds(logged[step, f'{VAL_PREFIX}{c}{sep}t_weighted'])}"
                              for c, sep in (("", ""), ("15", "/"), ("20", "/")))
         assert line.startswith(f"validation at RL episode {step}: {expected}; "), line
     assert printed[0].endswith("; best.pt")  # the first validation always makes best.pt

@@ -47,7 +47,7 @@ NEXT_KEYS = [("next", *((k,) if isinstance(k, str) else k)) for k in OBSERVATION
 @torch.no_grad()
 def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, batch_size: int = 32,
                            safety_space: float = 0.15, first_episode: int = 0, phase: str = "train",
-                           transitions: bool = False) -> TensorDict:
+                           transitions: bool = False, on_episodes: Callable[[int], None] | None = None) -> TensorDict:
     """States of the first ``num_episodes`` ORCA-robot episodes that end in success or collision.
 
     The worlds are episodes ``first_episode, first_episode + 1, ...`` of ``phase``, run ``batch_size``
@@ -56,6 +56,7 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
     "episode" and "action" (the discrete action nearest to the demonstrator's velocity, for a
     Q-network's imitation), ordered by episode and time; with ``transitions`` also what followed each
     state (("next", ·) observation, "reward", "terminated"), to store them in a replay buffer.
+    ``on_episodes(n)`` is called with the number of episodes each batch adds (a progress bar).
     """
     demo_cfg = EnvConfig.from_dict({**dataclasses.asdict(cfg), "action_mode": "continuous"})
     env = CrowdNavEnv(demo_cfg, batch_size=batch_size, phase=phase)
@@ -80,6 +81,7 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
         done = chunk.get(("next", "done")).squeeze(-1)
         length = done.int().argmax(dim=1) + 1  # steps up to each world's first done
         values = discounted_returns(chunk.get(("next", "reward")).squeeze(-1), done, discount)
+        before = len(kept)
         for b in range(batch_size):
             end = int(length[b]) - 1
             if int(chunk.get(("next", "info", "event"))[b, end]) not in (EVENT_SUCCESS, EVENT_COLLISION):
@@ -90,6 +92,8 @@ def collect_demonstrations(cfg: EnvConfig, num_episodes: int, discount: float, b
             kept.append(part)
             if len(kept) == num_episodes:
                 break
+        if on_episodes is not None:
+            on_episodes(len(kept) - before)
     return torch.cat(kept)
 
 

@@ -9,6 +9,7 @@ resumed run continues exactly. What the phases measure goes to ``Run.hooks`` (th
 
 from __future__ import annotations
 
+import math
 import shlex
 import time
 from dataclasses import dataclass, field
@@ -77,12 +78,13 @@ class Run:
         for hook in self.hooks:
             hook(metrics, step)
 
-    def demonstrations(self):
-        """Imitation's data: a function of the worlds, the same whenever collected."""
+    def demonstrations(self, on_episodes=None):
+        """Imitation's data: a function of the worlds, the same whenever collected (``on_episodes``:
+        called with the episodes each batch adds)."""
         cfg, alg = self.cfg, self.cfg.algorithm
         return collect_demonstrations(train_env_config(cfg), alg.il_episodes, self.loss.discount, batch_size=cfg.env_batch,
                                       safety_space=alg.il_safety_space, phase="imitation",
-                                      transitions=alg.keep_demonstrations)
+                                      transitions=alg.keep_demonstrations, on_episodes=on_episodes)
 
 
 # ------------------------------------------------------------------ components
@@ -171,8 +173,12 @@ def imitate(run: Run) -> None:
     demonstrations in the buffer with ``keep_demonstrations``, as CrowdNav does)."""
     cfg, alg = run.cfg, run.cfg.algorithm
     start = time.perf_counter()
-    data = run.demonstrations()
+    demos = tqdm(total=alg.il_episodes, desc="ORCA demonstrations", disable=not cfg.progress, leave=False)
+    data = run.demonstrations(on_episodes=demos.update)
+    demos.close()
     collect_s = time.perf_counter() - start
+    tqdm.write(f"imitation: {alg.il_episodes} ORCA demonstrations collected in {collect_s:.0f} s ({data.shape[0]} "
+               f"states); fitting V for {alg.il_epochs} epochs")
     bar = tqdm(total=alg.il_epochs, desc="imitation epochs", disable=not cfg.progress, leave=False)
 
     def on_epoch(epoch: int, mse: float) -> None:
@@ -250,7 +256,10 @@ def validate(run: Run) -> None:
 def validation_line(episode: int, per_world: dict[str, dict[str, float]], best: dict | None) -> str:
     """One line per validation: each validated world's success and t_weighted, and whether it made
     best.pt, e.g. ``validation at RL episode 300: success 0.93, t_weighted 12.1 s; best.pt``."""
-    worlds = [f"{f'[{label}] ' if label else ''}success {m['success']:.2f}, t_weighted {m['t_weighted']:.1f} s"
+    def seconds(t: float) -> str:
+        return "–" if math.isnan(t) else f"{t:.1f} s"  # nan: no episode reached the goal
+
+    worlds = [f"{f'[{label}] ' if label else ''}success {m['success']:.2f}, t_weighted {seconds(m['t_weighted'])}"
               for label, m in per_world.items()]
     kept = "best.pt" if best is not None and best.get("episode") == episode else \
         f"best.pt stays at RL episode {best['episode']}" if best is not None else "no best.pt yet"
