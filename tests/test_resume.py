@@ -286,3 +286,28 @@ def test_every_committed_run_folder_resumes_on_todays_keys_and_a_sweep_job_conti
         job = compose("train", overrides=[f"model={model}", f"seed={seed}", "env.robot.visible=true"])
     with pytest.raises(ConfigError, match=r"holds a run of another config \(env.robot.visible differ\)"):
         sweep_job_resume(OmegaConf.to_container(job, resolve=True), folder)
+
+
+@pytest.mark.parametrize("copies, same", [(None, True), (20, True), (26, True), (27, False), (100, False)])
+def test_a_floor_of_target_copies_that_the_runs_schedule_meets_is_the_same_run(copies, same, tmp_path):
+    """Issue #45 item 2: launch/fast.sh refused the shipped ASTG and SARL runs, trained before
+    algorithm.min_target_copies existed (no floor), because today's fast schedule sets 20. A floor the
+    run's own schedule already meets (1300 RL episodes, a copy every 50: 26 copies) trains the same run
+    and continues it; a floor that shortens the period is another run, refused naming the key."""
+    from omegaconf import OmegaConf
+
+    from astg_rl.learning.run_folder import sweep_job_resume
+
+    folder = tmp_path / "run"
+    folder.mkdir()
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        trained = compose("train", overrides=["experiment=fast", "model=astg", "algorithm.min_target_copies=null"])
+        job = compose("train", overrides=["experiment=fast", "model=astg", f"algorithm.min_target_copies={copies or 'null'}"])
+    run = OmegaConf.to_container(trained, resolve=True)
+    assert (run["algorithm"]["rl_episodes"], run["algorithm"]["target_update_episodes"]) == (1300, 50)
+    (folder / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(run)))  # as a run writes it: resolved
+    if same:
+        assert sweep_job_resume(OmegaConf.to_container(job, resolve=True), folder) == str(folder)
+    else:
+        with pytest.raises(ConfigError, match=r"another config \(algorithm.min_target_copies differ\)"):
+            sweep_job_resume(OmegaConf.to_container(job, resolve=True), folder)

@@ -447,10 +447,9 @@ def test_paper_script_sweeps_the_ten_runs_on_the_spec_schedules_and_skips_resume
 @pytest.mark.slow
 def test_fast_script_is_the_shipped_set():
     """launch/fast.sh's sweeps are exactly the ten shipped folders of checkpoints/ (DRY_RUN=1: each job
-    says what it would do). The runs of today's fast schedule are finished and have nothing to do; the
-    ASTG and SARL runs trained before algorithm.min_target_copies existed are refused as another config
-    (today's schedule sets 20; those runs had none, the same target period for them but not the same
-    config), each in one line naming the key."""
+    says what it would do), and every one is finished with nothing to do: the ASTG and SARL runs trained
+    before algorithm.min_target_copies existed (no floor) count as today's schedule (a floor of 20), which
+    leaves their target period as it was (issue #45 item 2: they were refused as another config)."""
     ck = Path(__file__).resolve().parents[1] / "checkpoints"
     script = Path(__file__).resolve().parents[1] / "launch" / "fast.sh"
     with tempfile.TemporaryDirectory() as sweep_files:  # the sweeps' own files (multirun.yaml) go elsewhere
@@ -458,12 +457,10 @@ def test_fast_script_is_the_shipped_set():
                               f"hydra.sweep.dir={sweep_files}", f"hydra.sweep.subdir={ck}/${{model.name}}-s${{seed}}"],
                              env={**ENV, "DRY_RUN": "1"}, capture_output=True, text=True, timeout=300)
     said = dict(re.findall(r"^run folder \S+/(\w+-s\d): (.*)$", out.stdout, re.MULTILINE))
-    refused = dict(re.findall(r"run_dir: '\S+/(\w+-s\d)' holds a run of another config \((.*) differ\)", out.stderr))
     shipped = sorted(p.parent.name for p in ck.glob("*/summary.json"))
-    assert sorted({**said, **refused}) == shipped and len(shipped) == 10, out.stderr[-3000:]
+    assert sorted(said) == shipped and len(shipped) == 10, out.stderr[-3000:]
     assert set(said.values()) == {"finished (summary.json is there); nothing to do"}
-    assert set(refused.values()) <= {"algorithm.min_target_copies"}
-    assert out.returncode == (2 if refused else 0)
+    assert out.returncode == 0 and "another config" not in out.stderr, out.stderr[-3000:]
 
 
 def test_the_logs_wall_time_continues_across_a_resume(tmp_path):

@@ -33,6 +33,14 @@ from astg_rl.policies.lookahead import PLANNERS, PlannerConfig
 RL_OPTIMIZERS = ("adam", "sgd")  # RL's optimizers (algorithm.rl_optimizer)
 
 
+def target_period(update_episodes: int, rl_episodes: int, min_copies: int | None) -> int:
+    """Episodes between target copies: ``update_episodes``, shortened so that a run of ``rl_episodes``
+    copies at least ``min_copies`` times (None: no floor)."""
+    if min_copies is None:
+        return update_episodes
+    return max(1, min(update_episodes, rl_episodes // min_copies))
+
+
 def starts_with_imitation(imitation: bool, il_episodes: int) -> bool:
     """Whether a run with these ``algorithm`` keys starts with an imitation phase (none of 0 episodes)."""
     return bool(imitation) and il_episodes > 0
@@ -143,9 +151,7 @@ class DeepVConfig:
     def target_period(self) -> int:
         """Episodes between target copies: ``target_update_episodes``, shortened so that a run of
         ``rl_episodes`` copies at least ``min_target_copies`` times."""
-        if self.min_target_copies is None:
-            return self.target_update_episodes
-        return max(1, min(self.target_update_episodes, self.rl_episodes // self.min_target_copies))
+        return target_period(self.target_update_episodes, self.rl_episodes, self.min_target_copies)
 
     @property
     def imitates(self) -> bool:

@@ -29,6 +29,7 @@ from omegaconf.errors import OmegaConfBaseException
 from astg_rl.checkpoint import load_checkpoint, save_checkpoint
 from astg_rl.config import ConfigError, import_plugins
 from astg_rl.io import TEMP_PREFIX, WriteError, atomic_write, ensure_writable, first_line
+from astg_rl.learning.algorithms import target_period
 from astg_rl.learning.config import TrainConfig, defaulted_keys, leaves, train_config
 from astg_rl.learning.run_state import check_resume_state
 from astg_rl.run_files import (
@@ -181,6 +182,11 @@ def read_config(run_dir: Path) -> dict[str, Any]:
 
 # keys a sweep job's folder may hold with another value and still be the job's own run
 NOT_THE_RUN = ("run_dir", "resume", "progress", "keep_last")
+# keys whose values may differ while the run is the same: {key: its effect, read from a config's flat keys}
+SAME_RUN_WHEN = {  # a floor of target copies that a run's own schedule already meets changes nothing
+    "algorithm.min_target_copies": lambda get: target_period(
+        get("algorithm.target_update_episodes"), get("algorithm.rl_episodes"), get("algorithm.min_target_copies")),
+}
 RESUME_MAY_SET = ("device", "keep_last", "plugins")  # overrides a resume takes beside resume= (plugins: the
 # user names the code the folder's run needs; a folder never imports it)
 
@@ -200,8 +206,18 @@ def sweep_job_resume(raw: Mapping[str, Any], run_dir: Path) -> str | None:
     def theirs_at(key: str) -> Any:  # a key newer than the run: the value the run had
         return theirs[key] if key in theirs or key not in KEYS_ADDED else KEYS_ADDED[key]
 
+    def ours_at(key: str) -> Any:
+        return list(ours[key]) if isinstance(ours.get(key), tuple) else ours.get(key)
+
+    def same_effect(key: str) -> bool:  # another value, the same run (SAME_RUN_WHEN)
+        effect = SAME_RUN_WHEN.get(key)
+        try:
+            return effect is not None and effect(theirs_at) == effect(ours_at)
+        except (TypeError, ZeroDivisionError):  # a value the effect cannot read: they differ
+            return False
+
     differ = sorted(key for key in set(theirs) | set(ours) if key.split(".")[0] not in NOT_THE_RUN
-                    and theirs_at(key) != (list(ours[key]) if isinstance(ours.get(key), tuple) else ours.get(key)))
+                    and theirs_at(key) != ours_at(key) and not same_effect(key))
     if differ:
         shown = ", ".join(differ[:4]) + (f" and {len(differ) - 4} more" if len(differ) > 4 else "")
         raise ConfigError(f"run_dir: {str(run_dir)!r} holds a run of another config ({shown} differ); move it "
