@@ -112,15 +112,17 @@ if [ -n "$previous" ] && [ "$previous" != "$(git rev-parse HEAD)" ]; then
   previous=""
 fi
 if [ "${#renamed[@]}" -gt 0 ]; then
-  # written by a run only when it starts or resumes: this folder's runs, and those of the other state
-  # commits' folders (their rebuilt commits hold the same mended text)
+  # written by a run only when it starts or resumes: this folder's runs, those of the other state commits'
+  # folders (their rebuilt commits hold the same mended text), and runs no state commit holds yet (a job a
+  # sweep just started in another folder), wherever they are in the checkout
   while IFS= read -r -d '' log; do
     [ -f "$log" ] || continue
     mended=$(mktemp "$log.XXXXXX")
     cp -p "$log" "$mended"
     mend < "$log" > "$mended"
     if cmp -s "$log" "$mended"; then rm -f "$mended"; else mv -f "$mended" "$log"; echo "$log: replaced commits renamed"; fi
-  done < <({ printf '%s\0' "$out"/*/provenance.log; git ls-files -z -- '*provenance.log'; } | sort -zu)
+  done < <({ printf '%s\0' "$out"/*/provenance.log; git ls-files -z -- '*provenance.log'
+             find . \( -path ./.git -o -path ./.venv \) -prune -o -name provenance.log -printf '%P\0'; } | sort -zu)
 fi
 git ls-files -z -- "$out" | xargs -0 -r git update-index --no-skip-worktree --
 git ls-files -z -- "$out" | while IFS= read -r -d '' f; do  # a file the run deleted leaves the commit

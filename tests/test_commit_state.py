@@ -217,6 +217,9 @@ def test_a_run_of_another_folders_state_commit_names_the_rebuilt_commit_too(tmp_
     (dense / "last.pt").write_bytes(b"dense 1")
     assert commit_state(repo, "checkpoints/dense").returncode == 0
     (real / "last.pt").write_bytes(b"real 2")
+    later = repo / "checkpoints" / "dense" / "sarl-s0"  # a job started since: in no state commit yet
+    later.mkdir()
+    (later / "provenance.log").write_text(start)
 
     result = commit_state(repo, "checkpoints/real")
     assert result.returncode == 0, result.stdout + result.stderr
@@ -227,6 +230,7 @@ def test_a_run_of_another_folders_state_commit_names_the_rebuilt_commit_too(tmp_
     assert rebuilt != code and git(repo, "show", f"{rebuilt}:code.py") == "x = 1"
     mended = start.replace(code, rebuilt)
     assert (dense / "provenance.log").read_text() == mended
+    assert (later / "provenance.log").read_text() == mended
     assert git(repo, "show", "HEAD~1:checkpoints/dense/astg-s0/provenance.log") + "\n" == mended
     assert git(repo, "show", "HEAD~1:checkpoints/dense/astg-s0/last.pt") == "dense 1"  # the rest as it was
     assert git(repo, "show", "HEAD:checkpoints/real/astg-loo-eth-s0/last.pt") == "real 2"
