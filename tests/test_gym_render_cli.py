@@ -107,3 +107,41 @@ def test_render_time_marks_follow_the_env_time_step(tmp_path, monkeypatch):
     assert episode.time_step == pytest.approx(0.5)
     # straight to the goal 8 m away at 1 m/s (or into a human): the title's duration is steps × 0.5 s
     assert episode.steps * episode.time_step == pytest.approx(float(seen["straight"].get(("next", "time"))[0, -1]))
+
+
+@pytest.mark.slow
+def test_a_render_tells_robot_humans_attention_and_the_collision_apart():
+    """Issue #45 item 5: the most-attended humans shared the robot's yellow, the attention had no colour
+    bar, and a collision was not marked. The robot's colour is in neither the attention map nor the
+    humans' palette; an ASTG panel gets the colour bar; a collision episode a labelled cross where the
+    robot ended; a 20-human world draws its people at fewer marks than its robot."""
+    import matplotlib.colors as mcolors
+    import matplotlib.pyplot as plt
+
+    from astg_rl.envs import render
+    from astg_rl.envs.config import load_env_config
+    from astg_rl.eval.suite import baseline_method, record_episode, select_scenarios, trained_method
+
+    robot = np.array(mcolors.to_rgb(render.ROBOT_COLOUR))
+    attention = plt.get_cmap(render.ATTENTION_MAP)(np.linspace(0, 1, 256))[:, :3]
+    palette = np.array([mcolors.to_rgb(c) for c in render.HUMAN_COLOURS])
+    assert np.abs(attention - robot).sum(axis=1).min() > 0.5 and np.abs(palette - robot).sum(axis=1).min() > 0.5
+
+    base = load_env_config("train_mix")
+    twenty = select_scenarios(["20"])[0]
+    astg = trained_method("checkpoints/astg-s0")
+    collided = next(ep for ep in range(40) if render.Episode(
+        record_episode(baseline_method("straight", 0.0), base, twenty, ep, 0)).event == "collision")
+    episodes = {"astg": render.Episode(record_episode(astg, base, twenty, collided, 0)),
+                "straight": render.Episode(record_episode(baseline_method("straight", 0.0), base, twenty, collided, 0))}
+    fig = render.draw_episodes(episodes)
+    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert len(fig.axes) == 3 and fig.axes[-1].get_ylabel().startswith("attention")  # two panels and the bar
+    crosses = [line for line in panels[1].get_lines() if line.get_label() == "collision"]
+    assert len(crosses) == 1 and np.allclose(crosses[0].get_xydata()[0], episodes["straight"].robot[-1, :2])
+    ep = episodes["straight"]
+    circles = [p for p in panels[1].patches]
+    robot_marks = sum(1 for p in circles if mcolors.to_rgb(p.get_facecolor()) == tuple(robot))
+    people_marks = len(circles) - robot_marks
+    assert people_marks < int(ep.mask.sum()) * robot_marks  # not every person at every mark
+    plt.close(fig)

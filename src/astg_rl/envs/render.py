@@ -75,18 +75,51 @@ class Episode:
         return [px, px + r * np.cos(theta)], [py, py + r * np.sin(theta)]
 
 
+ROBOT_COLOUR = "#d62728"  # red: in neither the attention map (viridis) nor HUMAN_COLOURS
+HUMAN_COLOURS = [c for i, c in enumerate(plt.get_cmap("tab10").colors) if i != 3]  # tab10 without its red
+STATIC_COLOUR = "0.45"
+ATTENTION_MAP = "viridis"  # a human's attention weight over the step's most attended human's
+
+
 def _human_colours(ep: Episode, t: int) -> list:
-    cmap = plt.get_cmap("viridis")
+    cmap = plt.get_cmap(ATTENTION_MAP)
     colours = []
     for i in range(ep.humans.shape[1]):
         if ep.static[i]:
-            colours.append("0.45")
+            colours.append(STATIC_COLOUR)
         elif ep.attention is not None:
             w = ep.attention[min(t, ep.attention.shape[0] - 1), i]
             colours.append(cmap(float(w) / max(float(ep.attention[min(t, ep.attention.shape[0] - 1)].max()), 1e-9)))
         else:
-            colours.append(plt.get_cmap("tab10")(i % 10))
+            colours.append(HUMAN_COLOURS[i % len(HUMAN_COLOURS)])
     return colours
+
+
+def _mark_collision(ax, ep: Episode) -> None:
+    """A collision episode: a black cross where the robot ended, labelled "collision"."""
+    if ep.event == "collision":
+        ax.plot(*ep.robot[-1, ROBOT.pos], "kX", markersize=12, markeredgecolor="white", zorder=5, label="collision")
+
+
+def _legend(ax, ep: Episode) -> None:
+    """What each colour and mark is: robot, goal, static humans, the collision."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=ROBOT_COLOUR, lw=2, label="robot"),
+               Line2D([], [], color="black", marker="*", ls="", markersize=10, label="goal")]
+    if ep.static[ep.mask].any():
+        handles.append(Line2D([], [], color=STATIC_COLOUR, marker="o", ls="", fillstyle="none", label="static human"))
+    if ep.event == "collision":
+        handles.append(Line2D([], [], color="black", marker="X", ls="", markersize=9, label="collision"))
+    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.8)
+
+
+def _attention_bar(fig, axes) -> None:
+    """The colour bar of the humans' attention, for panels drawn with it."""
+    from matplotlib.cm import ScalarMappable
+
+    bar = fig.colorbar(ScalarMappable(cmap=ATTENTION_MAP), ax=axes, fraction=0.03, pad=0.02)
+    bar.set_label("attention (of the most attended human's)")
 
 
 def _setup_axes(ax, ep: Episode, title: str | None) -> None:
@@ -99,7 +132,7 @@ def _setup_axes(ax, ep: Episode, title: str | None) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.plot(*ep.robot[0, ROBOT.goal], "r*", markersize=14, label="goal")
+    ax.plot(*ep.robot[0, ROBOT.goal], "k*", markersize=14, label="goal")
     ax.set_title(f"{title + ': ' if title else ''}{ep.event}, {ep.steps * ep.time_step:.2f} s")
 
 
@@ -114,14 +147,16 @@ def _draw_trajectories(ax, ep: Episode, mark_every: float) -> None:
             while end < len(run) and ep.masks[end, i] and ep.person[end, i] == ep.person[start, i]:
                 end += 1
             ax.plot(*ep.humans[start:end, i, HUMAN.pos].T, "-", color=colours[i], lw=1)
-    ax.plot(*ep.robot[:, ROBOT.pos].T, "-", color="gold", lw=2, label="robot")
+    ax.plot(*ep.robot[:, ROBOT.pos].T, "-", color=ROBOT_COLOUR, lw=2, label="robot")
+    # a crowd of more than 8 people is drawn every few marks (15 humans: every 2nd, 20: every 3rd), the robot every mark
+    people_every = every * -(-int((ep.mask & ~ep.static.astype(bool)).sum()) // 8)
     for t in range(0, ep.steps + 1, every):
         colours = _human_colours(ep, t)
         for i in np.flatnonzero(ep.masks[t]):
-            if ep.static[i] and t > 0:
+            if (ep.static[i] and t > 0) or (not ep.static[i] and t % max(people_every, 1) and t != ep.steps):
                 continue
             ax.add_patch(Circle(ep.humans[t, i, HUMAN.pos], ep.humans[t, i, HUMAN.radius_index], fill=False, color=colours[i], lw=1))
-        ax.add_patch(Circle(ep.robot[t, ROBOT.pos], ep.robot[t, ROBOT.radius_index], fill=True, color="gold", alpha=0.6))
+        ax.add_patch(Circle(ep.robot[t, ROBOT.pos], ep.robot[t, ROBOT.radius_index], fill=True, color=ROBOT_COLOUR, alpha=0.5))
         if ep.heading:
             ax.plot(*ep.heading_line(t), "-", color="black", lw=1)
         ax.text(*ep.robot[t, ROBOT.pos], f"{t * ep.time_step:.0f}", fontsize=7, ha="center", va="center")
@@ -135,14 +170,25 @@ def render_png(rollouts: TensorDictBase | Mapping[str, TensorDictBase], path: st
         rollouts = {"": rollouts}
     headings = heading if isinstance(heading, Mapping) else {title: heading for title in rollouts}
     episodes = {title: Episode(r, time_step, bool(headings.get(title, False))) for title, r in rollouts.items()}
-    fig, axes = plt.subplots(1, len(episodes), figsize=(5 * len(episodes), 5), squeeze=False)
-    for ax, (title, ep) in zip(axes[0], episodes.items()):
-        _setup_axes(ax, ep, title or None)
-        _draw_trajectories(ax, ep, mark_every)
-    fig.tight_layout()
+    fig = draw_episodes(episodes, mark_every)
     atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=100))
     plt.close(fig)
     return path
+
+
+def draw_episodes(episodes: Mapping[str, Episode], mark_every: float = 1.0):
+    """The figure of :func:`render_png`: one panel per episode, each with its legend (robot, goal, static
+    humans, the collision marked where there is one), and the attention's colour bar when a panel has it."""
+    fig, axes = plt.subplots(1, len(episodes), figsize=(5 * len(episodes) + 1, 5), squeeze=False,
+                             layout="constrained")
+    for ax, (title, ep) in zip(axes[0], episodes.items()):
+        _setup_axes(ax, ep, title or None)
+        _draw_trajectories(ax, ep, mark_every)
+        _mark_collision(ax, ep)
+        _legend(ax, ep)
+    if any(ep.attention is not None for ep in episodes.values()):
+        _attention_bar(fig, axes[0].tolist())
+    return fig
 
 
 def render_gif(rollout: TensorDictBase, path: str, time_step: float | None = None, fps: int = 8,
@@ -154,10 +200,13 @@ def render_gif(rollout: TensorDictBase, path: str, time_step: float | None = Non
     _setup_axes(ax, ep, title)
     n = ep.humans.shape[1]
     humans = [ax.add_patch(Circle((0, 0), ep.humans[0, i, HUMAN.radius_index], fill=True, alpha=0.7)) for i in range(n)]
-    robot = ax.add_patch(Circle((0, 0), ep.robot[0, ROBOT.radius_index], color="gold"))
-    (trail,) = ax.plot([], [], "-", color="gold", lw=1.5)
+    robot = ax.add_patch(Circle((0, 0), ep.robot[0, ROBOT.radius_index], color=ROBOT_COLOUR))
+    (trail,) = ax.plot([], [], "-", color=ROBOT_COLOUR, lw=1.5)
     (pointer,) = ax.plot([], [], "-", color="black", lw=1.5)
     clock = ax.text(0.02, 0.96, "", transform=ax.transAxes, va="top")
+    _legend(ax, ep)
+    if ep.attention is not None:
+        _attention_bar(fig, ax)
 
     def frame(t: int):
         colours = _human_colours(ep, t)
@@ -170,6 +219,8 @@ def render_gif(rollout: TensorDictBase, path: str, time_step: float | None = Non
         if ep.heading:
             pointer.set_data(*ep.heading_line(t))
         clock.set_text(f"t = {t * ep.time_step:.2f} s")
+        if t == ep.steps:
+            _mark_collision(ax, ep)  # on the last frame
         return [*humans, robot, trail, pointer, clock]
 
     anim = animation.FuncAnimation(fig, frame, frames=ep.steps + 1, blit=False)
