@@ -267,10 +267,11 @@ def write_report(out: Path, methods, base, scenarios, results, args: argparse.Na
             (out / name).unlink(missing_ok=True)
     atomic_write(str(out / "outcomes.md"),
                  lambda p: Path(p).write_text(outcomes_table(ours, labels) + "\n"))
-    for stale in set(out.glob("all_metrics_*.md")) - {out / f"all_metrics_{label.replace('+', 'p')}.md" for label in labels}:
+    per_scenario = {label: out / f"all_metrics_{label.replace('+', 'p')}.md" for label in labels}
+    for stale in set(out.glob("all_metrics_*.md")) - set(per_scenario.values()):
         stale.unlink()  # a scenario of an earlier evaluation resumed into this folder that this one did not run
     for label in labels:
-        atomic_write(str(out / f"all_metrics_{label.replace('+', 'p')}.md"),
+        atomic_write(str(per_scenario[label]),
                      lambda p, label=label: Path(p).write_text(
                          metrics_table({m: results[m][label] for m in results}, COLUMNS) + "\n"))
     atomic_write(str(out / "metrics.csv"), lambda p: _write_csv(p, results))
