@@ -18,6 +18,8 @@
 # work: HEAD as it is then counts as landed, and no commit at or below it is ever rewritten (a checkout that
 # outlives its session must not replace the previous session's state commit; rerunning paper.sh within a
 # session therefore stacks one more state commit rather than amending).
+# The commit a checkout was cloned or created from, and any remote-tracking ref, count as landed as well,
+# so a checkout handed to the next session with the last session's base file never rewrites what landed.
 #   bash launch/commit_state.sh [--mark] [OUT_DIR]   (DRY_RUN=1 prints what it would commit)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -41,7 +43,17 @@ fi
 subject="state: run folders of $out"
 base_file="$(git rev-parse --git-dir)/astg-state-base"  # this stretch's first commit: state commits above it are ours
 [ -f "$base_file" ] || git rev-parse HEAD > "$base_file"
-base=$(cat "$base_file")
+landed() {  # every commit known to have landed: the base file's, the commit this checkout was made from
+  cat "$base_file"  # (its reflog's oldest "branch: Created from" or "clone:" entry), the remote-tracking refs
+  git reflog --format='%H %gs' HEAD 2>/dev/null | awk '$2 == "clone:" || ($2 == "branch:" && $3 == "Created") {c = $1} END {if (c) print c}'
+  git for-each-ref --format='%(objectname)' refs/remotes refs/in 2>/dev/null
+}
+base=""  # the newest of them on HEAD's line: no commit at or below it is ever rewritten (a base file left by
+for candidate in $(landed); do  # an earlier session's checkout must not make its landed state commit "ours")
+  git merge-base --is-ancestor "$candidate" HEAD 2>/dev/null || continue
+  if [ -z "$base" ] || git merge-base --is-ancestor "$base" "$candidate"; then base=$candidate; fi
+done
+[ -n "$base" ] || base=$(git rev-parse HEAD)
 
 files=()
 for dir in "$out"/*/; do

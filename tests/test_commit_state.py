@@ -147,6 +147,30 @@ def test_a_checkout_that_outlives_its_session_never_rewrites_the_landed_state_co
     assert git(repo, "show", "HEAD:checkpoints/paper/sarl-s0/last.pt") == "session 2"
 
 
+def test_a_checkout_made_from_the_landed_history_never_rewrites_its_state_commit(tmp_path):
+    """A fresh checkout of what landed may still hold the previous session's base file (it names a
+    commit below that session's state commit): the commit the checkout was cloned from counts as
+    landed, so the new session's state commit stacks and every landed sha stays."""
+    repo = landed_repo(tmp_path)
+    run = repo / "checkpoints" / "paper" / "astg-s0"
+    run.mkdir(parents=True)
+    (run / "last.pt").write_bytes(b"session 1")
+    assert commit_state(repo).returncode == 0
+    landed = git(repo, "rev-parse", "HEAD")
+
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", str(repo), str(clone)], env=GIT_ENV, check=True)
+    shutil.copy(repo / ".git" / "astg-state-base", clone / ".git" / "astg-state-base")  # the stale base
+    git(clone, "remote", "remove", "origin")  # nothing but the reflog says where the checkout came from
+    (clone / "checkpoints" / "paper" / "astg-s0").mkdir(parents=True, exist_ok=True)
+    (clone / "checkpoints" / "paper" / "astg-s0" / "last.pt").write_bytes(b"session 2")
+    second = commit_state(clone)
+    assert second.returncode == 0, second.stdout + second.stderr
+    assert git(clone, "rev-parse", "HEAD~1") == landed
+    assert git(clone, "show", "HEAD~1:checkpoints/paper/astg-s0/last.pt") == "session 1"
+    assert git(clone, "show", "HEAD:checkpoints/paper/astg-s0/last.pt") == "session 2"
+
+
 def test_a_run_started_on_a_rebuilt_commit_names_the_rebuilt_commit(tmp_path):
     """Dropping the old state commit gives the code commits above it new hashes: a run that started
     (or resumed) on one of them must still name a commit of the history that gets pushed, and the one
