@@ -90,7 +90,7 @@ def test_no_import_cycle_between_subpackages():
 
 
 def test_only_the_entry_points_import_the_cli_and_libraries_never_import_upward():
-    layers = {"config": 0, "io": 0, "tdutils": 0, "run_files": 0, "checkpoint": 1, "envs": 2, "models": 3, "policies": 3,
+    layers = {"config": 0, "io": 0, "lazy": 0, "tdutils": 0, "run_files": 0, "checkpoint": 1, "envs": 2, "models": 3, "policies": 3,
               "eval": 4, "learning": 5, "cli": 6, "bench": 6, "deploy": 0}  # deploy: numpy and onnxruntime alone
     for module, targets in _graph().items():
         if module == "astg_rl":

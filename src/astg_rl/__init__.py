@@ -5,6 +5,8 @@ with NumPy and ONNX Runtime alone; ``astg_rl/CrowdNav-v0`` is registered with Gy
 without importing it.
 """
 
+import sys
+
 __version__ = "0.1.0"
 __all__ = ["CrowdNavEnv", "EnvConfig", "__version__"]
 
@@ -20,13 +22,62 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'astg_rl' has no attribute {name!r}")
 
 
-def _register_gym() -> None:
-    try:
-        import gymnasium
-    except ImportError:  # a deploy-only install
-        return
+def _register(gymnasium) -> None:
     if GYM_ENV_ID not in gymnasium.registry:
         gymnasium.register(id=GYM_ENV_ID, entry_point="astg_rl.envs.gym:CrowdNavGymEnv")
+
+
+class _RegisterWhenImported:
+    """A meta-path finder that registers the env with Gymnasium when Gymnasium is first imported, so that
+    ``import astg_rl`` costs no Gymnasium import (the commands never need it). It hands Gymnasium's own
+    spec on, with a loader that registers once the module has run; a mere look-up
+    (``importlib.util.find_spec("gymnasium")``, as TorchRL makes) leaves it in place for the import."""
+
+    looking = False
+
+    def find_spec(self, name: str, path=None, target=None):
+        if name != "gymnasium" or self.looking:
+            return None
+        import importlib.util
+
+        self.looking = True
+        try:
+            spec = importlib.util.find_spec(name)
+        finally:
+            self.looking = False
+        if spec is not None and spec.loader is not None:
+            spec.loader = _AfterImport(spec.loader, self)
+        return spec
+
+    def imported(self, module) -> None:
+        if self in sys.meta_path:
+            sys.meta_path.remove(self)
+        _register(module)
+
+
+class _AfterImport:
+    """The loader of a module, which tells ``finder.imported(module)`` once the module has run (every
+    other attribute is the module's own loader's)."""
+
+    def __init__(self, loader, finder: _RegisterWhenImported) -> None:
+        self._loader, self._finder = loader, finder
+
+    def create_module(self, spec):
+        return self._loader.create_module(spec)
+
+    def exec_module(self, module) -> None:
+        self._loader.exec_module(module)
+        self._finder.imported(module)
+
+    def __getattr__(self, name: str):
+        return getattr(self._loader, name)
+
+
+def _register_gym() -> None:
+    if "gymnasium" in sys.modules:
+        _register(sys.modules["gymnasium"])
+    elif not any(isinstance(finder, _RegisterWhenImported) for finder in sys.meta_path):
+        sys.meta_path.insert(0, _RegisterWhenImported())
 
 
 _register_gym()

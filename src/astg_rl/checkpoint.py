@@ -9,7 +9,6 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from astg_rl.io import atomic_write, first_line
@@ -28,6 +27,8 @@ class NonFiniteError(RuntimeError):
 
 def non_finite_weights(weights: Any) -> list[str]:
     """The names of the tensors of a state dict that hold a NaN or an infinity."""
+    import torch  # only to read or write a file: a check of a config loads no torch
+
     if not isinstance(weights, dict):
         return []
     return [name for name, t in weights.items()
@@ -37,6 +38,8 @@ def non_finite_weights(weights: Any) -> list[str]:
 def save_checkpoint(path: Path | str, state: dict[str, Any]) -> None:
     """torch.save through a temporary file and a rename: a kill leaves the old file or the new one.
     Weights (``state["model"]``) that are not finite are refused: the previous file stays."""
+    import torch  # only to read or write a file: a check of a config loads no torch
+
     bad = non_finite_weights(state.get("model"))
     if bad:
         kept = "; its previous version is intact" if Path(path).exists() else ""
@@ -51,6 +54,8 @@ DIGEST = "digest"  # sha256 of everything else in the checkpoint (checked on loa
 def state_digest(state: Any) -> str:
     """A sha256 over a checkpoint's content: every tensor's dtype, shape and bytes and every plain value,
     in key order, so that one flipped byte anywhere in it shows."""
+    import torch  # only to read or write a file: a check of a config loads no torch
+
     h = hashlib.sha256()
 
     def feed(node: Any) -> None:
@@ -81,6 +86,8 @@ def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint {str(path)!r}: no such file")
+    import torch  # only to read or write a file: a check of a config loads no torch
+
     try:
         with warnings.catch_warnings():  # torch's warnings about a foreign file (its pickle protocol, ...) would
             warnings.simplefilter("ignore")  # come before our one line; what matters is whether it loads

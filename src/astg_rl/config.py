@@ -91,7 +91,10 @@ def check_one_of(key: str, value: Any, known: Sequence[str] | Mapping[str, Any],
 
 
 def check_device(key: str, value: Any) -> None:
-    """Raises ConfigError unless ``value`` names a torch device that this machine has."""
+    """Raises ConfigError unless ``value`` names a torch device that this machine has ("cpu", the default,
+    needs no look: a config that names it is checked without importing torch)."""
+    if value == "cpu":
+        return
     import torch
 
     try:

@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Iterator
 
 import hydra
-import torch
 from hydra.errors import HydraException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -33,8 +32,7 @@ from astg_rl.cli.sweep import (
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.algorithms import starts_with_imitation
 from astg_rl.learning.preemption import Preempted, hand_on
-from astg_rl.learning.run_folder import folder_holder, prepare_run, sweep_job_resume
-from astg_rl.learning.train import train
+from astg_rl.learning.run_folder import check_no_environment_reads, check_run, folder_holder, prepare_run, sweep_job_resume
 from astg_rl.run_files import CONFIG, LAST, SUMMARY, TRAIN_OUT
 
 
@@ -121,6 +119,8 @@ def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str,
         if dry_run():
             print(planned(cfg, run_dir, overrides), flush=True)
         else:
+            check_runnable(cfg, run_dir, overrides)  # bad input refused before torch is imported
+            train = trainer()
             if job_log is not None:
                 job_log.own()
             train(cfg, run_dir, overrides)
@@ -194,6 +194,25 @@ class FolderLog:
                 self.file.close()
 
 
+
+
+def check_runnable(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> None:
+    """What the trainer refuses before it touches the run folder, checked without importing it (no
+    torch), so that a bad key or value ends in one line in about a second: the config of a fresh run
+    (and whether the folder already holds one), or a resume's extra overrides and its config.yaml.
+    The trainer checks all of it again once it holds the folder."""
+    if not cfg.resume:
+        check_no_environment_reads(OmegaConf.to_container(cfg, resolve=False))
+    check_run(OmegaConf.to_container(cfg, resolve=True), run_dir, overrides)
+
+
+def trainer():
+    """:func:`astg_rl.learning.train.train`, imported once the run is checked (torch, TensorDict,
+    TorchRL), with TorchRL's INFO lines left out (its import resets its logger's level)."""
+    from astg_rl.learning.train import train
+
+    quiet_torchrl()
+    return train
 
 
 def planned(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> str:
@@ -270,9 +289,8 @@ def hydra_error_line(err: BaseException) -> str:
 
 
 def main() -> None:
-    """Console entry point (``astg-train``)."""
-    torch.set_num_threads(1)
-    quiet_torchrl()
+    """Console entry point (``astg-train``). Torch is imported only to train (each run sets its threads,
+    ``threads``, default 1); a check, a dry run or a refusal loads none of it."""
     os.environ["HYDRA_FULL_ERROR"] = "1"  # let Hydra's own errors reach us, to report them in one line
     if "--dry-run" in sys.argv[1:]:  # not Hydra's: each job (or the one run) prints its plan and trains nothing
         sys.argv.remove("--dry-run")

@@ -28,8 +28,7 @@ from astg_rl.config import (
     typed,
     with_dotted,
 )
-from astg_rl.envs.registry import SCENARIOS
-from astg_rl.envs.rewards import REWARDS
+from astg_rl.envs.registry import REWARDS, SCENARIOS
 
 __all__ = ["AgentConfig", "ConfigError", "EnvConfig", "HUMAN_POLICIES", "HumanConfig", "ORCAConfig", "PlacementConfig", "KINEMATICS",
            "RecordingConfig", "RewardConfig",

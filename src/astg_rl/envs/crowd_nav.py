@@ -47,27 +47,19 @@ from astg_rl.envs.dynamics import (
     shift_history,
     step_outcome,
 )
+from astg_rl.envs.layout import (  # noqa: F401  (re-exported: their home before envs.layout)
+    OBSERVATION_KEYS, PERSON, STATE_KEYS, V_PREF, observation_bytes, state_shapes,
+)
 from astg_rl.envs.orca import CROWDS
-from astg_rl.envs.replay import PERSON, ReplayCrowd
+from astg_rl.envs.replay import ReplayCrowd
 from astg_rl.envs.scenarios import PHASES, SCENARIOS, sample_world
 from astg_rl.envs.state import HUMAN, ROBOT, row
 from astg_rl.tdutils import entries, nested_tensordict, require
 
-STATE_KEYS = (
-    ("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "goal"),
-    ("humans", "mask"), ("humans", "static"), "step_count", "time",
-    ("info", "event"), ("info", "d_min"), ("info", "discomfort"), ("info", "human_contacts"),
-    ("info", "phase"), ("info", "episode"),
-)
-V_PREF = ("humans", "v_pref")  # [B, N] each human's preferred speed: a state entry with human.randomize_attributes only
 STEP_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "goal"),
              ("humans", "mask"), ("humans", "static"), "step_count")  # what a step reads (and V_PREF)
 RECORDED_KEYS = (("info", "phase"), ("info", "episode"), PERSON)  # what a recorded world's step reads besides
 CROWDS["replay"] = ReplayCrowd  # env.human.policy=replay: the recorded scenarios (astg_rl.envs.replay)
-# What a policy may read of the state (the humans' goals and the info entries are the simulator's):
-# the inputs of the lookahead actor, the entries of imitation data and of the replay buffer.
-OBSERVATION_KEYS = (("robot", "state"), ("humans", "state"), ("humans", "history"), ("humans", "mask"),
-                    ("humans", "static"), "step_count")
 
 PLACEMENT_CHECK_EPISODES = 20  # episodes per phase sampled at construction
 
@@ -153,32 +145,7 @@ def check_placement(cfg: EnvConfig, phases: Sequence[str]) -> None:
 CATEGORIES = {("info", "event"): 4, ("info", "phase"): len(PHASES)}  # categorical int entries: their counts
 
 
-def state_shapes(cfg: EnvConfig, batch: int) -> dict[tuple[str, ...] | str, tuple[tuple[int, ...], torch.dtype]]:
-    """(shape, dtype) of every state entry of ``batch`` worlds of ``cfg`` (the table above), widths from
-    :mod:`astg_rl.envs.state`: the one layout the env's spec is built from and the memory check reads
-    (without allocating anything, whatever the sizes)."""
-    n, h, f32, i64, flag = sum(SCENARIOS[cfg.scenario].counts(cfg)), cfg.history, torch.float32, torch.int64, torch.bool
-    shapes = {
-        ("robot", "state"): ((batch, ROBOT.width), f32),
-        ("humans", "state"): ((batch, n, HUMAN.width), f32),
-        ("humans", "history"): ((batch, n, h, HUMAN.width), f32),
-        ("humans", "goal"): ((batch, n, 2), f32),
-        ("humans", "mask"): ((batch, n), flag),
-        ("humans", "static"): ((batch, n), flag),
-        ("info", "event"): ((batch,), i64),
-        ("info", "d_min"): ((batch, 1), f32),
-        ("info", "discomfort"): ((batch, 1), flag),
-        ("info", "human_contacts"): ((batch, 1), i64),
-        ("info", "phase"): ((batch,), i64),
-        ("info", "episode"): ((batch,), i64),
-        "step_count": ((batch, 1), i64),
-        "time": ((batch, 1), f32),
-    }
-    if cfg.human.randomize_attributes:
-        shapes[V_PREF] = ((batch, n), f32)
-    if cfg.human.policy == "replay":
-        shapes[PERSON] = ((batch, n), i64)
-    return shapes
+TORCH_DTYPES = {np.dtype(np.float32): torch.float32, np.dtype(np.int64): torch.int64, np.dtype(np.bool_): torch.bool}
 
 
 def state_spec(cfg: EnvConfig, batch: int) -> Composite:
@@ -186,7 +153,8 @@ def state_spec(cfg: EnvConfig, batch: int) -> Composite:
     :func:`state_shapes`: flags and events categorical, the rest unbounded."""
     shape = (batch,)
     spec = Composite(robot=Composite(shape=shape), humans=Composite(shape=shape), info=Composite(shape=shape), shape=shape)
-    for key, (size, dtype) in state_shapes(cfg, batch).items():
+    for key, (size, np_dtype) in state_shapes(cfg, batch).items():
+        dtype = TORCH_DTYPES[np_dtype]
         if dtype == torch.bool:
             spec[key] = Categorical(2, shape=size, dtype=torch.bool)
         elif key in CATEGORIES:
@@ -194,13 +162,6 @@ def state_spec(cfg: EnvConfig, batch: int) -> Composite:
         else:
             spec[key] = Unbounded(size, dtype=dtype)
     return spec
-
-
-def observation_bytes(cfg: EnvConfig) -> int:
-    """Bytes of one world's observation (the :data:`OBSERVATION_KEYS` entries of :func:`state_shapes`):
-    what one state of a transition holds in the replay buffer."""
-    shapes = state_shapes(cfg, 1)
-    return sum(math.prod(shapes[key][0]) * shapes[key][1].itemsize for key in OBSERVATION_KEYS)
 
 
 class CrowdNavEnv(EnvBase):
@@ -240,8 +201,7 @@ class CrowdNavEnv(EnvBase):
             self.step_keys += RECORDED_KEYS
             self.world_state_keys += (PERSON,)
         self._make_specs()
-        self._state_shapes = {key: (shape, torch.empty((), dtype=dtype).numpy().dtype)  # NumPy's dtypes
-                              for key, (shape, dtype) in state_shapes(cfg, self.num_worlds).items()}
+        self._state_shapes = state_shapes(cfg, self.num_worlds)  # NumPy's dtypes
         check_placement(cfg, ("train", "test"))  # a crowd too dense to place fails here rather than mid-run
 
     # ------------------------------------------------------------------ phases and seeds

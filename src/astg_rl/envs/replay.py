@@ -34,6 +34,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from astg_rl.config import ConfigError
+from astg_rl.envs.layout import PERSON
 from astg_rl.envs.recordings import Recording, data_folder, read_recording
 from astg_rl.envs.registry import register_scenario
 from astg_rl.envs.scenarios import PHASES, PlacementError, Scenario, World
@@ -43,7 +44,6 @@ SCENES: dict[str, tuple[str, ...]] = {
     "zara1": ("crowds_zara01.txt",), "zara2": ("crowds_zara02.txt",),
     "zara3": ("crowds_zara03.txt",), "uni_examples": ("uni_examples.txt",),
 }
-PERSON = ("humans", "person")  # [B, N] int64: the recorded person each slot shows (−1: none); recorded worlds only
 HELD_OUT_SCENES = ("eth", "hotel", "univ", "zara1", "zara2")  # the leave-one-out protocol's five
 TRAINING_ONLY = ("zara3", "uni_examples")
 

@@ -1,6 +1,6 @@
 """The reward registry: a reward is a function of what one step did (SPEC §1.4).
 
-``env.reward.kind`` names an entry of :data:`REWARDS`. A reward reads the step's events
+``env.reward.kind`` names an entry of :data:`REWARDS` (:mod:`astg_rl.envs.registry`). A reward reads the step's events
 (:class:`StepEvents`) and the env's config (an :class:`~astg_rl.envs.config.EnvConfig`: ``cfg.reward``'s
 numbers, ``cfg.discomfort_dist``, ``cfg.time_step``), and returns the reward [*L, 1]; the simulator's
 step and the lookahead both call it through :func:`~astg_rl.envs.dynamics.step_outcome`, so they never
@@ -25,6 +25,7 @@ from typing import Any, Callable
 import torch
 
 from astg_rl.envs.arrays import ops
+from astg_rl.envs.registry import REWARDS
 
 __all__ = ["ARRAY_REWARDS", "REWARDS", "StepEvents", "crowdnav_reward", "register_reward", "sgd3qn_reward"]
 
@@ -45,7 +46,6 @@ class StepEvents:
 
 
 Reward = Callable[[Any, StepEvents], torch.Tensor]  # (the env's EnvConfig, the step's events) -> [*L, 1]
-REWARDS: dict[str, Reward] = {}
 ARRAY_REWARDS: set[str] = set()  # the rewards that take NumPy arrays as well as torch tensors
 
 
@@ -55,7 +55,8 @@ def register_reward(name: str, arrays: bool = False) -> Callable[[Reward], Rewar
     with :func:`astg_rl.envs.arrays.ops`; the same float32 bits on both)."""
 
     def add(reward: Reward) -> Reward:
-        if name in REWARDS:
+        shipped = REWARDS.pending(name) == f"{reward.__module__}:{reward.__name__}"
+        if name in REWARDS and not shipped:  # a shipped reward held by name registers itself on import
             raise ValueError(f"reward {name!r} is already registered")
         REWARDS[name] = reward
         if arrays:

@@ -1,7 +1,9 @@
-"""Evaluation: per-episode records, SPEC §4 metrics, the suite of the paper's scenarios, tables, plots."""
+"""Evaluation: per-episode records, SPEC §4 metrics, the suite of the paper's scenarios, tables, plots.
+Names are imported on first use."""
 
-from astg_rl.eval.metrics import EpisodeTracker, summarize
-from astg_rl.eval.rollout import evaluate_policy, run_episodes
-from astg_rl.eval.tables import metrics_table
+from astg_rl.lazy import lazy_exports
 
-__all__ = ["EpisodeTracker", "evaluate_policy", "metrics_table", "run_episodes", "summarize"]
+_EXPORTS = {"EpisodeTracker": "metrics", "evaluate_policy": "rollout", "metrics_table": "tables",
+            "run_episodes": "rollout", "summarize": "metrics"}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

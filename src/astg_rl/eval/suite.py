@@ -23,70 +23,20 @@ from tqdm import tqdm
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from astg_rl.config import (
-    CONFIG_DIR, NAMED_PLUGINS, ConfigError, import_plugins, merge, read_yaml, register_schema, typed,
-)
+from astg_rl.config import NAMED_PLUGINS, ConfigError, import_plugins, merge
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
-from astg_rl.envs.registry import SCENARIOS
+from astg_rl.eval.columns import (  # noqa: F401  (re-exported: their home before eval.columns)
+    DENSE_SUITE, PAPER_SUITE, REAL_SUITE, SCENARIO_LABELS, SUITES, SuiteScenario, load_suite, select_scenarios,
+    suite_column,
+)
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
 from astg_rl.run_files import KEYS_ADDED
 from astg_rl.eval.rollout import evaluate_policy
-from astg_rl.policies.baselines import BASELINES, make_baseline
+from astg_rl.policies.baselines import make_baseline
+from astg_rl.policies.registry import check_baseline
 from astg_rl.policies.lookahead import LookaheadActor, to_device
 from astg_rl.policies.trained import checkpoint_file, load_policy
-
-
-@register_schema
-@dataclass(frozen=True)
-class SuiteScenario:
-    label: str  # column name in the tables
-    scenario: str  # scenario registry name
-    n_dynamic: int | None  # None: the scenario's own (a recording's people)
-    n_static: int | None
-    group: str  # "dynamic", "static" (Table I), "complex" (Table II) or "real" (recorded people)
-    env: dict = dataclasses.field(default_factory=dict)  # env keys the column sets, nested (a recording: human.policy)
-
-    def episodes(self, cfg: EnvConfig, asked: int) -> int:
-        """The column's test episodes: ``asked``, or fewer when the scenario has fewer distinct worlds (a
-        recording: one per start moment)."""
-        count = getattr(SCENARIOS[self.scenario], "world_count", None)
-        return asked if count is None else min(asked, count(cfg))
-
-
-def load_suite(name: str = "paper") -> tuple[SuiteScenario, ...]:
-    """The suite ``name`` of ``configs/suite.yaml``, its columns typed and checked; ConfigError naming
-    the entry that is not a column."""
-    suites = read_yaml(CONFIG_DIR / "suite.yaml", "suite")
-    if name not in suites:
-        raise ConfigError(f"suite: unknown suite {name!r}; known: {sorted(suites)}")
-    entries = suites[name]
-    if not isinstance(entries, list):
-        raise ConfigError(f"suite.{name}: must be a list of columns, got {entries!r}")
-    columns = tuple(typed(SuiteScenario, entry, f"suite.{name}[{i}]") for i, entry in enumerate(entries))
-    labels = [c.label for c in columns]
-    if len(set(labels)) != len(labels):
-        raise ConfigError(f"suite.{name}: a label is used twice in {labels}")
-    return columns
-
-
-PAPER_SUITE = load_suite("paper")
-REAL_SUITE = load_suite("real")  # the ETH/UCY scenes (issue #41)
-DENSE_SUITE = load_suite("dense")  # beyond the paper's densities (issue #42)
-SUITES = {"paper": PAPER_SUITE, "real": REAL_SUITE, "dense": DENSE_SUITE}
-SCENARIO_LABELS = [s.label for suite in SUITES.values() for s in suite]
-
-
-def select_scenarios(labels: list[str] | None, flag: str = "--scenarios") -> list[SuiteScenario]:
-    """The columns with these labels, a suite's name standing for all of its columns (``real``: the five
-    ETH/UCY scenes); the paper's nine when none. ConfigError naming ``flag`` for an unknown label."""
-    if not labels:
-        return list(PAPER_SUITE)
-    unknown = [label for label in labels if label not in SCENARIO_LABELS and label not in SUITES]
-    if unknown:
-        raise ConfigError(f"{flag}: unknown {unknown}; known: {SCENARIO_LABELS} or a suite, {sorted(SUITES)}")
-    wanted = {c.label for label in labels for c in SUITES.get(label, ())} | set(labels)
-    return [s for suite in SUITES.values() for s in suite if s.label in wanted]
 
 
 @dataclass
@@ -115,8 +65,7 @@ WORLD_ENV_KEYS = ("time_step", "time_limit", "circle_radius", "discomfort_dist",
 
 
 def baseline_method(name: str, safety_space: float = 0.0) -> Method:
-    if name not in BASELINES:
-        raise ConfigError(f"--baselines: unknown baseline {name!r}; known: {sorted(BASELINES)}")
+    check_baseline(name, "--baselines")
     return Method(name, None, "continuous", lambda env: make_baseline(name, env.cfg, safety_space=safety_space),
                   "baseline", ("baseline", name, safety_space), f"{name}, safety space {safety_space}")
 
@@ -163,15 +112,6 @@ def check_world(method: Method, base: EnvConfig, columns: list[SuiteScenario] = 
         if have[key] != want[key]:
             raise ConfigError(f"run {method.name!r}: trained with env.{key} {have[key]!r}, the suite uses "
                               f"{want[key]!r}; pass --env/--set so that every method meets the same worlds")
-
-
-def suite_column(label: str) -> SuiteScenario:
-    """The suite column of this label (ConfigError for none)."""
-    for suite in SUITES.values():
-        for column in suite:
-            if column.label == label:
-                return column
-    raise ConfigError(f"suite column {label!r}: none; known: {SCENARIO_LABELS}")
 
 
 def column_env(base: EnvConfig, scenario: SuiteScenario) -> EnvConfig:

@@ -19,18 +19,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from torchrl.objectives import LossModule
-
 from astg_rl.config import (
     BATCH_LIMIT, ConfigError, check_count, check_in_unit_interval, check_int_at_least, check_non_negative,
     check_one_of, check_positive, defaults_from_yaml, register_schema, typed,
 )
 from astg_rl.envs.config import RewardConfig
-from astg_rl.learning.losses import DeepVLoss, DoubleDQNLoss, TargetLoss
-from astg_rl.learning.imitation import IL_OPTIMIZERS
-from astg_rl.policies.lookahead import PLANNERS, PlannerConfig
+from astg_rl.lazy import Lazy
+from astg_rl.policies.planner import PLANNERS, PlannerConfig
 
 RL_OPTIMIZERS = ("adam", "sgd")  # RL's optimizers (algorithm.rl_optimizer)
+IL_OPTIMIZERS = ("adam", "sgd")  # imitation's optimizers (algorithm.il_optimizer)
 
 
 def target_period(update_episodes: int, rl_episodes: int, min_copies: int | None) -> int:
@@ -51,7 +49,7 @@ BEST_RULES = ("training_world", "worst_success")  # how validations pick best.pt
 
 def check_validation_scenarios(labels) -> None:
     """ConfigError naming ``algorithm.val_scenarios`` for an entry that is no suite column, or a repeat."""
-    from astg_rl.eval.suite import SCENARIO_LABELS
+    from astg_rl.eval.columns import SCENARIO_LABELS
 
     labels = [str(label) for label in labels]
     unknown = [label for label in labels if label not in SCENARIO_LABELS]
@@ -193,22 +191,38 @@ def linear_epsilon(episode: int, start: float = 0.5, end: float = 0.1, decay_epi
     return start + (end - start) * frac
 
 
-@dataclass
 class AlgorithmEntry:
-    config: type  # dataclass with validate(), epsilon(episode), learning_rate(episode) and the DeepVConfig
-    #               schedule keys (subclass DeepVConfig to have them)
-    loss: type[TargetLoss]  # built with loss.from_config(value_network, discount, cfg)
+    """A registered algorithm: its ``config`` dataclass (validate(), epsilon(episode), learning_rate(episode)
+    and the DeepVConfig schedule keys: subclass DeepVConfig to have them) and its ``loss`` class (a
+    :class:`~astg_rl.learning.losses.TargetLoss`, built with ``loss.from_config(value_network, discount,
+    cfg)``; a class, or a :class:`Lazy` imported when the loss is made)."""
+
+    def __init__(self, config: type, loss: Any) -> None:
+        self.config, self.loss = config, loss
+
+    @property
+    def loss(self) -> type:
+        if isinstance(self._loss, Lazy):
+            self._loss = self._loss.load()
+        return self._loss
+
+    @loss.setter
+    def loss(self, loss: Any) -> None:
+        self._loss = loss
+
+    def __repr__(self) -> str:
+        return f"AlgorithmEntry({self.config.__name__}, {self._loss!r})"
 
 
 ALGORITHMS: dict[str, AlgorithmEntry] = {
-    "deep_v": AlgorithmEntry(DeepVConfig, DeepVLoss),
-    "double_dqn": AlgorithmEntry(DoubleDQNConfig, DoubleDQNLoss),
+    "deep_v": AlgorithmEntry(DeepVConfig, Lazy("astg_rl.learning.losses:DeepVLoss")),
+    "double_dqn": AlgorithmEntry(DoubleDQNConfig, Lazy("astg_rl.learning.losses:DoubleDQNLoss")),
 }
 for _entry in ALGORITHMS.values():  # each algorithm's config dataclass: its section's schema in Hydra's ConfigStore
     register_schema(_entry.config)
 
 
-def register_algorithm(name: str, config: type, loss: type[TargetLoss]) -> None:
+def register_algorithm(name: str, config: type, loss: type) -> None:
     """Adds (or replaces) an algorithm; ``config().name`` should be ``name``; its config dataclass is
     stored in Hydra's ConfigStore as the schema its section is typed with."""
     ALGORITHMS[name] = AlgorithmEntry(register_schema(config), loss)
@@ -225,6 +239,6 @@ def algorithm_config(data: Mapping[str, Any]) -> Any:
     return cfg
 
 
-def make_loss(cfg: Any, value_network, discount: float) -> LossModule:
+def make_loss(cfg: Any, value_network, discount: float):
     """The loss of the algorithm ``cfg.name`` around ``value_network`` (it holds the target copy)."""
     return ALGORITHMS[cfg.name].loss.from_config(value_network, discount, cfg)

@@ -19,10 +19,10 @@ from astg_rl.config import (
     check_ray_address, defaults_from_yaml, import_plugins, is_int, register_schema, typed,
 )
 from astg_rl.envs.config import EnvConfig
-from astg_rl.envs.crowd_nav import observation_bytes
-from astg_rl.envs.scenarios import SCENARIOS
+from astg_rl.envs.layout import observation_bytes
+from astg_rl.envs.registry import SCENARIOS
 from astg_rl.learning.algorithms import DeepVConfig, algorithm_config
-from astg_rl.models.factory import model_config
+from astg_rl.models.registry import model_config
 from astg_rl.run_files import KEYS_ADDED
 
 def _run_dir_resolver(resume: Any, default: str) -> str:

@@ -21,6 +21,7 @@ from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.dynamics import EVENT_COLLISION, EVENT_SUCCESS, nearest_action
 from astg_rl.envs.state import ROBOT
+from astg_rl.learning.algorithms import IL_OPTIMIZERS
 from astg_rl.learning.losses import DEMONSTRATION, VALUE_TARGET
 from astg_rl.policies.baselines import make_baseline
 from astg_rl.tdutils import module_device
@@ -113,7 +114,6 @@ def mark_collected(rows: TensorDict) -> TensorDict:
     return rows
 
 
-IL_OPTIMIZERS = ("adam", "sgd")  # imitation's optimizers (algorithm.il_optimizer)
 
 
 def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_size: int, seed: int,

@@ -21,7 +21,6 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator, Mapping
 
-import torch
 import yaml
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -31,7 +30,6 @@ from astg_rl.config import ConfigError, import_plugins
 from astg_rl.io import TEMP_PREFIX, WriteError, atomic_write, ensure_writable, first_line
 from astg_rl.learning.algorithms import target_period
 from astg_rl.learning.config import TrainConfig, defaulted_keys, leaves, train_config
-from astg_rl.learning.run_state import check_resume_state
 from astg_rl.run_files import (
     BEST, COMMAND, CONFIG, KEYS_ADDED, LAST, LOCK, PROVENANCE, RUN_FILES, SUMMARY, is_better,
 )
@@ -120,8 +118,25 @@ def prepare_run(raw: Mapping[str, Any], run_dir: Path,
     files; a resume (``raw["resume"]`` set) takes the config from the folder — but for
     :data:`RESUME_MAY_SET`: ``device=`` may name the resuming machine's device (results then differ by
     float rounding), ``keep_last=`` what becomes of last.pt at the end — loads ``last.pt`` when it
-    exists and checks ``best.pt``.
+    exists and checks ``best.pt``. The checks before the checkpoints are :func:`check_run`'s.
     """
+    resolved, cfg = check_run(raw, run_dir, overrides)
+    if not raw.get("resume"):
+        return resolved, cfg, None
+    state = load_checkpoint(run_dir / LAST, expect=resolved) if (run_dir / LAST).exists() else None
+    if state is not None:
+        from astg_rl.learning.run_state import check_resume_state  # torch: a checkpoint is read anyway
+
+        check_resume_state(state, run_dir / LAST)
+    if (run_dir / BEST).exists():
+        load_checkpoint(run_dir / BEST, expect=resolved)  # the final test needs it: fail now, not then
+    return resolved, cfg, state
+
+
+def check_run(raw: Mapping[str, Any], run_dir: Path, overrides: list[str]) -> tuple[dict[str, Any], TrainConfig]:
+    """(resolved config mapping, typed config) for ``run_dir``: every check of :func:`prepare_run` but
+    the checkpoints', so without torch (``astg-train`` runs it before it imports the trainer, and a bad
+    key or value is refused in about a second). ConfigError naming the key or the folder."""
     if raw.get("resume"):
         extra = [o for o in overrides if not o.startswith(("resume=", *(f"{key}=" for key in RESUME_MAY_SET)))]
         if extra:
@@ -138,12 +153,7 @@ def prepare_run(raw: Mapping[str, Any], run_dir: Path,
             raise ConfigError(f"resume: {str(run_dir / CONFIG)!r} has no {', '.join(newer)} (newer than the run); "
                               f"add each with the value the run was trained with")
         ensure_writable(str(run_dir))
-        state = load_checkpoint(run_dir / LAST, expect=resolved) if (run_dir / LAST).exists() else None
-        if state is not None:
-            check_resume_state(state, run_dir / LAST)
-        if (run_dir / BEST).exists():
-            load_checkpoint(run_dir / BEST, expect=resolved)  # the final test needs it: fail now, not then
-        return resolved, cfg, state
+        return resolved, cfg
     resolved = {**raw, "resume": None}
     cfg = train_config(resolved)
     held = [name for name in RUN_FILES if (run_dir / name).exists()]
@@ -151,7 +161,7 @@ def prepare_run(raw: Mapping[str, Any], run_dir: Path,
         raise ConfigError(f"run_dir: {str(run_dir)!r} already holds a run ({', '.join(held)}); "
                           f"use resume={run_dir} to continue it, or another run_dir")
     ensure_writable(str(run_dir))
-    return resolved, cfg, None
+    return resolved, cfg
 
 
 def read_config(run_dir: Path) -> dict[str, Any]:
@@ -306,6 +316,8 @@ def code_commit() -> str:
 
 def provenance_line(what: str, episodes: int) -> str:
     """``<UTC time> <start|resume> episode=<N> commit=<sha> torch=<version> load=<1-min load>/<cores>``."""
+    import torch
+
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     return (f"{stamp} {what} episode={episodes} commit={code_commit()} torch={torch.__version__} "

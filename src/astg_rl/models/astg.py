@@ -12,7 +12,6 @@ Swap a graph layer in one line: ``SpatialGraph(layer=make_graph_layer("gatv2", 6
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Sequence
 
 import torch
@@ -20,13 +19,13 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torch import nn
 
-from astg_rl.config import ConfigError, check_positive_int, check_sizes, defaults_from_yaml
 from astg_rl.models.blocks import CROWD, SocialAttention, ValueHead
 from astg_rl.models.common import human_adjacency, mlp
 from astg_rl.models.features import (
     HISTORY_FEATURES, HUMAN_DIM, HUMAN_FEATURES, MASK, ROBOT_DIM, ROBOT_FEATURES, RobotCentricFeatures,
 )
-from astg_rl.models.layers import GraphLayer, check_graph_layer, make_graph_layer
+from astg_rl.models.configs import BRANCHES, ASTGConfig
+from astg_rl.models.layers import GraphLayer, make_graph_layer
 
 SPATIAL = ("embeddings", "spatial")  # [..., N, 64]  H_S
 TEMPORAL = ("embeddings", "temporal")  # [..., N, 32]  H_T
@@ -144,34 +143,6 @@ def _gru_last_hidden_out_of_place(gates_rz: torch.Tensor, gates_n: torch.Tensor,
 
 
 # ---------------------------------------------------------------------- config and factory
-BRANCHES = ("spatial", "temporal")
-
-
-@dataclass
-@defaults_from_yaml("model/astg.yaml")
-class ASTGConfig:
-    """ASTG and its ablations; default sizes of SPEC §3."""
-
-    branches: tuple[str, ...]
-    spatial_mlp: tuple[int, ...]
-    spatial_layer: str
-    temporal_mlp: tuple[int, ...]
-    gru_hidden: int
-    temporal_layer: str
-    attention_mlp: tuple[int, ...]
-    value_mlp: tuple[int, ...]
-    layer_kwargs: dict = field(default_factory=dict)  # extra arguments of both graph layers
-
-    def validate(self) -> None:
-        check_graph_layer("model.spatial_layer", self.spatial_layer)
-        check_graph_layer("model.temporal_layer", self.temporal_layer)
-        for key in ("spatial_mlp", "temporal_mlp", "attention_mlp", "value_mlp"):
-            check_sizes(f"model.{key}", getattr(self, key))
-        check_positive_int("model.gru_hidden", self.gru_hidden)
-        if not isinstance(self.layer_kwargs, dict):
-            raise ConfigError(f"model.layer_kwargs: must be a mapping, got {self.layer_kwargs!r}")
-        if not self.branches or any(b not in BRANCHES for b in self.branches) or len(set(self.branches)) != len(self.branches):
-            raise ConfigError(f"model.branches: must be a non-empty subset of {list(BRANCHES)}, got {list(self.branches)}")
 
 
 def make_astg(cfg: ASTGConfig | None = None, heading: bool = False) -> TensorDictSequential:

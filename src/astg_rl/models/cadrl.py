@@ -7,15 +7,13 @@ Composition: RobotCentricFeatures(history=False) → PairValues (an MLP on each 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
-from astg_rl.config import check_sizes, defaults_from_yaml
 from astg_rl.models.blocks import STATE_VALUE
 from astg_rl.models.common import mlp
+from astg_rl.models.configs import CADRLConfig
 from astg_rl.models.features import (
     HUMAN_FEATURES, JOINT_STATE_DIM, MASK, ROBOT_FEATURE, ROBOT_FEATURES, SELF_STATE_DIM, RobotCentricFeatures,
     sarl_self_state,
@@ -51,17 +49,6 @@ class PairValues(TensorDictModuleBase):
         td.set(PAIR_VALUES, values[..., :-1])
         td.set(STATE_VALUE, values.min(-1, keepdim=True).values)
         return td
-
-
-@dataclass
-@defaults_from_yaml("model/cadrl.yaml")
-class CADRLConfig:
-    """CADRL sizes (CrowdNav's cadrl.config: mlp_dims 150, 100, 100, 1)."""
-
-    value_mlp: tuple[int, ...]
-
-    def validate(self) -> None:
-        check_sizes("model.value_mlp", self.value_mlp)
 
 
 def make_cadrl(cfg: CADRLConfig | None = None, heading: bool = False) -> TensorDictSequential:

@@ -1,4 +1,4 @@
-"""Model registry and factory: a model is a config dataclass plus a builder.
+"""The model factory: builds a registered model (:mod:`astg_rl.models.registry`) from its config.
 
     model = make_model("astg")                                   # SPEC defaults
     model = make_model("astg", spatial_layer="gatv2")            # swap a layer by config key
@@ -13,61 +13,17 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
-from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
-from tensordict.nn import TensorDictModuleBase
-
-from astg_rl.config import ConfigError, load_group_yaml, register_schema, typed
-from astg_rl.models.astg import ASTGConfig, make_astg
-from astg_rl.models.cadrl import CADRLConfig, make_cadrl
-from astg_rl.models.lstm_rl import LSTMRLConfig, make_lstm_rl
-from astg_rl.models.rgl import RGLConfig, make_rgl
-from astg_rl.models.sarl import OMSARLConfig, SARLConfig, make_om_sarl, make_sarl
-from astg_rl.models.sgdqn import SGDQNConfig, make_sgdqn
-
-
-@dataclass
-class ModelEntry:
-    config: type
-    build: Callable[[Any], TensorDictModuleBase]
-    defaults: dict = field(default_factory=dict)  # config values that define this entry (ablations)
-
-
-MODELS: dict[str, ModelEntry] = {
-    "astg": ModelEntry(ASTGConfig, make_astg),
-    "astg_spatial": ModelEntry(ASTGConfig, make_astg, {"branches": ("spatial",)}),
-    "astg_temporal": ModelEntry(ASTGConfig, make_astg, {"branches": ("temporal",)}),
-    "sarl": ModelEntry(SARLConfig, make_sarl),
-    "rgl": ModelEntry(RGLConfig, make_rgl),
-    "sgdqn": ModelEntry(SGDQNConfig, make_sgdqn),
-    "cadrl": ModelEntry(CADRLConfig, make_cadrl),  # CrowdNav's other value networks (issue #22)
-    "lstm_rl": ModelEntry(LSTMRLConfig, make_lstm_rl),
-    "om_sarl": ModelEntry(OMSARLConfig, make_om_sarl),
-}
-for _entry in MODELS.values():  # each model's config dataclass: its section's schema in Hydra's ConfigStore
-    register_schema(_entry.config)
-
-
-def register_model(name: str, config: type, build: Callable[[Any], TensorDictModuleBase], **defaults) -> None:
-    MODELS[name] = ModelEntry(register_schema(config), build, defaults)  # the schema of its section, in Hydra's ConfigStore
-
-
-def model_config(name: str | Mapping[str, Any], **overrides: Any) -> tuple[str, Any]:
-    """(registry name, validated config dataclass) from a name or a mapping with a ``name`` key."""
-    data = {"name": name} if isinstance(name, str) else dict(name)
-    data.update(overrides)
-    model_name = data.pop("name", None)
-    if model_name not in MODELS:
-        raise ConfigError(f"model.name: unknown model {model_name!r}; known: {sorted(MODELS)}")
-    entry = MODELS[model_name]
-    cfg = typed(entry.config, {**entry.defaults, **data}, prefix="model")
-    cfg.validate()
-    return model_name, cfg
+from astg_rl.config import ConfigError
+from astg_rl.models.configs import (  # noqa: F401  (re-exported: their home before models.configs)
+    ASTGConfig, CADRLConfig, LSTMRLConfig, OMSARLConfig, RGLConfig, SARLConfig, SGDQNConfig,
+)
+from astg_rl.models.registry import MODELS, ModelEntry, load_model_config, model_config, register_model  # noqa: F401
 
 
 def make_model(name: str | Mapping[str, Any], action_count: int | None = None, kinematics: str = "holonomic",
-               **overrides: Any) -> TensorDictModuleBase:
+               **overrides: Any):
     """Builds a registered model from its name or config mapping, with keyword overrides.
 
     ``action_count`` is the env's number of discrete actions; a model with an ``n_actions`` key left
@@ -85,11 +41,6 @@ def make_model(name: str | Mapping[str, Any], action_count: int | None = None, k
         raise ConfigError(f"model.name: {model_name!r} cannot read a unicycle robot's heading (its builder takes no "
                           f"heading argument); use env.robot.kinematics=holonomic")
     return build(cfg, heading=True)
-
-
-def load_model_config(name_or_path: str) -> dict[str, Any]:
-    """A model config mapping from ``configs/model/<name>.yaml`` or a YAML path."""
-    return load_group_yaml("model", name_or_path)
 
 
 def parameter_count(module) -> int:

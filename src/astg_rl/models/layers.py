@@ -18,6 +18,7 @@ from torch.nn import functional as F
 
 from astg_rl.config import ConfigError
 from astg_rl.models.common import masked_softmax, mlp
+from astg_rl.models.layer_registry import GRAPH_LAYERS, check_graph_layer, register_graph_layer
 
 
 class GraphLayer(nn.Module):
@@ -134,27 +135,6 @@ def _activation(name: str) -> Callable[[torch.Tensor], torch.Tensor]:
     if name not in table:
         raise ConfigError(f"graph layer activation: unknown {name!r}; known: {sorted(table)}")
     return table[name]
-
-
-GRAPH_LAYERS: dict[str, type[GraphLayer]] = {
-    "gat": GATLayer,
-    "gatv2": GATv2Layer,
-    "gcn": RelationGCNLayer,
-    "identity": IdentityLayer,
-}
-
-
-def register_graph_layer(name: str, cls: type[GraphLayer]) -> type[GraphLayer]:
-    """Adds a graph layer class under ``name``."""
-    GRAPH_LAYERS[name] = cls
-    return cls
-
-
-def check_graph_layer(key: str, name: str) -> None:
-    """ConfigError naming the config ``key`` when ``name`` is not a registered graph layer."""
-    if name not in GRAPH_LAYERS:
-        raise ConfigError(f"{key}: unknown graph layer {name!r}; known: {sorted(GRAPH_LAYERS)} "
-                          f"(a layer of your own: register_graph_layer in a module named by plugins=[...])")
 
 
 def make_graph_layer(name: str, in_dim: int, out_dim: int, **kwargs) -> GraphLayer:

@@ -8,15 +8,13 @@ crowd]).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torch import nn
 
-from astg_rl.config import check_int_at_least, check_sizes, defaults_from_yaml
 from astg_rl.models.blocks import CROWD, ValueHead
+from astg_rl.models.configs import LSTMRLConfig
 from astg_rl.models.features import (
     HUMAN_FEATURES, JOINT_STATE_DIM, MASK, ROBOT_FEATURES, SELF_STATE_DIM, RobotCentricFeatures, sarl_self_state,
 )
@@ -71,19 +69,6 @@ def stable_argsort(key: torch.Tensor) -> torch.Tensor:
     tied = (key.unsqueeze(-2) == key.unsqueeze(-1)) & earlier
     rank = before.sum(-1) + tied.sum(-1)
     return rank.argsort(dim=-1)
-
-
-@dataclass
-@defaults_from_yaml("model/lstm_rl.yaml")
-class LSTMRLConfig:
-    """LSTM-RL sizes (CrowdNav's lstm_rl.config: global_state_dim 50, mlp_dims 150, 100, 100, 1)."""
-
-    hidden: int
-    value_mlp: tuple[int, ...]
-
-    def validate(self) -> None:
-        check_int_at_least("model.hidden", self.hidden, 1)
-        check_sizes("model.value_mlp", self.value_mlp)
 
 
 def make_lstm_rl(cfg: LSTMRLConfig | None = None, heading: bool = False) -> TensorDictSequential:

@@ -4,15 +4,13 @@ matrix A = row-softmax(X W_a Xᵀ), two graph convolutions with skips, a value h
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torch import nn
 
-from astg_rl.config import ConfigError, check_positive_int, check_sizes, defaults_from_yaml
 from astg_rl.models.blocks import ROBOT_NODE, ValueHead, crowd_graph_nodes
 from astg_rl.models.common import mlp
+from astg_rl.models.configs import RGLConfig
 from astg_rl.models.features import (
     HUMAN_DIM, HUMAN_FEATURES, MASK, ROBOT_FEATURES, SELF_STATE_DIM, RobotCentricFeatures, sarl_self_state,
 )
@@ -45,24 +43,6 @@ class RelationalGraph(TensorDictModuleBase):
         td.set(ROBOT_NODE, h[..., 0, :])
         td.set(("attention", "relation"), relation)
         return td
-
-
-@dataclass
-@defaults_from_yaml("model/rgl.yaml")
-class RGLConfig:
-    """RGL sizes of SPEC §3."""
-
-    robot_mlp: tuple[int, ...]
-    human_mlp: tuple[int, ...]
-    layers: int
-    value_mlp: tuple[int, ...]
-
-    def validate(self) -> None:
-        for key in ("robot_mlp", "human_mlp", "value_mlp"):
-            check_sizes(f"model.{key}", getattr(self, key))
-        check_positive_int("model.layers", self.layers)
-        if self.robot_mlp[-1] != self.human_mlp[-1]:
-            raise ConfigError("model.human_mlp: its output size must equal robot_mlp's")
 
 
 def make_rgl(cfg: RGLConfig | None = None, heading: bool = False) -> TensorDictSequential:

@@ -7,16 +7,14 @@ Composition: RobotCentricFeatures(history=False) → [OccupancyMaps →] SARLEmb
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torch import nn
 
-from astg_rl.config import ConfigError, check_int_at_least, check_positive, check_sizes, defaults_from_yaml
 from astg_rl.models.blocks import CROWD, SocialAttention, ValueHead
 from astg_rl.models.common import mlp
+from astg_rl.models.configs import OMSARLConfig, SARLConfig
 from astg_rl.models.features import (
     HUMAN_FEATURE, HUMAN_FEATURES, JOINT_STATE_DIM, MASK, ROBOT_FEATURES, SELF_STATE_DIM, RobotCentricFeatures,
     sarl_self_state,
@@ -93,21 +91,6 @@ class SARLEmbedding(TensorDictModuleBase):
         return td
 
 
-@dataclass
-@defaults_from_yaml("model/sarl.yaml")
-class SARLConfig:
-    """SARL sizes of SPEC §3."""
-
-    mlp1: tuple[int, ...]
-    mlp2: tuple[int, ...]
-    attention_mlp: tuple[int, ...]
-    value_mlp: tuple[int, ...]
-
-    def validate(self) -> None:
-        for key in ("mlp1", "mlp2", "attention_mlp", "value_mlp"):
-            check_sizes(f"model.{key}", getattr(self, key))
-
-
 def make_sarl(cfg: SARLConfig | None = None, heading: bool = False) -> TensorDictSequential:
     cfg = cfg or SARLConfig()
     return TensorDictSequential(
@@ -122,24 +105,6 @@ def _sarl_pooling_and_value(cfg: SARLConfig) -> list[TensorDictModuleBase]:
         SocialAttention([PAIRWISE], cfg.mlp1[-1], cfg.attention_mlp, value_key=PAIRWISE_VALUE),
         ValueHead([SELF_STATE, CROWD], SELF_STATE_DIM + cfg.mlp2[-1], cfg.value_mlp),
     ]
-
-
-@dataclass
-@defaults_from_yaml("model/om_sarl.yaml")
-class OMSARLConfig(SARLConfig):
-    """OM-SARL: SARL's sizes and CrowdNav's occupancy map (sarl.config with_om: cell_num 4, cell_size 1,
-    om_channel_size 1)."""
-
-    om_cells: int
-    om_cell_size: float
-    om_channels: int
-
-    def validate(self) -> None:
-        super().validate()
-        check_int_at_least("model.om_cells", self.om_cells, 1)
-        check_positive("model.om_cell_size", self.om_cell_size)
-        if self.om_channels not in (1, 3):
-            raise ConfigError(f"model.om_channels: must be 1 or 3, got {self.om_channels!r}")
 
 
 def make_om_sarl(cfg: OMSARLConfig | None = None, heading: bool = False) -> TensorDictSequential:

@@ -7,20 +7,18 @@ from the robot. The robot node's output is X + H1 + H2 with H1 = GAT1(X), H2 = G
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
-from astg_rl.config import ConfigError, check_positive_int, check_sizes, defaults_from_yaml
 from astg_rl.envs.config import EnvConfig
 from astg_rl.models.blocks import ROBOT_NODE, STATE_VALUE, crowd_graph_nodes
 from astg_rl.models.common import mlp
+from astg_rl.models.configs import SGDQNConfig
 from astg_rl.models.features import (
     FULL_ROBOT_DIM, HUMAN_FEATURE, HUMAN_FEATURES, HUMAN_STATE_DIM, MASK, RobotCentricFeatures, full_robot_state,
 )
-from astg_rl.models.layers import check_graph_layer, make_graph_layer
+from astg_rl.models.layers import make_graph_layer
 
 ACTION_VALUE = "action_value"  # [..., A]
 
@@ -87,29 +85,6 @@ class DuelingHead(TensorDictModuleBase):
         td.set(ACTION_VALUE, value + advantage - advantage.mean(dim=-1, keepdim=True))
         td.set(STATE_VALUE, value)
         return td
-
-
-@dataclass
-@defaults_from_yaml("model/sgdqn.yaml")
-class SGDQNConfig:
-    """SG-DQN sizes of SPEC §3."""
-
-    robot_mlp: tuple[int, ...]
-    human_mlp: tuple[int, ...]
-    layer: str
-    trunk_mlp: tuple[int, ...]
-    value_mlp: tuple[int, ...]
-    advantage_mlp: tuple[int, ...]
-    n_actions: int | None
-
-    def validate(self) -> None:
-        check_graph_layer("model.layer", self.layer)
-        for key in ("robot_mlp", "human_mlp", "trunk_mlp", "value_mlp", "advantage_mlp"):
-            check_sizes(f"model.{key}", getattr(self, key))
-        if self.n_actions is not None:
-            check_positive_int("model.n_actions", self.n_actions)
-        if self.robot_mlp[-1] != self.human_mlp[-1]:
-            raise ConfigError("model.human_mlp: its output size must equal robot_mlp's")
 
 
 def make_sgdqn(cfg: SGDQNConfig | None = None, heading: bool = False) -> TensorDictSequential:

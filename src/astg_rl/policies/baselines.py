@@ -8,16 +8,14 @@ move is nearest instead, so they also drive a discrete env.
 
 from __future__ import annotations
 
-from typing import Callable
-
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from astg_rl.config import ConfigError
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.dynamics import feasible_unicycle, nearest_action
 from astg_rl.envs.orca import ORCARobotPlanner
+from astg_rl.policies.registry import BASELINES, check_baseline
 from astg_rl.envs.state import ROBOT
 
 
@@ -81,14 +79,17 @@ class ORCARobot(_VelocityPolicy):
                                      td.get(("humans", "static")), td.get(("humans", "mask")))
 
 
-BASELINES: dict[str, Callable[..., _VelocityPolicy]] = {
-    "orca": lambda cfg, action_table=None, safety_space=0.0: ORCARobot(cfg, safety_space, action_table),
-    "straight": lambda cfg, action_table=None, **_: StraightToGoal(cfg, action_table),
-}
+def orca_baseline(cfg: EnvConfig, action_table: torch.Tensor | None = None, safety_space: float = 0.0) -> ORCARobot:
+    """The ORCA robot (``BASELINES["orca"]``)."""
+    return ORCARobot(cfg, safety_space, action_table)
+
+
+def straight_baseline(cfg: EnvConfig, action_table: torch.Tensor | None = None, **_) -> StraightToGoal:
+    """Straight to the goal at v_pref (``BASELINES["straight"]``)."""
+    return StraightToGoal(cfg, action_table)
 
 
 def make_baseline(name: str, cfg: EnvConfig, action_table: torch.Tensor | None = None, **kwargs) -> _VelocityPolicy:
     """A baseline policy by name ("orca", "straight") for env config ``cfg``."""
-    if name not in BASELINES:
-        raise ConfigError(f"policy: unknown baseline {name!r}; known: {sorted(BASELINES)}")
+    check_baseline(name)
     return BASELINES[name](cfg, action_table=action_table, **kwargs)
