@@ -95,12 +95,12 @@ def test_render_only_writes_png_and_gifs_of_the_baselines(tmp_path, capsys):
 
 def test_render_time_marks_follow_the_env_time_step(tmp_path, monkeypatch):
     """Under --set time_step=0.5 the renders count 0.5 s per step (they used to assume 0.25 s)."""
-    import astg_rl.cli.eval as cli
+    import astg_rl.envs.render as render  # astg-eval imports its renderers once its arguments are checked
     from astg_rl.envs.render import Episode
 
     seen = {}
-    monkeypatch.setattr(cli, "render_png", lambda rollouts, path, *a, **k: seen.update(rollouts))
-    monkeypatch.setattr(cli, "render_gif", lambda *a, **k: None)
+    monkeypatch.setattr(render, "render_png", lambda rollouts, path, *a, **k: seen.update(rollouts))
+    monkeypatch.setattr(render, "render_gif", lambda *a, **k: None)
     assert eval_main(["--render", "0", "--render-only", "--baselines", "straight", "--set", "time_step=0.5",
                       "--out", str(tmp_path)]) == 0
     episode = Episode(seen["straight"])

@@ -187,9 +187,9 @@ def test_an_unwritable_run_folder_is_one_line(tmp_path):
 
 
 def test_eval_checks_its_output_folder_before_evaluating(tmp_path, monkeypatch, capsys):
-    import astg_rl.cli.eval as cli
+    import astg_rl.eval.suite as suite  # astg-eval imports the suite once its arguments are checked
 
-    monkeypatch.setattr(cli, "evaluate", lambda *a, **k: pytest.fail("evaluated before checking --out"))
+    monkeypatch.setattr(suite, "evaluate", lambda *a, **k: pytest.fail("evaluated before checking --out"))
     blocker = tmp_path / "a_file"
     blocker.write_text("")
     assert eval_main(["--episodes", "2", "--scenarios", "5", "--out", str(blocker / "out")]) == 2

@@ -80,12 +80,18 @@ def state_digest(state: Any) -> str:
     return h.hexdigest()
 
 
-def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -> dict[str, Any]:
-    """Loads a checkpoint; with ``expect``, checks that it was written under the same env, model,
-    algorithm and seed."""
+def existing_file(path: Path | str) -> Path:
+    """``path`` as a Path, or CheckpointError when no file is there (checked before torch is imported)."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint {str(path)!r}: no such file")
+    return path
+
+
+def load_checkpoint(path: Path | str, expect: DictConfig | dict | None = None) -> dict[str, Any]:
+    """Loads a checkpoint; with ``expect``, checks that it was written under the same env, model,
+    algorithm and seed."""
+    path = existing_file(path)
     import torch  # only to read or write a file: a check of a config loads no torch
 
     try:

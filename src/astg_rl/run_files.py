@@ -56,3 +56,17 @@ def run_checkpoint(run_dir: Path | str) -> Path | None:
         if (Path(run_dir) / name).exists():
             return Path(run_dir) / name
     return None
+
+
+def checkpoint_file(path: str | Path) -> Path:
+    """The checkpoint a path names: a run folder's best.pt (else last.pt), or the file itself; ConfigError
+    for a folder that holds neither."""
+    from astg_rl.config import ConfigError
+
+    p = Path(path)
+    if not p.is_dir():
+        return p
+    ckpt = run_checkpoint(p)
+    if ckpt is None:
+        raise ConfigError(f"run {str(path)!r}: no {BEST} or {LAST} in it")
+    return ckpt

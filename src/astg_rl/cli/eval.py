@@ -27,29 +27,25 @@ import time
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
-import torch
 import yaml
 
+from astg_rl.checkpoint import existing_file
 from astg_rl.cli import one_line_errors, quiet_torchrl
-
-EXIT_INTERRUPTED = 130  # the shell's code for a command ended by Ctrl-C
 from astg_rl.config import (
     ConfigError, check_device, check_installed, check_non_negative, check_ray_address, import_plugins,
 )
 from astg_rl.envs.config import load_env_config
-from astg_rl.envs.render import render_gif, render_png
+from astg_rl.eval.columns import JOB_BACKENDS, SCENARIO_LABELS, select_scenarios
 from astg_rl.eval.job_cache import JobCache
-from astg_rl.eval.plots import plot_curves, plot_outcomes
 from astg_rl.eval.published import published
-from astg_rl.eval.suite import (
-    JOB_BACKENDS, SCENARIO_LABELS, JobBackend, baseline_method, evaluate, record_episode, scenario_config,
-    select_scenarios, trained_method,
-)
 from astg_rl.eval.tables import (
     COLUMNS, beside_paper, grouped_table, metrics_table, one_row_per_method, outcomes_table, over_seeds, real_table,
 )
 from astg_rl.io import atomic_write, ensure_writable, write_json
-from astg_rl.policies.baselines import BASELINES
+from astg_rl.policies.registry import BASELINES, check_baseline
+from astg_rl.run_files import checkpoint_file
+
+EXIT_INTERRUPTED = 130  # the shell's code for a command ended by Ctrl-C
 
 
 def parse_overrides(items: list[str]) -> dict[str, object]:
@@ -134,8 +130,8 @@ def _terminate(signum: int, frame) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    torch.set_num_threads(1)
-    quiet_torchrl()
+    """Console entry point (``astg-eval``). Every argument is checked before torch is imported, so that
+    bad input ends in one line in about a second."""
     args = build_parser().parse_args(argv)
     kept = f"the finished (method, scenario) jobs are kept in {args.out or 'the --out folder'}/jobs: run the same " \
            f"command with --resume to continue"
@@ -189,16 +185,15 @@ def _main(args: argparse.Namespace) -> int:
     base = load_env_config(args.env, parse_overrides(args.set))
     check_device("--device", args.device)
     import_plugins(tuple(args.plugins))  # the user's; a checkpoint naming others is refused in one line
-    methods = [trained_method(run, device=args.device, query_env=args.query_env) for run in args.runs]
+    for run in args.runs:  # the files now; their contents once torch is there
+        existing_file(checkpoint_file(run))
     if args.no_baselines and args.baselines is not None:
         raise ConfigError("--no-baselines: drop it or --baselines, not both")
     baselines = [] if args.no_baselines else args.baselines or ["orca", "straight"]
-    methods += [baseline_method(name, args.safety_space) for name in baselines]
-    if not methods:
+    for name in baselines:
+        check_baseline(name, "--baselines")
+    if not args.runs and not baselines:
         raise ConfigError("nothing to evaluate: give run folders or baseline names")
-    names = [m.name for m in methods]
-    if len(set(names)) != len(names):
-        raise ConfigError(f"methods: two methods share a name in {names}; rename a run folder")
     render_label = None if args.render is None else select_scenarios([args.render_scenario], "--render-scenario")[0]
     out = Path(args.out or f"results/eval-{time.strftime('%Y%m%d-%H%M%S')}")
     earlier = earlier_results(out)
@@ -208,6 +203,20 @@ def _main(args: argparse.Namespace) -> int:
         shown = ", ".join(earlier[:3]) + (", ..." if len(earlier) > 3 else "")
         raise ConfigError(f"--out: {out} holds an earlier evaluation ({shown}); --resume continues it, --replace "
                           f"deletes its results first, or name another --out")
+
+    # every argument is checked: now the simulator, the networks and the checkpoints' contents
+    import torch
+
+    from astg_rl.envs.render import render_gif, render_png
+    from astg_rl.eval.suite import JobBackend, baseline_method, evaluate, record_episode, trained_method
+
+    torch.set_num_threads(1)
+    quiet_torchrl()
+    methods = [trained_method(run, device=args.device, query_env=args.query_env) for run in args.runs]
+    methods += [baseline_method(name, args.safety_space) for name in baselines]
+    names = [m.name for m in methods]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"methods: two methods share a name in {names}; rename a run folder")
     ensure_writable(str(out))  # before the evaluation, not after it
     if args.replace:
         remove_results(out, earlier)
@@ -232,6 +241,9 @@ def _main(args: argparse.Namespace) -> int:
 
 def write_report(out: Path, methods, base, scenarios, results, args: argparse.Namespace, wall: float) -> None:
     """Prints the tables and writes the tables, metrics and plots into ``out``."""
+    from astg_rl.eval.plots import plot_curves, plot_outcomes
+    from astg_rl.eval.suite import scenario_config
+
     labels = [s.label for s in scenarios]
     seeds = over_seeds(results)  # "<method> (n seeds)": mean ± std over the runs <method>-s<seed>
     ours = one_row_per_method(results)

@@ -16,12 +16,11 @@ import argparse
 import shlex
 import sys
 
-import torch
-
+from astg_rl.checkpoint import existing_file
 from astg_rl.cli import one_line_errors
 from astg_rl.config import ConfigError, import_plugins
-from astg_rl.policies.export import MAX_HUMANS_LIMIT, ExportError, export_onnx
-from astg_rl.policies.trained import load_policy
+from astg_rl.policies.export_format import MAX_HUMANS_LIMIT, ExportError
+from astg_rl.run_files import checkpoint_file
 
 EXIT_DIFFERENT = 1
 
@@ -44,7 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    torch.set_num_threads(1)
+    """Console entry point (``astg-export``): the arguments and the checkpoint's path are checked before
+    torch is imported."""
     args = build_parser().parse_args(argv)
     return _main(args, argv if argv is not None else sys.argv[1:])
 
@@ -54,6 +54,13 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
     if args.check < 0:
         raise ConfigError(f"--check: must be >= 0, got {args.check}")
     import_plugins(tuple(args.plugins))
+    existing_file(checkpoint_file(args.run))
+    import torch
+
+    from astg_rl.policies.export import export_onnx
+    from astg_rl.policies.trained import load_policy
+
+    torch.set_num_threads(1)
     policy = load_policy(args.run)
     try:
         report = export_onnx(policy, args.out, args.max_humans, command=shlex.join(["astg-export", *argv]),

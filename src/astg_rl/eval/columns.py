@@ -1,6 +1,7 @@
 """The suite's columns (``configs/suite.yaml``): each a scenario of a given crowd, labelled as the tables
-show it. Torch-free, so that ``astg-eval --scenarios`` and ``algorithm.val_scenarios`` are checked before
-the simulator is imported; :mod:`astg_rl.eval.suite` evaluates them.
+show it; and the names of the backends its jobs run on. Torch-free, so that ``astg-eval --scenarios``
+and ``algorithm.val_scenarios`` are checked before the simulator is imported; :mod:`astg_rl.eval.suite`
+evaluates them.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from dataclasses import dataclass
 from astg_rl.config import CONFIG_DIR, ConfigError, read_yaml, register_schema, typed
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.registry import SCENARIOS
+
+JOB_BACKENDS = ("local", "ray", "submitit")  # where the suite's jobs run (astg-eval --backend)
 
 
 @register_schema

@@ -27,8 +27,8 @@ from astg_rl.config import NAMED_PLUGINS, ConfigError, import_plugins, merge
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.eval.columns import (  # noqa: F401  (re-exported: their home before eval.columns)
-    DENSE_SUITE, PAPER_SUITE, REAL_SUITE, SCENARIO_LABELS, SUITES, SuiteScenario, load_suite, select_scenarios,
-    suite_column,
+    DENSE_SUITE, JOB_BACKENDS, PAPER_SUITE, REAL_SUITE, SCENARIO_LABELS, SUITES, SuiteScenario, load_suite,
+    select_scenarios, suite_column,
 )
 from astg_rl.eval.job_cache import CACHE_VERSION, JobCache, file_digest
 from astg_rl.run_files import KEYS_ADDED
@@ -190,7 +190,6 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
     return results
 
 
-JOB_BACKENDS = ("local", "ray", "submitit")
 
 
 @dataclasses.dataclass

@@ -45,20 +45,13 @@ from astg_rl import __version__
 from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.state import HUMAN, ROBOT
 from astg_rl.io import atomic_write, first_line
+from astg_rl.policies.export_format import (  # noqa: F401  (re-exported: their home before export_format)
+    FORMAT, INPUTS, MAX_HUMANS_LIMIT, METADATA_KEY, OUTPUTS, ExportError,
+)
 from astg_rl.policies.lookahead import SCORES, LookaheadActor
 from astg_rl.policies.trained import TrainedPolicy
 
-METADATA_KEY = "astg_rl"  # the JSON entry of the ONNX model's metadata_props
-FORMAT = 1  # the metadata's layout; a runtime refuses a file of a format it does not know
-INPUTS = tuple("/".join(key) if isinstance(key, tuple) else key for key in OBSERVATION_KEYS)
-OUTPUTS = ("action", "value", "index")
-MAX_HUMANS_LIMIT = 1000  # an export is sized for at most this many humans
 NO_CHUNKS = 1 << 62  # the exported graph scores all candidates in one call (chunking would fix the batch size)
-
-
-class ExportError(Exception):
-    """A policy that cannot be exported, or an export that does not act as its policy: one line naming
-    the part."""
 
 
 def input_key(name: str) -> tuple[str, ...] | str:

@@ -23,7 +23,7 @@ from astg_rl.envs.crowd_nav import CrowdNavEnv
 from astg_rl.io import first_line
 from astg_rl.models.factory import make_model, model_config
 from astg_rl.policies.lookahead import LookaheadActor, PlannerConfig
-from astg_rl.run_files import BEST, LAST, run_checkpoint
+from astg_rl.run_files import checkpoint_file  # noqa: F401  (re-exported: its home before run_files)
 
 __all__ = ["TrainedPolicy", "checkpoint_file", "load_policy"]
 
@@ -54,17 +54,6 @@ class TrainedPolicy:
         """The deterministic-when-evaluated lookahead actor for ``env`` (``query_env`` None: as trained)."""
         return LookaheadActor.for_planner(self.value_net(env.cfg, device), env, self.planner, query_env=query_env,
                                           **kwargs)
-
-
-def checkpoint_file(path: str | Path) -> Path:
-    """The checkpoint a path names: a run folder's best.pt (else last.pt), or the file itself."""
-    p = Path(path)
-    if not p.is_dir():
-        return p
-    ckpt = run_checkpoint(p)
-    if ckpt is None:
-        raise ConfigError(f"run {str(path)!r}: no {BEST} or {LAST} in it")
-    return ckpt
 
 
 def load_policy(path: str | Path) -> TrainedPolicy:
