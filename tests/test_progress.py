@@ -6,7 +6,7 @@ import pytest
 
 from astg_rl.cli.progress import main as progress_main
 from astg_rl.config import ConfigError
-from astg_rl.eval.progress import first_reaching, read_validations
+from astg_rl.eval.progress import best_validation, first_reaching, read_best_rule, read_validations
 
 ROWS = [  # step, key, value, wall_s: two validations among training rows
     (0, "train/il_loss", 0.02, 30.0),
@@ -191,3 +191,31 @@ def test_a_sweep_folder_stands_for_its_runs_and_its_own_files_are_passed_over(tm
         rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ")][1:]  # past the header
         assert [row.split(" | ")[0] for row in rows] == ["| astg-s0", "| sarl-s0"]
     assert progress_main([str(tmp_path / "elsewhere.yaml")]) == 2  # a file outside a sweep is no run
+
+
+def test_each_validated_world_is_shown_and_best_pt_follows_the_runs_own_rule(tmp_path, capsys):
+    """A run validated on its training world and on the suite's 15-human column (algorithm.val_scenarios):
+    the table has a column per world, and the two best.pt rules pick different validations here: the
+    training world's best (episode 100) against the best worst case (episode 200)."""
+    rows = [(100, "eval/val_success", 0.9, 60.0), (100, "eval/val_discounted_return", 0.3, 60.0),
+            (100, "eval/val_15/success", 0.5, 60.0), (100, "eval/val_15/discounted_return", 0.1, 60.0),
+            (200, "eval/val_success", 0.8, 120.0), (200, "eval/val_discounted_return", 0.2, 120.0),
+            (200, "eval/val_15/success", 0.7, 120.0), (200, "eval/val_15/discounted_return", 0.2, 120.0)]
+    run = write_log(tmp_path / "dense", rows)
+    vals = read_validations(run)
+    assert vals[0].worlds["15"]["success"] == 0.5 and vals[1].success == 0.8
+    assert best_validation(vals, "training_world").episode == 100
+    assert best_validation(vals, "worst_success").episode == 200
+    assert read_best_rule(run) == "training_world"  # no config.yaml: the SPEC's rule
+    (run / "config.yaml").write_text("algorithm:\n  best_by: worst_success\n")
+    assert read_best_rule(run) == "worst_success"
+
+    assert progress_main([str(run)]) == 0
+    text = capsys.readouterr().out
+    assert "| RL episode | minute | success | t_weighted (s) | success [15] |" in text
+    assert "| 200 | 2.0 | 0.80 | nan | 0.70 |" in text
+    assert "best.pt by training_world: RL episode 100; by worst_success (the run's own): RL episode 200" in text
+    assert progress_main([str(run), "--summary"]) == 0
+    header, _, row = [r for r in capsys.readouterr().out.splitlines() if r.startswith("|")]
+    assert header.endswith("| best.pt by training_world / worst_success: RL episode |")
+    assert row.startswith("| dense | 200 | 2.0 | 0.80 / – (200, 2.0) |") and row.endswith("| 100 / 200 |")

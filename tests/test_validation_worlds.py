@@ -11,7 +11,8 @@ from hydra import compose, initialize_config_dir
 
 from astg_rl.checkpoint import load_checkpoint
 from astg_rl.config import CONFIG_DIR, ConfigError
-from astg_rl.learning.train import train, validation_score
+from astg_rl.learning.train import train
+from astg_rl.run_files import validation_score
 from astg_rl.run_files import VAL_PREFIX
 
 

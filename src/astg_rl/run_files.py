@@ -50,6 +50,21 @@ def is_better(metrics: Mapping[str, float], best: Mapping[str, float] | None) ->
                                                                                  best["discounted_return"])
 
 
+BEST_RULES = ("training_world", "worst_success")  # how validations pick best.pt (algorithm.best_by)
+
+
+def validation_score(per_world: dict[str, dict[str, float]], rule: str) -> dict[str, float]:
+    """What best.pt is chosen by (success, then discounted return): the training world's metrics
+    (``training_world``, the SPEC's rule), or (``worst_success``) the lowest success over every validated
+    world and the mean discounted return, beside each world's own success (success/<column>)."""
+    if rule == "training_world":
+        return per_world[""]
+    score = {**per_world[""], "success": min(m["success"] for m in per_world.values()),
+             "discounted_return": sum(m["discounted_return"] for m in per_world.values()) / len(per_world)}
+    score.update({f"success/{label}": m["success"] for label, m in per_world.items() if label})
+    return score
+
+
 def run_checkpoint(run_dir: Path | str) -> Path | None:
     """The checkpoint that stands for a run: its best.pt, else its last.pt, else None."""
     for name in (BEST, LAST):

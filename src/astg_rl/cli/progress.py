@@ -22,11 +22,11 @@ from pathlib import Path
 from astg_rl.cli import one_line_errors
 from astg_rl.config import ConfigError
 from astg_rl.eval.progress import (
-    CURVES, first_reaching, plot_learning_curves, plot_time_to_quality, read_reached, read_series, read_test,
-    read_loads, read_validations, summary_table,
+    CURVES, best_validation, first_reaching, plot_learning_curves, plot_time_to_quality, read_best_rule, read_reached,
+    read_series, read_test, read_loads, read_validations, summary_table,
 )
 from astg_rl.io import atomic_write, ensure_writable
-from astg_rl.run_files import LOG
+from astg_rl.run_files import BEST_RULES, LOG
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -84,15 +84,25 @@ def main(argv: list[str] | None = None) -> int:
     if args.summary:
         lines.append(summary_table(runs, {label: read_test(run) for label, run in zip(labels, args.runs)},
                                    {label: read_reached(run) for label, run in zip(labels, args.runs)},
-                                   {label: read_loads(run) for label, run in zip(labels, args.runs)}))
-    for label, vals in ({} if args.summary else runs).items():
+                                   {label: read_loads(run) for label, run in zip(labels, args.runs)},
+                                   {label: read_best_rule(run) for label, run in zip(labels, args.runs)}))
+    for (label, vals), run in zip(({} if args.summary else runs).items(), args.runs):
         shown = [v for v in vals if args.minutes is None or v.minute <= args.minutes]
         hit = first_reaching(shown, args.success, args.t_weighted)
         reached = (f"first meets success >= {args.success} and t_weighted <= {args.t_weighted} s at episode "
                    f"{hit.episode}, minute {hit.minute:.1f}" if hit else
                    f"never meets success >= {args.success} and t_weighted <= {args.t_weighted} s")
-        lines.append(f"\n{label}: {reached}\n\n| RL episode | minute | success | t_weighted (s) |\n|---|---|---|---|")
-        lines += [f"| {v.episode} | {v.minute:.1f} | {v.success:.2f} | {v.t_weighted:.2f} |" for v in shown]
+        worlds = sorted({w for v in shown for w in v.worlds if w}, key=lambda w: (len(w), w))  # val_scenarios
+        lines.append(f"\n{label}: {reached}\n\n| RL episode | minute | success | t_weighted (s) |"
+                     + "".join(f" success [{w}] |" for w in worlds) + "\n|---|---|---|---|" + "---|" * len(worlds))
+        lines += [f"| {v.episode} | {v.minute:.1f} | {v.success:.2f} | {v.t_weighted:.2f} |"
+                  + "".join(f" {v.worlds.get(w, {}).get('success', float('nan')):.2f} |" for w in worlds) for v in shown]
+        if worlds:  # what each best.pt rule picks from these validations
+            own = read_best_rule(run)
+            mark = {rule: " (the run's own)" if rule == own else "" for rule in BEST_RULES}
+            picks = [f"{rule}{mark[rule]}: RL episode {best_validation(shown, rule).episode}"
+                     for rule in BEST_RULES] if shown else []
+            lines.append(f"\nbest.pt by {'; by '.join(picks)}" if picks else "")
     if args.write:
         atomic_write(args.write, lambda tmp: Path(tmp).write_text("\n".join(lines) + "\n"))
         print(f"written {args.write}")

@@ -10,25 +10,28 @@ from __future__ import annotations
 
 import csv
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
 
 from astg_rl.config import ConfigError
 from astg_rl.eval.tables import SEEDED, method_family
 from astg_rl.io import atomic_write
-from astg_rl.run_files import LOG, PROVENANCE, SUMMARY, VAL_PREFIX, is_better
+from astg_rl.run_files import BEST_RULES, CONFIG, LOG, PROVENANCE, SUMMARY, VAL_PREFIX, is_better, validation_score
 
 
 @dataclass
 class Validation:
-    """One validation of a run: after ``episode`` RL episodes, ``minute`` minutes into the run."""
+    """One validation of a run: after ``episode`` RL episodes, ``minute`` minutes into the run; its
+    training world's success, t_weighted and discounted return, and ``worlds``: the metrics of every world
+    it validated on ("" the training world, else the suite column of ``algorithm.val_scenarios``)."""
 
     episode: int
     minute: float
     success: float
     t_weighted: float
     discounted_return: float = float("nan")
+    worlds: dict[str, dict[str, float]] = field(default_factory=dict)
 
 
 def read_validations(run_dir: str | Path) -> list[Validation]:
@@ -40,15 +43,45 @@ def read_validations(run_dir: str | Path) -> list[Validation]:
     try:
         with open(path, newline="") as f:
             for row in csv.DictReader(f):
-                if row["key"].startswith(VAL_PREFIX):
-                    entry = by_step.setdefault(int(row["step"]), {})
-                    entry[row["key"][len(VAL_PREFIX):]] = float(row["value"])
+                if row["key"].startswith(VAL_PREFIX):  # eval/val_success, eval/val_15/success, ...
+                    world, _, metric = row["key"][len(VAL_PREFIX):].rpartition("/")
+                    entry = by_step.setdefault(int(row["step"]), {"wall_s": float(row["wall_s"]), "worlds": {}})
+                    entry["worlds"].setdefault(world, {})[metric] = float(row["value"])
                     entry["wall_s"] = float(row["wall_s"])
     except (KeyError, TypeError, ValueError, UnicodeDecodeError) as err:
         raise ConfigError(f"run {str(run_dir)!r}: log.csv is not a training log ({err})") from None
     nan = float("nan")
-    return [Validation(step, v["wall_s"] / 60, v.get("success", nan), v.get("t_weighted", nan),
-                       v.get("discounted_return", nan)) for step, v in sorted(by_step.items())]
+    validations = []
+    for step, v in sorted(by_step.items()):
+        worlds = {world: {"success": nan, "t_weighted": nan, "discounted_return": nan, **metrics}
+                  for world, metrics in v["worlds"].items()}
+        own = worlds.setdefault("", {"success": nan, "t_weighted": nan, "discounted_return": nan})
+        validations.append(Validation(step, v["wall_s"] / 60, own["success"], own["t_weighted"],
+                                      own["discounted_return"], worlds))
+    return validations
+
+
+def read_best_rule(run_dir: str | Path) -> str:
+    """The rule the run picks best.pt by (``algorithm.best_by`` of its config.yaml; a run from before the
+    key, or without a readable config: the SPEC's, ``training_world``)."""
+    import yaml
+
+    try:
+        rule = (yaml.safe_load((Path(run_dir) / CONFIG).read_text()) or {}).get("algorithm", {}).get("best_by")
+    except (OSError, yaml.YAMLError, AttributeError):
+        rule = None
+    return rule if rule in BEST_RULES else BEST_RULES[0]
+
+
+def best_validation(validations: Sequence[Validation], rule: str = BEST_RULES[0]) -> Validation | None:
+    """The validation best.pt holds under ``rule`` (``algorithm.best_by``), scored as the trainer scores it
+    (:func:`astg_rl.run_files.validation_score`), the first of equals kept; None for no validation."""
+    best, best_score = None, None
+    for v in validations:
+        score = validation_score(v.worlds or {"": vars(v)}, rule)
+        if is_better(score, best_score):
+            best, best_score = v, score
+    return best
 
 
 def read_reached(run_dir: str | Path) -> tuple[int, float] | None:
@@ -113,28 +146,32 @@ def _number(value: float | None) -> str:
 
 def summary_table(runs: Mapping[str, Sequence[Validation]], tests: Mapping[str, dict | None],
                   reached: Mapping[str, tuple[int, float] | None] | None = None,
-                  loads: Mapping[str, list[tuple[float, int]] | None] | None = None) -> str:
+                  loads: Mapping[str, list[tuple[float, int]] | None] | None = None,
+                  rules: Mapping[str, str] | None = None) -> str:
     """One markdown row per run: its last RL episode and minute (``reached``, from :func:`read_reached`,
-    else its last validation), the best validation as the trainer picks best.pt (success, then the
-    discounted return), the last validation, and the run's own test when it has one. With ``loads``
-    (from :func:`read_loads`) for any run, a last column says in how many pieces the run trained and the
+    else its last validation), the best validation as the trainer picks best.pt (by the run's own rule,
+    ``rules``: :func:`read_best_rule`, default the SPEC's), the last validation, and the run's own test when
+    it has one. Where a run validated on more than its training world, a column gives the RL episode each
+    rule of :data:`~astg_rl.run_files.BEST_RULES` picks (what the rule changes). With ``loads`` (from
+    :func:`read_loads`) for any run, a last column says in how many pieces the run trained and the
     machine's load at their starts (the load the wall time was measured under)."""
-    reached = reached or {}
+    reached, rules = reached or {}, rules or {}
     with_loads = any(v for v in (loads or {}).values())
+    with_rules = any(len(v.worlds) > 1 for vals in runs.values() for v in vals)
     lines = ["| run | RL episodes | minutes | best validation: success / t_weighted (episode, minute) | "
              "last validation | own test: success / collision / timeout, t_weighted (episodes) |"
+             + (f" best.pt by {' / '.join(BEST_RULES)}: RL episode |" if with_rules else "")
              + (" pieces, load at their starts / cores |" if with_loads else ""),
-             "|---|---|---|---|---|---|" + ("---|" if with_loads else "")]
+             "|---|---|---|---|---|---|" + ("---|" if with_rules else "") + ("---|" if with_loads else "")]
     for label, vals in runs.items():
         at = reached.get(label)
-        tail = f" {_loads((loads or {}).get(label))} |" if with_loads else ""
+        picks = f" {' / '.join(str(best_validation(vals, rule).episode) if vals else '–' for rule in BEST_RULES)} |"
+        tail = (picks if with_rules else "") + (f" {_loads((loads or {}).get(label))} |" if with_loads else "")
         if not vals:
             where = "– | –" if at is None else f"{at[0]} | {at[1]:.1f}"
             lines.append(f"| {label} | {where} | – | – | – |{tail}")
             continue
-        best = vals[0]
-        for v in vals[1:]:  # the first of equals, as save_if_better keeps it
-            best = v if is_better(vars(v), vars(best)) else best
+        best = best_validation(vals, rules.get(label, BEST_RULES[0]))
         last, test = vals[-1], tests.get(label)
         own = (f"{test['success']:.2f} / {test['collision']:.2f} / {test['timeout']:.2f}, "
                f"{_number(test['t_weighted'])} ({test['episodes']})" if test else "–")

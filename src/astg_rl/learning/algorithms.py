@@ -26,6 +26,7 @@ from astg_rl.config import (
 from astg_rl.envs.config import RewardConfig
 from astg_rl.lazy import Lazy
 from astg_rl.policies.planner import PLANNERS, PlannerConfig
+from astg_rl.run_files import BEST_RULES
 
 RL_OPTIMIZERS = ("adam", "sgd")  # RL's optimizers (algorithm.rl_optimizer)
 IL_OPTIMIZERS = ("adam", "sgd")  # imitation's optimizers (algorithm.il_optimizer)
@@ -44,7 +45,6 @@ def starts_with_imitation(imitation: bool, il_episodes: int) -> bool:
     return bool(imitation) and il_episodes > 0
 
 
-BEST_RULES = ("training_world", "worst_success")  # how validations pick best.pt (learning.train.validation_score)
 
 
 def check_validation_scenarios(labels) -> None:

@@ -29,7 +29,7 @@ from astg_rl.eval.tables import metrics_table
 from astg_rl.io import write_json
 from astg_rl.learning.config import TrainConfig, train_config
 from astg_rl.learning.factories import (
-    REPLAY_KEYS, check_run_placement, eval_env_config, make_actor, validation_env_configs, make_buffer, make_collector, make_loss,
+    REPLAY_KEYS, check_run_placement, make_actor, validation_env_configs, make_buffer, make_collector, make_loss,
     make_value_net, shutting_down, test_env_config, train_env_config,
 )
 from astg_rl.learning.imitation import collect_demonstrations, demonstration_rows, fit_imitation, mark_collected
@@ -42,7 +42,7 @@ from astg_rl.learning.run_folder import (
     record_provenance, save_if_better, start_run,
 )
 from astg_rl.learning.run_state import RunState
-from astg_rl.run_files import LAST, SUMMARY, TEST_PREFIX, VAL_PREFIX
+from astg_rl.run_files import LAST, SUMMARY, TEST_PREFIX, VAL_PREFIX, validation_score
 
 Hook = Callable[[dict, int], None]  # (metrics, step): what a phase measured
 
@@ -264,18 +264,6 @@ def validation_line(episode: int, per_world: dict[str, dict[str, float]], best: 
     kept = "best.pt" if best is not None and best.get("episode") == episode else \
         f"best.pt stays at RL episode {best['episode']}" if best is not None else "no best.pt yet"
     return f"validation at RL episode {episode}: {'; '.join(worlds)}; {kept}"
-
-
-def validation_score(per_world: dict[str, dict[str, float]], rule: str) -> dict[str, float]:
-    """What best.pt is chosen by (success, then discounted return): the training world's metrics
-    (``training_world``, the SPEC's rule), or (``worst_success``) the lowest success over every validated
-    world and the mean discounted return, beside each world's own success (success/<column>)."""
-    if rule == "training_world":
-        return per_world[""]
-    score = {**per_world[""], "success": min(m["success"] for m in per_world.values()),
-             "discounted_return": sum(m["discounted_return"] for m in per_world.values()) / len(per_world)}
-    score.update({f"success/{label}": m["success"] for label, m in per_world.items() if label})
-    return score
 
 
 def learn(run: Run, watch: SignalWatch) -> None:
