@@ -337,10 +337,8 @@ def defaults_from_yaml(config_file: str, *section: str, merge_defaults: bool = T
     the dataclass's (train.yaml's ``hydra``)."""
 
     def apply(cls: type) -> type:
-        import yaml
-
         path = CONFIG_DIR / config_file
-        data = read_yaml(path) if merge_defaults else yaml.safe_load(path.read_text())
+        data = read_yaml(path) if merge_defaults else parse_yaml(path.read_text())
         for part in section:
             data = data[part]
         where = f"{config_file}{''.join(f':{p}' for p in section)}"
@@ -379,6 +377,14 @@ def _copy(value: Any) -> Any:
 
 
 # -------------------------------------------------------------------- mappings and YAML
+def parse_yaml(text: str) -> Any:
+    """``yaml.safe_load`` with libyaml's C parser where PyYAML has it (the shipped YAML is read at every
+    command's start: the C parser reads it in a fraction of the pure-Python one's time)."""
+    import yaml
+
+    return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+
+
 def read_yaml(path: Path, what: str = "config", _including: tuple[Path, ...] = ()) -> dict[str, Any]:
     """Reads one YAML mapping, merging the files of its ``defaults`` list (same folder) under it;
     ConfigError naming the file when it is not readable YAML, not a mapping, or includes itself."""
@@ -391,7 +397,7 @@ def read_yaml(path: Path, what: str = "config", _including: tuple[Path, ...] = (
         chain = " -> ".join(p.name for p in (*_including, path.resolve()))
         raise ConfigError(f"{what} {path.name}: its defaults include it again ({chain})")
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = parse_yaml(path.read_text()) or {}
     except (yaml.YAMLError, UnicodeDecodeError) as err:
         raise ConfigError(f"{what} {path.name}: not valid YAML ({str(err).splitlines()[0]})") from None
     if not isinstance(data, Mapping):
