@@ -276,3 +276,22 @@ def test_query_env_reads_the_next_recorded_positions():
     predicted = SimulatedHumans(env.cfg)(td)  # a crowd of its own, as a collector worker's copy has
     stepped = env.step(td.clone().set("action", torch.zeros(3, dtype=torch.long))).get("next")
     assert torch.equal(predicted, stepped.get(("humans", "state")))
+
+
+def test_check_worlds_says_how_fast_each_recordings_people_walk(tmp_path, capsys):
+    """astg-check-worlds --recordings: per file, the people, the most at once and their speeds at the
+    given frame period (a person 0.08 m per frame walks 2 m/s at 0.04 s per frame, 1 m/s at 0.08)."""
+    from astg_rl.cli.check_worlds import main
+    from astg_rl.envs.replay import SCENES
+
+    for files in SCENES.values():
+        for name in files:
+            write(tmp_path / name, sorted(walk(1, (0, 400), (0.0, 5.0), (0.02, 0.0))  # 0.5 m/s
+                                          + walk(2, (0, 400), (0.0, 2.0), (0.08, 0.0))))  # 2 m/s
+    assert main(["--recordings", "--data", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "| biwi_eth.txt | eth | 2 | 2 | 1.25 / 1.25 / 2.00 | 50% |" in out
+    assert main(["--recordings", "--data", str(tmp_path), "--seconds-per-frame", "0.08"]) == 0
+    assert "| crowds_zara01.txt | zara1 | 2 | 2 | 0.62 / 0.62 / 1.00 | 0% |" in capsys.readouterr().out
+    assert main(["--recordings", "--data", str(tmp_path / "none")]) == 2
+    assert "is not a folder" in capsys.readouterr().err

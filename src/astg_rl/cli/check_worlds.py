@@ -4,10 +4,14 @@
                                                         # training world, seeds 0-2: 25 000 train, 5000
                                                         # imitation, 1000 validation, 1000 test episodes
     astg-check-worlds --seeds 0 --episodes 200 --train-episodes 0
+    astg-check-worlds --recordings                      # the ETH/UCY files: people, crowd, walking speeds
 
 For every (scenario, seed) it reports how many worlds needed more than one whole-world draw (a human
 that could not be placed makes the world be drawn again from the episode's own stream) and the most
 draws any world took; a world that cannot be placed at all is listed and the command exits with 1.
+With ``--recordings`` it reads every ETH/UCY file of the scenes instead (``$ASTG_RL_ETH_UCY``, or
+``--data``) and says how many people each holds, the most at once, and how fast they walk at
+``--seconds-per-frame`` (the env's ``recording.seconds_per_frame``).
 """
 
 from __future__ import annotations
@@ -16,13 +20,13 @@ import argparse
 import sys
 import time
 
-import torch
-
 from astg_rl.cli import one_line_errors
-from astg_rl.config import ConfigError
+from astg_rl.config import ConfigError, check_positive
 from astg_rl.envs.config import EnvConfig, load_env_config
+from astg_rl.envs.recordings import data_folder, read_recording, speed_summary
+from astg_rl.envs.replay import SCENES
 from astg_rl.envs.scenarios import PlacementError, draw_world
-from astg_rl.eval.suite import PAPER_SUITE
+from astg_rl.eval.columns import PAPER_SUITE
 
 
 def scan(cfg: EnvConfig, phase: str, episodes: int) -> dict:
@@ -39,9 +43,23 @@ def scan(cfg: EnvConfig, phase: str, episodes: int) -> dict:
     return {"redrawn": redrawn, "max_draws": most, "failed": failed}
 
 
+def recordings_table(folder: str | None, seconds_per_frame: float) -> str:
+    """One markdown row per recording file of :data:`~astg_rl.envs.replay.SCENES`: its scene, people,
+    the most at once (on the env's 0.25 s clock), and their walking speeds (:func:`speed_summary`)."""
+    root = data_folder(folder)
+    lines = ["| file | scene | people | most at once | speed (m/s) mean / median / 90th pct | above 1.5 m/s |",
+             "|---|---|---|---|---|---|"]
+    for scene, files in SCENES.items():
+        for name in files:
+            recording = read_recording(str(root / name), seconds_per_frame)
+            v = speed_summary(recording)
+            lines.append(f"| {name} | {scene} | {len(recording.tracks)} | {recording.most_at_once(0.25)} | "
+                         f"{v['mean']:.2f} / {v['median']:.2f} / {v['p90']:.2f} | {v['above_1.5']:.0%} |")
+    return "\n".join(lines)
+
+
 @one_line_errors("astg-check-worlds")
 def main(argv: list[str] | None = None) -> int:
-    torch.set_num_threads(1)
     parser = argparse.ArgumentParser(prog="astg-check-worlds", description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(10)), help="suite seeds")
     parser.add_argument("--episodes", type=int, default=1000, help="test episodes per suite scenario and seed")
@@ -53,7 +71,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--imitation-episodes", type=int, default=5000, help="imitation episodes of the training world")
     parser.add_argument("--val-episodes", type=int, default=1000, help="validation episodes of the training world")
     parser.add_argument("--test-episodes", type=int, default=1000, help="test episodes of the training world")
+    parser.add_argument("--recordings", action="store_true",
+                        help="the ETH/UCY recordings instead: people, the most at once, walking speeds")
+    parser.add_argument("--data", default=None, help="--recordings: their folder (default $ASTG_RL_ETH_UCY)")
+    parser.add_argument("--seconds-per-frame", type=float, default=EnvConfig().recording.seconds_per_frame,
+                        help="--recordings: seconds between two frame numbers (the env's recording.seconds_per_frame)")
     args = parser.parse_args(argv)
+    if args.recordings:
+        check_positive("--seconds-per-frame", args.seconds_per_frame)
+        print(f"at {args.seconds_per_frame:g} s per frame:\n\n{recordings_table(args.data, args.seconds_per_frame)}")
+        return 0
     for key in ("episodes", "train_episodes", "imitation_episodes", "val_episodes", "test_episodes"):
         if getattr(args, key) < 0:
             raise ConfigError(f"--{key.replace('_', '-')}: must be >= 0, got {getattr(args, key)}")

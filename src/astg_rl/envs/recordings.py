@@ -98,6 +98,16 @@ class Recording:
         return np.concatenate(parts) if parts else np.zeros((0, 2))
 
 
+def speed_summary(recording: Recording) -> dict[str, float]:
+    """How fast a recording's people walk, over every observed segment (m/s at the recording's frame
+    period): mean, median, 90th percentile, and the share of segments above 1.5 m/s."""
+    speeds = np.linalg.norm(recording.velocities, axis=-1)
+    if not len(speeds):
+        return {"mean": math.nan, "median": math.nan, "p90": math.nan, "above_1.5": math.nan}
+    return {"mean": float(speeds.mean()), "median": float(np.median(speeds)),
+            "p90": float(np.percentile(speeds, 90)), "above_1.5": float((speeds > 1.5).mean())}
+
+
 def data_folder(configured: str | None) -> Path:
     """The folder of the recordings: ``env.recording.data``, else $ASTG_RL_ETH_UCY; ConfigError naming
     both when neither is set or the folder is not there."""
