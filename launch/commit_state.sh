@@ -44,8 +44,11 @@ subject="state: run folders of $out"
 base_file="$(git rev-parse --git-dir)/astg-state-base"  # this stretch's first commit: state commits above it are ours
 [ -f "$base_file" ] || git rev-parse HEAD > "$base_file"
 landed() {  # every commit known to have landed: the base file's, the commit this checkout was made from
-  cat "$base_file"  # (its reflog's oldest "branch: Created from" or "clone:" entry), the remote-tracking refs
-  git reflog --format='%H %gs' HEAD 2>/dev/null | awk '$2 == "clone:" || ($2 == "branch:" && $3 == "Created") {c = $1} END {if (c) print c}'
+  cat "$base_file"  # (the "clone:" or "branch: Created from" entry of HEAD's or its branch's reflog), the
+  local ref  # remote-tracking refs
+  for ref in HEAD $(git symbolic-ref -q HEAD); do
+    git reflog show --format='%H %gs' "$ref" -- 2>/dev/null | awk '$2 == "clone:" || ($2 == "branch:" && $3 == "Created") {print $1}'
+  done
   git for-each-ref --format='%(objectname)' refs/remotes refs/in 2>/dev/null
 }
 base=""  # the newest of them on HEAD's line: no commit at or below it is ever rewritten (a base file left by

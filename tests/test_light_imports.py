@@ -56,7 +56,9 @@ def test_the_commands_and_the_config_layer_import_no_torch():
     ("eval", ["--scenarios", "nope"], "astg-eval: --scenarios: unknown ['nope']"),
     ("eval", ["--baselines", "zz"], "astg-eval: --baselines: unknown baseline 'zz'"),
     ("eval", ["no/such/run"], "astg-eval: checkpoint 'no/such/run': no such file"),
+    ("eval", ["--baselines", "orca", "--out", "/dev/null/out"], "astg-eval: '/dev/null/out' is not writable"),
     ("export", ["no/such/run", "--out", "x.onnx"], "astg-export: checkpoint 'no/such/run': no such file"),
+    ("export", ["no/such/run", "--out", "x.onnx", "--max-humans", "0"], "astg-export: --max-humans: must be a whole"),
 ])
 def test_a_refusal_is_one_line_and_loads_no_torch(tmp_path, command, args, message):
     call = ("sys.argv = ['astg-train', *ARGS]\ntry:\n    main()\nexcept SystemExit as err:\n    code = err.code"

@@ -30,29 +30,31 @@ def _register(gymnasium) -> None:
 class _RegisterWhenImported:
     """A meta-path finder that registers the env with Gymnasium when Gymnasium is first imported, so that
     ``import astg_rl`` costs no Gymnasium import (the commands never need it). It hands Gymnasium's own
-    spec on, with a loader that registers once the module has run; a mere look-up
-    (``importlib.util.find_spec("gymnasium")``, as TorchRL makes) leaves it in place for the import."""
-
-    looking = False
+    spec on (found by the finders after it, asked directly), with a loader that registers once the module
+    has run; a mere look-up (``importlib.util.find_spec("gymnasium")``, as TorchRL makes) leaves it in
+    place for the import."""
 
     def find_spec(self, name: str, path=None, target=None):
-        if name != "gymnasium" or self.looking:
+        if name != "gymnasium":
             return None
-        import importlib.util
-
-        self.looking = True
-        try:
-            spec = importlib.util.find_spec(name)
-        finally:
-            self.looking = False
-        if spec is not None and spec.loader is not None:
-            spec.loader = _AfterImport(spec.loader, self)
-        return spec
+        finders = sys.meta_path[sys.meta_path.index(self) + 1:] if self in sys.meta_path else sys.meta_path
+        for finder in finders:
+            spec = finder.find_spec(name, path, target) if hasattr(finder, "find_spec") else None
+            if spec is not None:
+                if spec.loader is not None:
+                    spec.loader = _AfterImport(spec.loader, self)
+                return spec
+        return None
 
     def imported(self, module) -> None:
         if self in sys.meta_path:
             sys.meta_path.remove(self)
-        _register(module)
+        try:
+            _register(module)
+        except Exception as err:  # never the reason an import of Gymnasium fails
+            import warnings
+
+            warnings.warn(f"astg_rl: {GYM_ENV_ID} could not be registered with Gymnasium ({err})", stacklevel=2)
 
 
 class _AfterImport:

@@ -62,7 +62,8 @@ class Registry(MutableMapping):
             except BaseException:
                 self._fill = modules
                 raise
-            self._entries.update(registered_first)
+            finally:
+                self._entries.update(registered_first)
         return self._entries
 
     def __getitem__(self, name: str) -> Any:
@@ -97,6 +98,26 @@ class Registry(MutableMapping):
 
     def __repr__(self) -> str:
         return f"Registry({sorted(self._filled())})"
+
+
+class Loaded:
+    """An attribute of a registry's entry that holds a value or a :class:`Lazy`, loaded on its first read
+    and kept (``ModelEntry.build``, ``AlgorithmEntry.loss``)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = f"_{name}"
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            return self
+        value = getattr(obj, self.slot)
+        if isinstance(value, Lazy):
+            value = value.load()
+            setattr(obj, self.slot, value)
+        return value
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        setattr(obj, self.slot, value)
 
 
 def lazy_exports(package: str, names: Mapping[str, str]) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:

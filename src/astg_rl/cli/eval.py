@@ -203,6 +203,7 @@ def _main(args: argparse.Namespace) -> int:
         shown = ", ".join(earlier[:3]) + (", ..." if len(earlier) > 3 else "")
         raise ConfigError(f"--out: {out} holds an earlier evaluation ({shown}); --resume continues it, --replace "
                           f"deletes its results first, or name another --out")
+    ensure_writable(str(out))  # before the evaluation, not after it (a check that leaves no trace)
 
     # every argument is checked: now the simulator, the networks and the checkpoints' contents
     import torch
@@ -217,7 +218,6 @@ def _main(args: argparse.Namespace) -> int:
     names = [m.name for m in methods]
     if len(set(names)) != len(names):
         raise ConfigError(f"methods: two methods share a name in {names}; rename a run folder")
-    ensure_writable(str(out))  # before the evaluation, not after it
     if args.replace:
         remove_results(out, earlier)
     if not args.render_only:

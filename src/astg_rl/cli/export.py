@@ -19,7 +19,7 @@ import sys
 from astg_rl.checkpoint import existing_file
 from astg_rl.cli import one_line_errors
 from astg_rl.config import ConfigError, import_plugins
-from astg_rl.policies.export_format import MAX_HUMANS_LIMIT, ExportError
+from astg_rl.policies.export_format import MAX_HUMANS_LIMIT, ExportError, check_max_humans
 from astg_rl.run_files import checkpoint_file
 
 EXIT_DIFFERENT = 1
@@ -53,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
 def _main(args: argparse.Namespace, argv: list[str]) -> int:
     if args.check < 0:
         raise ConfigError(f"--check: must be >= 0, got {args.check}")
+    check_max_humans(args.max_humans)  # export_onnx checks it too; here before torch
     import_plugins(tuple(args.plugins))
     existing_file(checkpoint_file(args.run))
     import torch

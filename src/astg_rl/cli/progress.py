@@ -102,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
             mark = {rule: " (the run's own)" if rule == own else "" for rule in BEST_RULES}
             picks = [f"{rule}{mark[rule]}: RL episode {best_validation(shown, rule).episode}"
                      for rule in BEST_RULES] if shown else []
-            lines.append(f"\nbest.pt by {'; by '.join(picks)}" if picks else "")
+            if picks:
+                lines.append(f"\nbest.pt by {'; by '.join(picks)}")
     if args.write:
         atomic_write(args.write, lambda tmp: Path(tmp).write_text("\n".join(lines) + "\n"))
         print(f"written {args.write}")

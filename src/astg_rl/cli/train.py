@@ -32,7 +32,9 @@ from astg_rl.cli.sweep import (
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.algorithms import starts_with_imitation
 from astg_rl.learning.preemption import Preempted, hand_on
-from astg_rl.learning.run_folder import check_no_environment_reads, check_run, folder_holder, prepare_run, sweep_job_resume
+from astg_rl.learning.run_folder import (
+    check_no_environment_reads, check_run, folder_holder, in_use, prepare_run, sweep_job_resume,
+)
 from astg_rl.run_files import CONFIG, LAST, SUMMARY, TRAIN_OUT
 
 
@@ -119,11 +121,10 @@ def _train(cfg: DictConfig, run_dir: Path, overrides: list[str], prog: str,
         if dry_run():
             print(planned(cfg, run_dir, overrides), flush=True)
         else:
-            check_runnable(cfg, run_dir, overrides)  # bad input refused before torch is imported
-            train = trainer()
             if job_log is not None:
                 job_log.own()
-            train(cfg, run_dir, overrides)
+            check_runnable(cfg, run_dir, overrides)  # bad input refused before torch is imported
+            trainer()(cfg, run_dir, overrides)
         return 0, ""
     except KeyboardInterrupt:  # the state on disk is exact: say where it stands, in one line
         code, line = EXIT_INTERRUPTED, f"{prog}: interrupted; {interrupted_at(run_dir)}"
@@ -194,13 +195,14 @@ class FolderLog:
                 self.file.close()
 
 
-
-
 def check_runnable(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> None:
     """What the trainer refuses before it touches the run folder, checked without importing it (no
-    torch), so that a bad key or value ends in one line in about a second: the config of a fresh run
-    (and whether the folder already holds one), or a resume's extra overrides and its config.yaml.
-    The trainer checks all of it again once it holds the folder."""
+    torch), so that a bad key or value ends in one line in about a second: a folder another astg-train
+    holds, the config of a fresh run (and whether the folder already holds one), or a resume's extra
+    overrides and its config.yaml. The trainer checks all of it again once it holds the folder."""
+    holder = folder_holder(run_dir)
+    if holder is not None:
+        raise in_use(run_dir, holder)
     if not cfg.resume:
         check_no_environment_reads(OmegaConf.to_container(cfg, resolve=False))
     check_run(OmegaConf.to_container(cfg, resolve=True), run_dir, overrides)

@@ -190,8 +190,6 @@ def evaluate(methods: list[Method], base: EnvConfig, scenarios: list[SuiteScenar
     return results
 
 
-
-
 @dataclasses.dataclass
 class JobBackend:
     """Where the suite's (method, scenario) jobs run, each one torch thread:

@@ -24,7 +24,7 @@ from astg_rl.config import (
     check_one_of, check_positive, defaults_from_yaml, register_schema, typed,
 )
 from astg_rl.envs.config import RewardConfig
-from astg_rl.lazy import Lazy
+from astg_rl.lazy import Lazy, Loaded
 from astg_rl.policies.planner import PLANNERS, PlannerConfig
 from astg_rl.run_files import BEST_RULES
 
@@ -43,8 +43,6 @@ def target_period(update_episodes: int, rl_episodes: int, min_copies: int | None
 def starts_with_imitation(imitation: bool, il_episodes: int) -> bool:
     """Whether a run with these ``algorithm`` keys starts with an imitation phase (none of 0 episodes)."""
     return bool(imitation) and il_episodes > 0
-
-
 
 
 def check_validation_scenarios(labels) -> None:
@@ -197,18 +195,10 @@ class AlgorithmEntry:
     :class:`~astg_rl.learning.losses.TargetLoss`, built with ``loss.from_config(value_network, discount,
     cfg)``; a class, or a :class:`Lazy` imported when the loss is made)."""
 
+    loss = Loaded()
+
     def __init__(self, config: type, loss: Any) -> None:
         self.config, self.loss = config, loss
-
-    @property
-    def loss(self) -> type:
-        if isinstance(self._loss, Lazy):
-            self._loss = self._loss.load()
-        return self._loss
-
-    @loss.setter
-    def loss(self, loss: Any) -> None:
-        self._loss = loss
 
     def __repr__(self) -> str:
         return f"AlgorithmEntry({self.config.__name__}, {self._loss!r})"

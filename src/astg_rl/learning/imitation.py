@@ -27,7 +27,6 @@ from astg_rl.policies.baselines import make_baseline
 from astg_rl.tdutils import module_device
 
 
-
 def discounted_returns(reward: torch.Tensor, done: torch.Tensor, discount: float) -> torch.Tensor:
     """Returns-to-go within episodes: reward, done [B, T] -> [B, T] (an episode ends at done).
 
@@ -112,8 +111,6 @@ def mark_collected(rows: TensorDict) -> TensorDict:
     rows.set(VALUE_TARGET, torch.zeros(rows.shape[0], 1))
     rows.set(DEMONSTRATION, torch.zeros(rows.shape[0], 1, dtype=torch.bool))
     return rows
-
-
 
 
 def fit_imitation(value_net, data: TensorDict, epochs: int, lr: float, batch_size: int, seed: int,

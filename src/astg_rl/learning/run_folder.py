@@ -65,8 +65,7 @@ def hold_run_folder(run_dir: Path) -> Iterator[None]:
     except OSError:
         holder = _written_pid(fd)
         os.close(fd)
-        raise ConfigError(f"run_dir: {str(run_dir)!r} is in use by another astg-train (pid {holder}); wait for "
-                          f"it to end or use another run_dir") from None
+        raise in_use(run_dir, holder) from None
     os.ftruncate(fd, 0)
     os.pwrite(fd, str(os.getpid()).encode(), 0)
     for stale in run_dir.glob(f"{TEMP_PREFIX}*"):  # half-written files of our writer killed mid-write, ours alone
@@ -86,6 +85,12 @@ def hold_run_folder(run_dir: Path) -> Iterator[None]:
 def _written_pid(fd: int) -> str:
     """The pid a holder wrote into the lock file open at ``fd``, or "?" while it has written none yet."""
     return os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+
+
+def in_use(run_dir: Path, holder: str) -> ConfigError:
+    """The refusal of a folder that another astg-train (pid ``holder``) holds."""
+    return ConfigError(f"run_dir: {str(run_dir)!r} is in use by another astg-train (pid {holder}); wait for it to "
+                       f"end or use another run_dir")
 
 
 def folder_holder(run_dir: Path) -> str | None:

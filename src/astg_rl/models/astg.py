@@ -24,7 +24,7 @@ from astg_rl.models.common import human_adjacency, mlp
 from astg_rl.models.features import (
     HISTORY_FEATURES, HUMAN_DIM, HUMAN_FEATURES, MASK, ROBOT_DIM, ROBOT_FEATURES, RobotCentricFeatures,
 )
-from astg_rl.models.configs import BRANCHES, ASTGConfig
+from astg_rl.models.configs import BRANCHES, ASTGConfig  # noqa: F401  (BRANCHES re-exported)
 from astg_rl.models.layers import GraphLayer, make_graph_layer
 
 SPATIAL = ("embeddings", "spatial")  # [..., N, 64]  H_S

@@ -18,7 +18,7 @@ from torch.nn import functional as F
 
 from astg_rl.config import ConfigError
 from astg_rl.models.common import masked_softmax, mlp
-from astg_rl.models.layer_registry import GRAPH_LAYERS, check_graph_layer, register_graph_layer
+from astg_rl.models.layer_registry import GRAPH_LAYERS, check_graph_layer, register_graph_layer  # noqa: F401
 
 
 class GraphLayer(nn.Module):

@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any, Callable, Mapping
 
 from astg_rl.config import ConfigError, load_group_yaml, register_schema, typed
-from astg_rl.lazy import Lazy
+from astg_rl.lazy import Lazy, Loaded
 from astg_rl.models.configs import (
     ASTGConfig, CADRLConfig, LSTMRLConfig, OMSARLConfig, RGLConfig, SARLConfig, SGDQNConfig,
 )
@@ -21,18 +21,10 @@ class ModelEntry:
     TensorDictModule writing "state_value" (a callable, or a :class:`Lazy` imported on first use),
     and the config values that define the entry (``defaults``: an ablation's branches)."""
 
+    build = Loaded()
+
     def __init__(self, config: type, build: Callable[..., Any] | Lazy, defaults: Mapping[str, Any] | None = None):
         self.config, self.build, self.defaults = config, build, dict(defaults or {})
-
-    @property
-    def build(self) -> Callable[..., Any]:
-        if isinstance(self._build, Lazy):
-            self._build = self._build.load()
-        return self._build
-
-    @build.setter
-    def build(self, build: Callable[..., Any] | Lazy) -> None:
-        self._build = build
 
     def __repr__(self) -> str:
         return f"ModelEntry({self.config.__name__}, {self._build!r}, {self.defaults})"

@@ -15,8 +15,8 @@ from tensordict.nn import TensorDictModuleBase
 from astg_rl.envs.config import EnvConfig
 from astg_rl.envs.dynamics import feasible_unicycle, nearest_action
 from astg_rl.envs.orca import ORCARobotPlanner
-from astg_rl.policies.registry import BASELINES, check_baseline
 from astg_rl.envs.state import ROBOT
+from astg_rl.policies.registry import BASELINES, check_baseline
 
 
 class _VelocityPolicy(TensorDictModuleBase):

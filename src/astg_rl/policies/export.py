@@ -46,7 +46,7 @@ from astg_rl.envs.crowd_nav import OBSERVATION_KEYS, CrowdNavEnv
 from astg_rl.envs.state import HUMAN, ROBOT
 from astg_rl.io import atomic_write, first_line
 from astg_rl.policies.export_format import (  # noqa: F401  (re-exported: their home before export_format)
-    FORMAT, INPUTS, MAX_HUMANS_LIMIT, METADATA_KEY, OUTPUTS, ExportError,
+    FORMAT, INPUTS, MAX_HUMANS_LIMIT, METADATA_KEY, OUTPUTS, ExportError, check_max_humans,
 )
 from astg_rl.policies.lookahead import SCORES, LookaheadActor
 from astg_rl.policies.trained import TrainedPolicy
@@ -131,9 +131,7 @@ def export_onnx(policy: TrainedPolicy, out: str | Path, max_humans: int | None =
     rounding (:class:`Agreement`, in the report). ExportError naming the part that cannot be exported,
     or the states where the file acts otherwise.
     """
-    if max_humans is not None and (isinstance(max_humans, bool) or not isinstance(max_humans, int)
-                                   or not 1 <= max_humans <= MAX_HUMANS_LIMIT):
-        raise ExportError(f"--max-humans: must be a whole number in [1, {MAX_HUMANS_LIMIT}], got {max_humans!r}")
+    check_max_humans(max_humans)
     module, env = decision_module(policy)
     if max_humans is None:  # the slots of the worlds it was trained in
         max_humans = int(env.reset().get(("humans", "state")).shape[1])

@@ -17,3 +17,10 @@ MAX_HUMANS_LIMIT = 1000  # an export is sized for at most this many humans
 class ExportError(Exception):
     """A policy that cannot be exported, or an export that does not act as its policy: one line naming
     the part."""
+
+
+def check_max_humans(max_humans) -> None:
+    """ExportError unless ``max_humans`` (``--max-humans``) is None or a whole number in [1, MAX_HUMANS_LIMIT]."""
+    if max_humans is not None and (isinstance(max_humans, bool) or not isinstance(max_humans, int)
+                                   or not 1 <= max_humans <= MAX_HUMANS_LIMIT):
+        raise ExportError(f"--max-humans: must be a whole number in [1, {MAX_HUMANS_LIMIT}], got {max_humans!r}")
