@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The paper-protocol results (issue #18) from checkpoints/paper, with no training: every run of
 # launch/paper.sh trained to the end (summary.json) and the ORCA and straight baselines on the whole suite
-# (nine scenarios x 1000 test episodes, the same worlds as launch/tables.sh's, the paper's rows
+# (the paper's nine scenarios and 20 dynamic humans (issue #42) x 1000 test episodes, the same worlds as launch/tables.sh's, the paper's rows
 # alongside, seeds of a method folded into mean +- std), the learning curves of every paper run that has
 # a log (finished or not: validation success, collision, timeout, t_weighted, return and loss against RL
 # episodes), the training table (episodes, minutes, best and last validation, the run's own test), and
@@ -32,7 +32,7 @@ done
 mkdir -p "$out"
 start=$(date +%s)
 set -x
-.venv/bin/astg-eval "${finished[@]}" --baselines orca straight --published --episodes "$episodes" \
+.venv/bin/astg-eval "${finished[@]}" --baselines orca straight --published --episodes "$episodes" --scenarios paper 20 \
   --workers "$workers" --out "$out" --resume --no-progress
 .venv/bin/astg-eval "${finished[@]}" --query-env --scenarios 5 --no-baselines --published --episodes "$episodes" \
   --workers "$workers" --out "$out/query_env" --resume --no-progress

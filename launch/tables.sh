@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The README's results from the shipped checkpoints (issue #11), with no training: every policy of
 # checkpoints/ (the ten of launch/fast.sh and CrowdNav's CADRL, LSTM-RL and OM-SARL of launch/zoo.sh, all on
-# the fast schedule) and the ORCA and straight baselines on the whole suite (nine scenarios x 1000 test
+# the fast schedule) and the ORCA and straight baselines on the whole suite (the paper's nine scenarios and 20 dynamic humans (issue #42) x 1000 test
 # episodes, the same worlds for every method, the paper's rows alongside), the ablation render (one test
 # episode of ASTG, spatial-only and temporal-only side by side, humans coloured by attention) and the
 # time-to-quality curves; then, for the shipped checkpoints into results/fast with 1000 episodes, the
@@ -37,7 +37,7 @@ done
 mkdir -p "$out"
 start=$(date +%s)
 set -x
-.venv/bin/astg-eval "${runs[@]}" --baselines orca straight --published --episodes "$episodes" \
+.venv/bin/astg-eval "${runs[@]}" --baselines orca straight --published --episodes "$episodes" --scenarios paper 20 \
   --workers "$workers" --out "$out" --resume --no-progress
 .venv/bin/astg-eval "$ck/astg-s0" "$ck/astg_spatial-s0" "$ck/astg_temporal-s0" --no-baselines \
   --render "$render_episode" --render-scenario 5 --render-only --no-gif --out "$out/ablation"

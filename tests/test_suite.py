@@ -11,7 +11,7 @@ from hydra import compose, initialize_config_dir
 from astg_rl.envs.config import load_env_config
 from astg_rl.cli.eval import main as eval_main
 from astg_rl.eval.published import published
-from astg_rl.eval.suite import PAPER_SUITE, baseline_method, evaluate, record_episode, trained_method
+from astg_rl.eval.suite import PAPER_SUITE, baseline_method, evaluate, record_episode, suite_column, trained_method
 from astg_rl.eval.tables import beside_paper, grouped_table, one_row_per_method, outcomes_table
 from astg_rl.config import CONFIG_DIR
 from astg_rl.learning.train import train
@@ -303,8 +303,10 @@ def test_the_result_tables_are_those_of_the_shipped_checkpoints(results, runs):
     report = json.loads((folder / "metrics.json").read_text())
     methods = [trained_method(str(run)) for run in runs] + [baseline_method(n) for n in ("orca", "straight")]
     assert report["episodes"] == 1000 and sorted(report["results"]) == sorted(m.name for m in methods)
+    columns = [suite_column(label) for label in report["scenarios"]]  # the paper's nine, and 20 once it has run
+    assert [c.label for c in columns[:len(PAPER_SUITE)]] == [s.label for s in PAPER_SUITE]
     for method in methods:
-        for scenario in PAPER_SUITE:
+        for scenario in columns:
             found = cache.get(method.name, scenario.label, job_key(method, base, scenario, 1000, 0, 0.9))
             assert found is not None, f"{method.name} on {scenario.label}: no job for the shipped weights"
             reported = report["results"][method.name][scenario.label]
@@ -314,9 +316,11 @@ def test_the_result_tables_are_those_of_the_shipped_checkpoints(results, runs):
                for name, rows in report["results"].items()}
     ours = one_row_per_method(results)
     shown = beside_paper(ours, published())
-    labels = [s.label for s in PAPER_SUITE]
-    assert (folder / "table1.md").read_text() == grouped_table(shown, labels[:6]) + "\n"
-    assert (folder / "table2.md").read_text() == grouped_table(shown, labels[6:]) + "\n"
+    labels = [c.label for c in columns]
+    table1 = [c.label for c in columns if c.group in ("dynamic", "static")]
+    table2 = [c.label for c in columns if c.group == "complex"]
+    assert (folder / "table1.md").read_text() == grouped_table(shown, table1) + "\n"
+    assert (folder / "table2.md").read_text() == grouped_table(shown, table2) + "\n"
     assert (folder / "outcomes.md").read_text() == outcomes_table(ours, labels) + "\n"
 
 
