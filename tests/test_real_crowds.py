@@ -295,3 +295,27 @@ def test_check_worlds_says_how_fast_each_recordings_people_walk(tmp_path, capsys
     assert "| crowds_zara01.txt | zara1 | 2 | 2 | 0.62 / 0.62 / 1.00 | 0% |" in capsys.readouterr().out
     assert main(["--recordings", "--data", str(tmp_path / "none")]) == 2
     assert "is not a folder" in capsys.readouterr().err
+
+
+@needs_real
+@pytest.mark.parametrize("folder, query_env, overrides", [
+    ("recorded", None, {}), ("half_speed", None, {"recording.seconds_per_frame": 0.08}), ("query_env", True, {}),
+])
+def test_the_eth_speed_figures_are_those_of_the_shipped_run(folder, query_env, overrides):
+    """results/eth_speed (launch/eth_speed.sh, quoted in docs/real-crowds.md) holds, for the shipped
+    ETH-held-out ASTG and the baselines, the jobs whose keys astg-eval computes today from the shipped
+    weights and the script's settings: a retrained checkpoint or a changed setting fails here."""
+    from astg_rl.envs.config import load_env_config
+    from astg_rl.eval.columns import suite_column
+    from astg_rl.eval.job_cache import JobCache
+    from astg_rl.eval.suite import baseline_method, job_key, trained_method
+
+    repo = Path(__file__).resolve().parents[1]
+    out = repo / "results" / "eth_speed" / folder
+    base = load_env_config("train_mix", {"recording.max_people": 20, **overrides})
+    methods = [trained_method(str(repo / "checkpoints" / "real" / "astg-loo-eth-s0"), query_env=query_env)]
+    methods += [] if query_env else [baseline_method("orca"), baseline_method("straight")]
+    cache, column = JobCache(out / "jobs"), suite_column("ETH")
+    for method in methods:
+        gamma = 0.9 if method.gamma is None else method.gamma
+        assert cache.get(method.name, "ETH", job_key(method, base, column, 200, 0, gamma)) is not None, method.name

@@ -553,3 +553,24 @@ def test_astg_eval_help_is_a_short_usage_with_examples_that_parse(capsys):
         words = shlex.split(line.split("#")[0])
         assert words[0] == "astg-eval"
         build_parser().parse_args(words[1:])  # an unknown option would exit 2
+
+
+@pytest.mark.parametrize("method", ["astg-s0", "sarl-s0", "rgl-s0", "sgdqn-s0", "orca"])
+def test_the_density_cost_jobs_are_those_of_the_shipped_runs(method):
+    """results/density_cost (launch/density_cost.sh, quoted in docs/performance.md) holds each method's
+    5- and 20-human jobs of 200 worlds under the keys astg-eval computes today from the shipped weights,
+    and job_cost.md is made of those jobs' seconds."""
+    from astg_rl.eval.job_cache import JobCache
+    from astg_rl.eval.suite import job_key
+
+    repo = Path(__file__).resolve().parents[1]
+    out = repo / "results" / "density_cost"
+    chosen = baseline_method(method) if method == "orca" else trained_method(str(repo / "checkpoints" / method))
+    gamma, cache = 0.9 if chosen.gamma is None else chosen.gamma, JobCache(out / "jobs")
+    seconds = []
+    for label in ("5", "20"):
+        key = job_key(chosen, load_env_config("train_mix"), suite_column(label), 200, 0, gamma)
+        assert cache.get(chosen.name, label, key) is not None, f"{method} on {label}: no job for the shipped weights"
+        seconds.append(cache.seconds(chosen.name, label))
+    row = f"| {method} | {seconds[0]:.1f} | {seconds[1]:.1f} | {seconds[1] / seconds[0]:.2f}x |"
+    assert row in (out / "job_cost.md").read_text()
